@@ -28,7 +28,7 @@ pub mod waypoints;
 pub use batch::{steer_many, BatchStatus};
 pub use error::Error;
 pub use problem::Problem;
-pub use segment::{Sample, Segment, Sensitivities};
+pub use segment::{Sample, Segment, Sensitivities, VelocityHessian};
 pub use steer::steer;
 pub use waypoints::{
     initial_velocities, optimize_velocities, OptimizedPlan, OptimizerSettings, WaypointProblem,

@@ -3,7 +3,13 @@
 //! "Costate, Hamiltonian, sensitivities").
 
 use crate::line_integrals::{line_moments, line_norm_integral};
+use crate::reachable::support;
+use crate::steer::plane_basis;
 use crate::{Problem, Vec3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector4};
+
+/// `∂²T*/∂(v₀, v_f)²`, ordered `(v₀, v_f)` (s³/m²).
+pub type VelocityHessian = SMatrix<f64, 6, 6>;
 
 /// State and thrust at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,8 +91,13 @@ impl Segment {
             d / n
         } else {
             // At the switching instant of a bang-bang arc d ≈ 0 and its direction is
-            // rounding noise: take the limit from the left, d(t − ε) ∝ a.
-            self.a.normalize()
+            // rounding noise: take the limit from inside the segment, d(t + ε) ∝ −a at
+            // its start and d(t − ε) ∝ a elsewhere.
+            if t < 0.5 * self.duration {
+                -self.a.normalize()
+            } else {
+                self.a.normalize()
+            }
         }
     }
 
@@ -165,5 +176,92 @@ impl Segment {
             gravity: -(self.a * (0.5 * t * t) + self.b * t) * k,
             accel_max: -k * norm_integral,
         }
+    }
+
+    /// The Hessian of `T*` with respect to the boundary velocities `(v₀, v_f)`.
+    ///
+    /// Implicit differentiation of the optimality conditions. With `w(τ) = b + a τ` and
+    /// `u = w/‖w‖`, the segment satisfies `A ∇h(a, b; T) = Δ(T)` (`reachable`, with
+    /// `A = accel_max`); linearising in `(a, b, T)` and the velocities, with the scale of
+    /// `(a, b)` fixed by `(a, b)·(da, db) = 0`, gives a 7×7 system
+    ///
+    /// ```text
+    /// A ∇²h (da, db) + (A (T u_T, u_T) + (v₀ + g T, g)) dT = (−T dv₀, dv_f − dv₀),
+    /// ```
+    ///
+    /// with `u_T` the thrust direction at `t = 0`. Differentiating the gradient
+    /// `(−κ d(0), κ b)` ([`Self::sensitivities`]) along the solution gives the Hessian.
+    /// `∇²h` comes from [`crate::line_integrals::plane_hessian_moments`] in the plane of
+    /// `(a, b)`, and its trace out of the plane. Where the costate line passes through
+    /// the origin the exact Hessian degenerates (the thrust flips sign there); the floor
+    /// of `plane_hessian_moments` keeps it finite, which is what a Newton model needs.
+    /// `None` for a zero-duration segment or a singular system.
+    pub fn velocity_hessian(&self) -> Option<VelocityHessian> {
+        let t = self.duration;
+        if t <= 0.0 {
+            return None;
+        }
+        let p = &self.problem;
+        let am = p.accel_max;
+        let (a, b) = (self.a, self.b);
+        let (e1, e2) = plane_basis(&a, &b);
+        let e = Matrix3::from_columns(&[e1, e2, e1.cross(&e2)]);
+        let lp = Vector4::new(a.dot(&e1), a.dot(&e2), b.dot(&e1), b.dot(&e2));
+        let s = support(&lp, t);
+        // Blocks of ∇²h in the frame (e1, e2, e3): Q_k in the plane and tr Q_k = ∫ τ^k/‖w‖
+        // normal to it (u⊥u⊥ᵀ has unit trace in 2D; I − uuᵀ is e3e3ᵀ + u⊥u⊥ᵀ in 3D).
+        let block = |r: usize, c: usize| {
+            let q = s.hess.fixed_view::<2, 2>(r, c).into_owned();
+            let mut m = Matrix3::zeros();
+            m.fixed_view_mut::<2, 2>(0, 0).copy_from(&q);
+            m[(2, 2)] = q.trace();
+            e * m * e.transpose()
+        };
+        let d0 = b + a * t;
+        let u0 = self.direction(0.0);
+        let mut m = SMatrix::<f64, 7, 7>::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(block(0, 0) * am));
+        m.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(block(0, 2) * am));
+        m.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(block(2, 0) * am));
+        m.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(block(2, 2) * am));
+        let c_r = u0 * (am * t) + p.start_velocity + p.gravity * t;
+        let c_v = u0 * am + p.gravity;
+        m.fixed_view_mut::<3, 1>(0, 6).copy_from(&c_r);
+        m.fixed_view_mut::<3, 1>(3, 6).copy_from(&c_v);
+        m.fixed_view_mut::<1, 3>(6, 0).copy_from(&a.transpose());
+        m.fixed_view_mut::<1, 3>(6, 3).copy_from(&b.transpose());
+        let mut rhs = SMatrix::<f64, 7, 6>::zeros();
+        for k in 0..3 {
+            rhs[(k, k)] = -t;
+            rhs[(3 + k, k)] = -1.0;
+            rhs[(3 + k, 3 + k)] = 1.0;
+        }
+        let x = m.lu().solve(&rhs)?;
+        let k = self.kappa();
+        let mut hess = VelocityHessian::zeros();
+        for j in 0..6 {
+            let col: SVector<f64, 7> = x.column(j).into_owned();
+            let da = Vec3::new(col[0], col[1], col[2]);
+            let db = Vec3::new(col[3], col[4], col[5]);
+            let dt = col[6];
+            let dv0 = if j < 3 {
+                Vec3::ith(j, 1.0)
+            } else {
+                Vec3::zeros()
+            };
+            let dd0 = db + da * t + a * dt;
+            let dden =
+                da.dot(&p.start_velocity) + a.dot(&dv0) + am * u0.dot(&dd0) + dd0.dot(&p.gravity);
+            let dk = -k * k * dden;
+            let dg0 = -(d0 * dk + dd0 * k);
+            let dgf = b * dk + db * k;
+            hess.fixed_view_mut::<3, 1>(0, j).copy_from(&dg0);
+            hess.fixed_view_mut::<3, 1>(3, j).copy_from(&dgf);
+        }
+        hess.iter().all(|x| x.is_finite()).then_some(hess)
     }
 }

@@ -104,7 +104,7 @@ impl Scaled {
 }
 
 /// An orthonormal basis `(e1, e2)` of a plane holding `x` and `y`.
-fn plane_basis(x: &Vec3, y: &Vec3) -> (Vec3, Vec3) {
+pub(crate) fn plane_basis(x: &Vec3, y: &Vec3) -> (Vec3, Vec3) {
     let (p, q) = if x.norm() >= y.norm() { (x, y) } else { (y, x) };
     let e1 = p.normalize();
     let rest = q - e1 * q.dot(&e1);

@@ -227,3 +227,103 @@ fn zero_duration_sensitivities_are_nan() {
     let s = seg.sensitivities();
     assert!(s.accel_max.is_nan() && s.gravity.iter().all(|x| x.is_nan()));
 }
+
+/// `Segment::velocity_hessian()` against central differences of the exact gradient
+/// `(∂T/∂v₀, ∂T/∂v_f)` from `sensitivities()`, with the same step rule as above.
+///
+/// The gradient is the converged costate, accurate to about 1e-12 of `T/V`; with
+/// `h = 1e-5 V` a central difference of it carries about 1e-7 of `T/V²` of rounding.
+/// The tolerance `1e-5 · max(T/V², |FD|)` is a hundred times that; pairs whose FD(h)
+/// and FD(2h) differ by more (a nonsmooth point in the step) are skipped, and at least
+/// 95 % must be checked. The Hessian must also be symmetric to the same tolerance: a
+/// property of any second derivative that the implicit solve does not impose.
+///
+/// Excluded: segments whose costate line `η − ξ t` passes within 1e-6 of its size of the
+/// origin (the 1D bang-bang arcs, here rest to rest without gravity). There `T` is not
+/// twice differentiable across the line (its transverse curvature goes like `ln(1/δ)`),
+/// and `velocity_hessian` returns a floored model, not a derivative.
+#[test]
+fn velocity_hessian_matches_finite_differences_of_the_gradient() {
+    const HTOL: f64 = 1e-5;
+    const HCASES: usize = 1000;
+    let grad = |p: &Problem| -> Option<[f64; 6]> {
+        let s = steer(p).ok()?.sensitivities();
+        let (a, b) = (s.start_velocity, s.end_velocity);
+        Some([a[0], a[1], a[2], b[0], b[1], b[2]])
+    };
+    let mut rng = Rng::new(0x4E55_1A2);
+    let (mut checked, mut skipped, mut through_origin) = (0usize, 0usize, 0usize);
+    let mut worst = 0.0f64;
+    let mut failures = Vec::new();
+    for case in 0..HCASES {
+        let p = draw(&mut rng);
+        let seg = steer(&p).unwrap();
+        let t = seg.duration();
+        let (eta, xi) = seg.navigation_vectors().unwrap();
+        let s_min = (eta.dot(&xi) / xi.norm_squared()).clamp(0.0, t);
+        if (eta - xi * s_min).norm() <= 1e-6 * (1.0 + xi.norm() * t) {
+            through_origin += 1;
+            continue;
+        }
+        let hess = seg
+            .velocity_hessian()
+            .unwrap_or_else(|| panic!("case {case}: no Hessian\n    {p:?}"));
+        let (_, v) = scales(&p, t);
+        let natural = t / (v * v);
+        for i in 0..6 {
+            for j in 0..i {
+                let gap = (hess[(i, j)] - hess[(j, i)]).abs();
+                if !within(gap, HTOL * natural.max(hess[(i, j)].abs())) {
+                    failures.push(format!(
+                        "case {case}: asymmetric ({i},{j}) gap {gap:e}\n    {p:?}"
+                    ));
+                }
+            }
+        }
+        for j in 0..6 {
+            let idx = if j < 3 { 3 + j } else { 6 + j };
+            let h = EPS * v;
+            let column = |step: f64| -> Option<[f64; 6]> {
+                let (mut qp, mut qm) = (p, p);
+                *datum(&mut qp, idx) += step;
+                *datum(&mut qm, idx) -= step;
+                let (gp, gm) = (grad(&qp)?, grad(&qm)?);
+                Some(std::array::from_fn(|i| (gp[i] - gm[i]) / (2.0 * step)))
+            };
+            let (Some(d1), Some(d2)) = (column(h), column(2.0 * h)) else {
+                continue;
+            };
+            for i in 0..6 {
+                let size = natural.max(d1[i].abs());
+                if !within((d1[i] - d2[i]).abs(), HTOL * size) {
+                    skipped += 1;
+                    continue;
+                }
+                checked += 1;
+                let fd = (4.0 * d1[i] - d2[i]) / 3.0;
+                let err = (hess[(i, j)] - fd).abs() / size;
+                worst = worst.max(err);
+                if !within(err, HTOL) {
+                    failures.push(format!(
+                        "case {case}, H[{i},{j}]: exact {:e}, FD {fd:e}, relative error {err:e}\n    {p:?}",
+                        hess[(i, j)]
+                    ));
+                }
+            }
+        }
+    }
+    println!(
+        "velocity Hessian: {checked} entries checked, {skipped} skipped, {through_origin} \
+         bang-bang cases excluded, worst {worst:.2e}"
+    );
+    assert_no_failures(&failures, 20, "Hessian entries disagree");
+    let cases = HCASES - through_origin;
+    assert!(
+        cases * 10 >= HCASES * 8,
+        "{through_origin} of {HCASES} cases excluded"
+    );
+    assert!(
+        checked * 100 >= 36 * cases * 95,
+        "only {checked} entries checked"
+    );
+}
