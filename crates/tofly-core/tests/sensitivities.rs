@@ -251,7 +251,7 @@ fn velocity_hessian_matches_finite_differences_of_the_gradient() {
         let (a, b) = (s.start_velocity, s.end_velocity);
         Some([a[0], a[1], a[2], b[0], b[1], b[2]])
     };
-    let mut rng = Rng::new(0x4E55_1A2);
+    let mut rng = Rng::new(0x04E5_51A2);
     let (mut checked, mut skipped, mut through_origin) = (0usize, 0usize, 0usize);
     let mut worst = 0.0f64;
     let mut failures = Vec::new();
