@@ -72,7 +72,7 @@ def test_pmp_segments_are_no_slower_than_nlp_segments(survey_plans):
 def test_pmp_never_slower_than_nlp_on_a_100_waypoint_survey():
     """The NLP pushes segments to the edge of reachability; the PMP extension must not fall off it
     onto a slower extremal (it once turned a 0.83 s segment into 21.7 s here)."""
-    traj = tofly.plan(zigzag(10, 10, 20.0, 20.0), **PAPER)
+    traj = tofly.plan(zigzag(10, 10, 20.0, 20.0), method="pmp", **PAPER)
     # Per segment: the NLP's pieces are feasible for the same boundary velocities (with the 1e-7
     # margin of plan.NLP_MARGIN), so the exact minimum is at most the NLP's time.
     assert np.all(traj.segment_durations <= traj.nlp.segment_durations)
@@ -155,9 +155,9 @@ def test_switching_points(k):
 
 def test_speed_caps_are_respected_and_active():
     wp = zigzag(4, 2)
-    free = tofly.plan(wp, **PAPER)
+    free = tofly.plan(wp, method="pmp", **PAPER)
     cap = 0.5 * float(np.max(np.linalg.norm(free.waypoint_velocities, axis=1)))
-    capped = tofly.plan(wp, speed_cap=cap, **PAPER)
+    capped = tofly.plan(wp, speed_cap=cap, method="pmp", **PAPER)
     speeds = np.linalg.norm(capped.sample(capped.waypoint_times).velocity, axis=1)
     # IPOPT satisfies the inequality to ~1e-9 relative; verification allows 1e-6.
     assert np.all(speeds <= cap * (1 + 1e-6))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ import numpy as np
 
 from . import plan, steer
 from .errors import ToflyError
+from .formats import write_trajectory_csv
 
 #: The demo case: the paper's drone (10.5 m/s² of thrust on 1 kg, g = 9.8) from a hover
 #: to a point 30 m east, 20 m north and 5 m up, arriving at 4 m/s eastward.
@@ -129,7 +131,8 @@ def _plan(args: argparse.Namespace) -> int:
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise InvalidInputError(f"--dt must be a positive number of seconds, got {args.dt}")
     wp = _read_waypoints(args.waypoints)
-    progress = None if args.quiet else _ipopt_progress
+    uses_nlp = args.method != "optimal" or args.init == "nlp"
+    progress = None if args.quiet or not uses_nlp else _ipopt_progress
     try:
         traj = plan(
             wp,
@@ -137,39 +140,40 @@ def _plan(args: argparse.Namespace) -> int:
             gravity=tuple(args.gravity),
             speed_cap=args.speed_cap,
             method=args.method,
+            init=args.init,
             switching_points=args.switching_points,
             progress=progress,
         )
     finally:
         if progress is not None:
             sys.stderr.write("\n")
-    summary = {
+    summary: dict[str, object] = {
         "method": traj.method,
         "waypoints": len(wp),
         "duration_s": traj.duration,
-        "nlp_duration_s": traj.nlp.total_time,
-        "nlp_iterations": traj.nlp.iterations,
         "segment_durations_s": traj.segment_durations.tolist(),
     }
+    if traj.nlp is not None:
+        summary["nlp_duration_s"] = traj.nlp.total_time
+        summary["nlp_iterations"] = traj.nlp.iterations
+    if traj.optimizer is not None:
+        summary["optimizer"] = dataclasses.asdict(traj.optimizer)
     if args.csv:
         if traj.duration / args.dt > 1e7:
             raise InvalidInputError(f"--dt {args.dt} s gives more than 1e7 rows over {traj.duration:.3f} s")
         t = np.append(np.arange(0.0, traj.duration, args.dt), traj.duration)
-        s = traj.sample(t)
-        table = np.column_stack([t, s.position, s.velocity, s.acceleration])
-        tmp = Path(args.csv + ".tmp")
-        try:
-            header = "t,px,py,pz,vx,vy,vz,ax,ay,az"
-            np.savetxt(tmp, table, delimiter=",", header=header, comments="", fmt="%.9g")
-            tmp.replace(args.csv)
-        finally:
-            tmp.unlink(missing_ok=True)
+        write_trajectory_csv(args.csv, traj.sample(t))
         summary["csv"] = args.csv
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(f"tofly plan: {len(wp)} waypoints, method {traj.method}")
-        print(f"  flight time   {traj.duration:.6f} s   (NLP: {traj.nlp.total_time:.6f} s)")
+        nlp = f"   (NLP: {traj.nlp.total_time:.6f} s)" if traj.nlp is not None else ""
+        print(f"  flight time   {traj.duration:.6f} s{nlp}")
+        if traj.optimizer is not None:
+            o = traj.optimizer
+            print(f"  optimiser     {o.stop} after {o.iterations} Newton iterations, "
+                  f"largest costate jump {o.projected_gradient:.1e}")
         if args.csv:
             print(f"  trajectory    {args.csv}")
     return 0
@@ -187,7 +191,11 @@ def main(argv: list[str] | None = None) -> int:
     pl.add_argument("waypoints", help="file of x, y, z rows in metres (CSV or whitespace)")
     pl.add_argument("--accel-max", type=float, default=10.5, help="thrust bound, m/s² (default 10.5)")
     pl.add_argument("--gravity", type=float, nargs=3, default=(0.0, 0.0, -9.8), metavar=("GX", "GY", "GZ"))
-    pl.add_argument("--method", choices=("pmp", "nlp"), default="pmp")
+    pl.add_argument("--method", choices=("optimal", "pmp", "nlp"), default="optimal",
+                    help="optimal: exact segments, optimal waypoint velocities (default); pmp: exact "
+                         "segments, the NLP's velocities; nlp: the paper's NLP")
+    pl.add_argument("--init", choices=("heuristic", "nlp"), default="heuristic",
+                    help="start of the optimal method (default heuristic)")
     pl.add_argument("--switching-points", type=int, default=1)
     pl.add_argument("--speed-cap", type=float, default=None, help="speed cap at the waypoints, m/s")
     pl.add_argument("--csv", help="write the sampled trajectory to this CSV file")

@@ -45,6 +45,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._validate import is_real, waypoint_problem
 from .errors import InvalidInputError
 
 __all__ = ["NlpSettings", "NlpResult", "ProgressCallback", "solve_waypoint_nlp"]
@@ -98,7 +99,7 @@ class NlpSettings:
             raise InvalidInputError(
                 f"switching_points (K) must be an integer >= 1, got {self.switching_points!r}"
             )
-        if not _is_real(self.tol) or not np.isfinite(self.tol) or self.tol <= 0:
+        if not is_real(self.tol) or not np.isfinite(self.tol) or self.tol <= 0:
             raise InvalidInputError(f"tol must be a positive finite number, got {self.tol!r}")
         if not _is_int(self.max_iter) or self.max_iter < 1:
             raise InvalidInputError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
@@ -160,31 +161,6 @@ def _is_int(x: object) -> bool:
     return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
-def _is_real(x: object) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
-
-
-def _as_scalar(x: object) -> float | None:
-    """``x`` as a float if it is a real number or a 0-d array of one, else None."""
-    if _is_real(x):
-        return float(x)  # type: ignore[arg-type]
-    if isinstance(x, np.ndarray) and x.ndim == 0 and x.dtype.kind in "iuf":
-        return float(x)
-    return None
-
-
-def _as_float_array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    try:
-        a = np.array(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be an array of numbers: {exc}") from None
-    if a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape, strict=True)):
-        dims = ["N" if s is None else str(s) for s in shape]
-        want = f"({dims[0]},)" if len(dims) == 1 else "(" + ", ".join(dims) + ")"
-        raise InvalidInputError(f"{name} must have shape {want}, got {a.shape}")
-    return a
-
-
 def _validate(
     waypoints: ArrayLike,
     accel_max: float,
@@ -195,53 +171,12 @@ def _validate(
     settings: NlpSettings,
     progress: ProgressCallback | None,
 ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    w = _as_float_array(waypoints, "waypoints", (None, 3))
-    n = w.shape[0]
-    if n < 2:
-        raise InvalidInputError(f"need at least 2 waypoints, got {n}")
-    if not np.all(np.isfinite(w)):
-        raise InvalidInputError("waypoints contain NaN or inf")
-    amax = _as_scalar(accel_max)
-    if amax is None or not np.isfinite(amax) or amax <= 0:
-        raise InvalidInputError(f"accel_max must be a positive finite number, got {accel_max!r}")
-    g = _as_float_array(gravity, "gravity", (3,))
-    v0 = _as_float_array(start_velocity, "start_velocity", (3,))
-    vf = _as_float_array(end_velocity, "end_velocity", (3,))
-    for name, a in (("gravity", g), ("start_velocity", v0), ("end_velocity", vf)):
-        if not np.all(np.isfinite(a)):
-            raise InvalidInputError(f"{name} contains NaN or inf")
-    if speed_cap is None:
-        cap = np.full(n, np.inf)
-    else:
-        scalar = _as_scalar(speed_cap)
-        cap = np.full(n, scalar) if scalar is not None else _as_float_array(speed_cap, "speed_cap", (n,))
-        if np.any(np.isnan(cap)):
-            raise InvalidInputError("speed_cap contains NaN")
-        if np.any(cap < 0):
-            raise InvalidInputError(f"speed_cap must be >= 0 (np.inf for no cap), got min {cap.min()!r}")
-    if np.linalg.norm(v0) > cap[0] * (1 + 1e-12):
-        raise InvalidInputError(
-            f"start_velocity has speed {np.linalg.norm(v0)!r} above the speed cap {cap[0]!r} at waypoint 0"
-        )
-    if np.linalg.norm(vf) > cap[-1] * (1 + 1e-12):
-        raise InvalidInputError(
-            f"end_velocity has speed {np.linalg.norm(vf)!r} above the speed cap {cap[-1]!r} "
-            f"at waypoint {n - 1}"
-        )
-    seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
-    extent = float(np.max(np.abs(w - w[0])))
-    dup = np.flatnonzero(seg <= 1e-12 * extent) if extent > 0 else np.arange(n - 1)
-    if dup.size:
-        i = int(dup[0])
-        raise InvalidInputError(
-            f"waypoints {i} and {i + 1} coincide ({w[i].tolist()}); remove consecutive duplicates "
-            "(a segment of zero length has no time-optimal steering)"
-        )
+    out = waypoint_problem(waypoints, accel_max, gravity, start_velocity, end_velocity, speed_cap)
     if not isinstance(settings, NlpSettings):
         raise InvalidInputError(f"settings must be an NlpSettings, got {type(settings).__name__}")
     if progress is not None and not callable(progress):
         raise InvalidInputError("progress must be callable or None")
-    return w, amax, g, v0, vf, cap
+    return out
 
 
 # --------------------------------------------------------------------------------------------------

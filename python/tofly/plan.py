@@ -1,14 +1,18 @@
-"""Through many waypoints: :func:`plan` (paper, section III).
+"""Through many waypoints: :func:`plan` (paper, section III, and the open problem it ends with).
 
-Two methods, both starting from the paper's NLP (Problem 2, :mod:`tofly.nlp`) for the waypoint
-velocities and segment times:
+Three methods:
 
-- ``"nlp"``: the NLP's own piecewise-constant thrust, integrated exactly ("direct interpolation",
-  eq. (interpolate));
-- ``"pmp"``: the exact two-point minimum-time segment (:func:`tofly.steer`) between consecutive
-  waypoints, with the NLP's waypoint velocities as boundary conditions ("PMP extension",
+- ``"optimal"`` (default): exact two-point segments (:func:`tofly.steer`) with the waypoint
+  velocities that minimise the total time. Newton's method in Rust on ``Σ T_i(v)`` with the exact
+  gradient (the velocity-costate jumps) and Hessian (``crates/tofly-core/src/waypoints.rs``). At a
+  smooth optimum the velocity costate, and with it the thrust direction, is continuous through every
+  waypoint (math.md, "Through many waypoints"). It starts from a cheap guess computed in Rust, or
+  from the NLP's velocities with ``init="nlp"``.
+- ``"pmp"``: the exact segments with the NLP's waypoint velocities ("PMP extension",
   eq. (interpolate cont)). Each segment is then the fastest possible for its boundary velocities, so
   the total is at most the NLP's up to the NLP's discretisation.
+- ``"nlp"``: the paper's NLP (Problem 2, :mod:`tofly.nlp`), its piecewise-constant thrust
+  integrated exactly ("direct interpolation", eq. (interpolate)).
 
 Every returned :class:`Trajectory` has been verified: it passes each waypoint to 1e-6 m, its thrust
 norm is at most ``accel_max (1 + 1e-9)``, its velocity is continuous and its waypoint speeds respect
@@ -25,10 +29,49 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _core
+from ._validate import positive_float, waypoint_problem
 from .errors import InvalidInputError, SolverError
 from .nlp import NlpResult, NlpSettings, ProgressCallback, solve_waypoint_nlp
 
-__all__ = ["Trajectory", "plan"]
+__all__ = ["OptimizerReport", "Trajectory", "plan"]
+
+#: Default stopping tolerance of the optimal method: the largest normalised costate jump
+#: ``accel_max ‖Δq‖`` at a waypoint whose cap is not active (dimensionless).
+OPTIMAL_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class OptimizerReport:
+    """How the ``"optimal"`` method converged.
+
+    Attributes
+    ----------
+    init : str
+        ``"heuristic"`` (Rust's cheap guess) or ``"nlp"``.
+    iterations, evaluations : int
+        Newton iterations; evaluations of the total time (each solves every segment).
+    projected_gradient : float
+        ``accel_max · max_i ‖P(v − ∇T) − v‖_i`` over the interior waypoints, with ``P`` the projection
+        onto the caps: the largest normalised costate jump net of active caps. Zero at a stationary
+        point.
+    stop : str
+        ``"converged"`` (projected gradient below the tolerance), ``"no_descent"`` (no step decreases
+        the total any more: a nonsmooth optimum, where a segment ends at the fastest velocity it can
+        reach and its gradient is one-sided and unbounded) or ``"max_iterations"``.
+    tolerance : float
+    """
+
+    init: str
+    iterations: int
+    evaluations: int
+    projected_gradient: float
+    stop: str
+    tolerance: float
+
+    @property
+    def converged(self) -> bool:
+        """Whether the costate jumps reached the tolerance."""
+        return self.stop == "converged"
 
 #: Waypoint tolerance of the verification, m (or 1e-12 of the segment's length, if larger).
 WAYPOINT_TOL = 1e-6
@@ -50,7 +93,7 @@ class Trajectory:
     Attributes
     ----------
     method : str
-        ``"nlp"`` or ``"pmp"``.
+        ``"optimal"``, ``"pmp"`` or ``"nlp"``.
     waypoints : numpy.ndarray, shape (N, 3)
     segment_durations : numpy.ndarray, shape (N-1,)
         Flight time of each segment, s.
@@ -58,10 +101,12 @@ class Trajectory:
         Velocity at each waypoint, m/s.
     accel_max : float
     gravity : numpy.ndarray, shape (3,)
-    nlp : NlpResult
-        The NLP solve the plan started from.
+    nlp : NlpResult or None
+        The NLP solve the plan started from (None for ``"optimal"`` from the heuristic start).
     segments : tuple of Segment
-        The exact two-point segments (``"pmp"`` only; empty for ``"nlp"``).
+        The exact two-point segments (empty for ``"nlp"``).
+    optimizer : OptimizerReport or None
+        Convergence of the ``"optimal"`` method.
     """
 
     method: str
@@ -70,8 +115,9 @@ class Trajectory:
     waypoint_velocities: np.ndarray
     accel_max: float
     gravity: np.ndarray
-    nlp: NlpResult
+    nlp: NlpResult | None
     segments: tuple[Any, ...] = ()
+    optimizer: OptimizerReport | None = None
     _piece_durations: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     _piece_thrust: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)), repr=False)
 
@@ -133,7 +179,7 @@ class Trajectory:
         if np.any((t < -slack) | (t > total + slack)):
             raise InvalidInputError(f"sample times must lie in [0, duration = {total}]")
         t = np.clip(t, 0.0, total)
-        if self.method == "pmp":
+        if self.segments:
             return self._sample_pmp(t)
         return self._sample_pieces(t)
 
@@ -195,7 +241,7 @@ def _verify(traj: Trajectory, caps: np.ndarray) -> None:
     at = traj.sample(edges)
     lengths = np.linalg.norm(np.diff(traj.waypoints, axis=0), axis=1)
     tol = np.maximum(WAYPOINT_TOL, 1e-12 * lengths)
-    if traj.method == "pmp":
+    if traj.segments:
         for i, seg in enumerate(traj.segments):
             ends = seg.sample([0.0, seg.duration])
             for j, side in ((0, i), (1, i + 1)):
@@ -232,10 +278,39 @@ def _verify(traj: Trajectory, caps: np.ndarray) -> None:
         raise SolverError(f"verification failed: speed {speeds[i]:.6g} m/s at waypoint {i} exceeds its cap")
 
 
-def _caps(speed_cap: float | ArrayLike | None, n: int) -> np.ndarray:
-    if speed_cap is None:
-        return np.full(n, np.inf)
-    return np.broadcast_to(np.asarray(speed_cap, dtype=np.float64), (n,)).copy()
+def _nlp(
+    wp: np.ndarray,
+    accel_max: float,
+    g: np.ndarray,
+    v0: np.ndarray,
+    vf: np.ndarray,
+    caps: np.ndarray,
+    switching_points: int,
+    progress: ProgressCallback | None,
+) -> NlpResult:
+    res = solve_waypoint_nlp(
+        wp,
+        accel_max=accel_max * (1.0 - NLP_MARGIN),
+        gravity=g,
+        start_velocity=v0,
+        end_velocity=vf,
+        speed_cap=caps,
+        settings=NlpSettings(switching_points=switching_points),
+        progress=progress,
+    )
+    if not res.success:
+        raise SolverError(f"the waypoint NLP failed: IPOPT status {res.status}")
+    return res
+
+
+def _segments(batch: Any, n: int) -> tuple[Any, ...]:
+    segments = []
+    for i in range(n):
+        seg = batch.segment(i)
+        if seg is None:
+            raise SolverError(f"segment {i}: {batch.message(i)}")
+        segments.append(seg)
+    return tuple(segments)
 
 
 def plan(
@@ -246,8 +321,11 @@ def plan(
     start_velocity: ArrayLike = (0.0, 0.0, 0.0),
     end_velocity: ArrayLike = (0.0, 0.0, 0.0),
     speed_cap: float | ArrayLike | None = None,
-    method: Literal["pmp", "nlp"] = "pmp",
+    method: Literal["optimal", "pmp", "nlp"] = "optimal",
+    init: Literal["heuristic", "nlp"] = "heuristic",
     switching_points: int = 1,
+    tolerance: float = OPTIMAL_TOL,
+    max_iterations: int = 200,
     progress: ProgressCallback | None = None,
 ) -> Trajectory:
     """Minimum-time flight through an ordered list of waypoints, without stopping at them.
@@ -263,11 +341,19 @@ def plan(
         Velocities at the first and last waypoint (default: at rest).
     speed_cap : float or array_like (N,), optional
         Largest speed at each waypoint (the paper's motion-blur bound); ``inf`` for none.
-    method : {"pmp", "nlp"}
-        ``"pmp"``: exact two-point segments with the NLP's waypoint velocities; ``"nlp"``: the NLP's
+    method : {"optimal", "pmp", "nlp"}
+        ``"optimal"``: exact segments with the waypoint velocities that minimise the total time;
+        ``"pmp"``: exact segments with the NLP's waypoint velocities; ``"nlp"``: the NLP's
         piecewise-constant thrust.
+    init : {"heuristic", "nlp"}
+        Start of the ``"optimal"`` method: Rust's cheap guess (real time) or the NLP's velocities.
     switching_points : int
         K switching points per segment in the NLP (K + 1 constant-thrust pieces); the paper uses 1.
+    tolerance : float
+        ``"optimal"`` stops when the largest normalised costate jump ``accel_max ‖Δq‖`` (net of active
+        caps) is below this.
+    max_iterations : int
+        Newton iterations of ``"optimal"`` at most.
     progress : callable, optional
         ``progress(iteration, objective, inf_pr)`` per IPOPT iteration.
 
@@ -278,45 +364,40 @@ def plan(
     SolverError
         IPOPT failed (its message is included) or the result failed verification.
     """
-    if method not in ("pmp", "nlp"):
-        raise InvalidInputError(f"method must be 'pmp' or 'nlp', got {method!r}")
-    try:
-        amax = float(accel_max)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"accel_max must be a finite positive number, got {accel_max!r}") from None
-    if not (np.isfinite(amax) and amax > 0):
-        raise InvalidInputError(f"accel_max must be a finite positive number, got {accel_max!r}")
-    accel_max = amax
-    res = solve_waypoint_nlp(
-        waypoints,
-        accel_max=accel_max * (1.0 - NLP_MARGIN),
-        gravity=gravity,
-        start_velocity=start_velocity,
-        end_velocity=end_velocity,
-        speed_cap=speed_cap,
-        settings=NlpSettings(switching_points=switching_points),
-        progress=progress,
+    if method not in ("optimal", "pmp", "nlp"):
+        raise InvalidInputError(f"method must be 'optimal', 'pmp' or 'nlp', got {method!r}")
+    if init not in ("heuristic", "nlp"):
+        raise InvalidInputError(f"init must be 'heuristic' or 'nlp', got {init!r}")
+    tol = positive_float("tolerance", tolerance)
+    is_int = isinstance(max_iterations, (int, np.integer)) and not isinstance(max_iterations, bool)
+    if not is_int or max_iterations < 0:
+        raise InvalidInputError(f"max_iterations must be an integer >= 0, got {max_iterations!r}")
+    wp, amax, g, v0, vf, caps = waypoint_problem(
+        waypoints, accel_max, gravity, start_velocity, end_velocity, speed_cap
     )
-    if not res.success:
-        raise SolverError(f"the waypoint NLP failed: IPOPT status {res.status}")
-    g = np.asarray(gravity, dtype=np.float64)
-    wp = res.waypoints
+    n = len(wp)
+    if method == "optimal":
+        res = _nlp(wp, amax, g, v0, vf, caps, switching_points, progress) if init == "nlp" else None
+        vel, segs, iterations, evaluations, pg, stop = _core.optimize_velocities(
+            wp, v0, vf, accel_max=amax, gravity=g, speed_caps=caps,
+            init=None if res is None else res.waypoint_velocities,
+            max_iterations=int(max_iterations), tolerance=tol,
+        )
+        report = OptimizerReport(init, iterations, evaluations, pg, stop, tol)
+        durations = np.array([seg.duration for seg in segs])
+        traj = Trajectory("optimal", wp, durations, vel, amax, g, res, tuple(segs), report)
+        _verify(traj, caps)
+        return traj
+    res = _nlp(wp, amax, g, v0, vf, caps, switching_points, progress)
     vel = res.waypoint_velocities
-    caps = _caps(speed_cap, len(wp))
     if method == "nlp":
-        thrust = res.thrust.copy()
         traj = Trajectory(
-            "nlp", wp, res.segment_durations.copy(), vel, float(accel_max), g, res, (),
-            res.piece_durations.copy(), thrust,
+            "nlp", wp, res.segment_durations.copy(), vel, amax, g, res, (),
+            _piece_durations=res.piece_durations.copy(), _piece_thrust=res.thrust.copy(),
         )
     else:
-        batch = _core.steer_many(wp[:-1], vel[:-1], wp[1:], vel[1:], accel_max=accel_max, gravity=g)
-        segments = []
-        for i in range(len(wp) - 1):
-            seg = batch.segment(i)
-            if seg is None:
-                raise SolverError(f"segment {i}: {batch.message(i)}")
-            segments.append(seg)
+        batch = _core.steer_many(wp[:-1], vel[:-1], wp[1:], vel[1:], accel_max=amax, gravity=g)
+        segments = _segments(batch, n - 1)
         durations = np.array([s.duration for s in segments])
         # Each PMP segment is the proven minimum for boundary velocities that the NLP's pieces
         # also reach: if it is slower, those pieces broke the thrust bound beyond NLP_MARGIN.
@@ -327,6 +408,6 @@ def plan(
                 f"segment {i}: the exact minimum ({durations[i]:.6g} s) exceeds the NLP's time "
                 f"({res.segment_durations[i]:.6g} s), so the NLP's pieces overstep the thrust bound"
             )
-        traj = Trajectory("pmp", wp, durations, vel, float(accel_max), g, res, tuple(segments))
+        traj = Trajectory("pmp", wp, durations, vel, amax, g, res, segments)
     _verify(traj, caps)
     return traj

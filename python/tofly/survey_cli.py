@@ -51,6 +51,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="geodetic origin for ENU input (default: the region's own, or 0 0 0)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary")
+    p.add_argument("--method", choices=("optimal", "pmp", "nlp"), default="optimal",
+                   help="waypoint-velocity method of tofly.plan (default optimal)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run)
 
@@ -126,10 +128,10 @@ def run(args: argparse.Namespace) -> int:
     speed_cap = None if not np.isfinite(cap) else cap
     from .cli import _ipopt_progress
 
-    progress = None if args.quiet else _ipopt_progress
+    progress = None if args.quiet or args.method == "optimal" else _ipopt_progress
     try:
         traj = plan(points, accel_max=args.accel_max, gravity=(0.0, 0.0, -args.gravity),
-                    speed_cap=speed_cap, method="pmp", progress=progress)
+                    speed_cap=speed_cap, method=args.method, progress=progress)
     finally:
         if progress is not None:
             sys.stderr.write("\n")

@@ -31,7 +31,8 @@ pub use problem::Problem;
 pub use segment::{Sample, Segment, Sensitivities, VelocityHessian};
 pub use steer::steer;
 pub use waypoints::{
-    initial_velocities, optimize_velocities, OptimizedPlan, OptimizerSettings, WaypointProblem,
+    initial_velocities, optimize_velocities, OptimizedPlan, OptimizerSettings, StopReason,
+    WaypointProblem,
 };
 
 /// Three-vectors of `f64`, as used throughout the crate.

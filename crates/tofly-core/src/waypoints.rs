@@ -8,12 +8,13 @@
 //! with it the thrust direction — is continuous through every waypoint (math.md, "Through many
 //! waypoints"): the optimum the paper leaves open.
 //!
-//! The solver is L-BFGS with a projection onto the speed caps `‖v_i‖ ≤ c_i` and backtracking
-//! on the projected path. Every evaluation solves each segment from scratch with the certified
+//! The solver is Newton's method with the exact block-tridiagonal Hessian, a projection onto
+//! the speed caps `‖v_i‖ ≤ c_i` and backtracking on the projected path. Every evaluation solves each segment from scratch with the certified
 //! solver ([`fn@crate::steer`]), so a segment can never sit on a slower extremal.
 
-use crate::{steer_many, Error, Problem, Segment, Vec3};
-use std::collections::VecDeque;
+use crate::{steer_many, Error, Problem, Segment, Vec3, VelocityHessian};
+use nalgebra::Matrix3;
+use rayon::prelude::*;
 
 /// The waypoint problem.
 #[derive(Debug, Clone)]
@@ -35,23 +36,35 @@ pub struct WaypointProblem {
 /// Settings of [`optimize_velocities`], each with its default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OptimizerSettings {
-    /// Largest number of L-BFGS iterations (default 500).
+    /// Largest number of Newton iterations (default 200).
     pub max_iterations: usize,
     /// Stop when `accel_max · ‖projected gradient‖∞` is below this (default 1e-9): the
     /// normalised costate jump of math.md at every free waypoint.
     pub tolerance: f64,
-    /// L-BFGS memory (default 8).
-    pub memory: usize,
 }
 
 impl Default for OptimizerSettings {
     fn default() -> Self {
         Self {
-            max_iterations: 500,
+            max_iterations: 200,
             tolerance: 1e-9,
-            memory: 8,
         }
     }
+}
+
+/// Why [`optimize_velocities`] stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The projected gradient (the largest normalised costate jump, net of active caps)
+    /// reached the tolerance.
+    Converged,
+    /// No step along the Newton or gradient path decreases the total time any more. This
+    /// happens at a nonsmooth optimum: a segment whose end velocity is the fastest it can
+    /// reach has a one-sided, unbounded gradient there (its own extremal is abnormal), so the
+    /// jump cannot go to zero although the plan is stationary.
+    NoDescent,
+    /// The iteration limit was reached first.
+    MaxIterations,
 }
 
 /// Result of [`optimize_velocities`].
@@ -61,14 +74,14 @@ pub struct OptimizedPlan {
     pub velocities: Vec<Vec3>,
     /// The exact segments between consecutive waypoints.
     pub segments: Vec<Segment>,
-    /// L-BFGS iterations.
+    /// Newton iterations.
     pub iterations: usize,
     /// Evaluations of the total time (each solves every segment).
     pub evaluations: usize,
     /// `accel_max · max_i ‖P(v − ∇T) − v‖_i`: zero at a stationary point.
     pub projected_gradient: f64,
-    /// Whether `projected_gradient ≤ tolerance`.
-    pub converged: bool,
+    /// Why the iteration stopped.
+    pub stop: StopReason,
 }
 
 impl WaypointProblem {
@@ -165,7 +178,92 @@ pub fn initial_velocities(p: &WaypointProblem) -> Vec<Vec3> {
     v
 }
 
+/// The Newton model of the total time: gradient and block-tridiagonal Hessian over all
+/// waypoint velocities (blocks for the fixed end velocities are computed and ignored).
+struct Model {
+    grad: Vec<Vec3>,
+    /// `∂²/∂v_i²`.
+    diag: Vec<Matrix3<f64>>,
+    /// `∂²/∂v_i∂v_{i+1}`.
+    upper: Vec<Matrix3<f64>>,
+}
+
+fn model(segs: &[Segment]) -> Result<Model, Error> {
+    let n = segs.len() + 1;
+    let hessians: Vec<VelocityHessian> = segs
+        .par_iter()
+        .with_min_len(64)
+        .enumerate()
+        .map(|(i, s)| {
+            s.velocity_hessian().ok_or_else(|| {
+                Error::Solver(format!("segment {i}: the Hessian of its time is singular"))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut m = Model {
+        grad: vec![Vec3::zeros(); n],
+        diag: vec![Matrix3::zeros(); n],
+        upper: vec![Matrix3::zeros(); n - 1],
+    };
+    for (i, (s, h)) in segs.iter().zip(&hessians).enumerate() {
+        let sens = s.sensitivities();
+        m.grad[i] += sens.start_velocity;
+        m.grad[i + 1] += sens.end_velocity;
+        m.diag[i] += h.fixed_view::<3, 3>(0, 0);
+        m.diag[i + 1] += h.fixed_view::<3, 3>(3, 3);
+        // Symmetrise: the implicit solve is symmetric only to rounding.
+        m.upper[i] = (h.fixed_view::<3, 3>(0, 3) + h.fixed_view::<3, 3>(3, 0).transpose()) * 0.5;
+    }
+    Ok(m)
+}
+
+/// Solves `(H + shift I) x = rhs` for a block-tridiagonal symmetric `H` by block Cholesky;
+/// `None` if the shifted matrix is not positive definite.
+fn solve_tridiagonal(
+    diag: &[Matrix3<f64>],
+    upper: &[Matrix3<f64>],
+    shift: f64,
+    rhs: &[Vec3],
+) -> Option<Vec<Vec3>> {
+    let m = diag.len();
+    let mut chol = Vec::with_capacity(m);
+    let mut y = Vec::with_capacity(m);
+    for i in 0..m {
+        let mut s = diag[i] + Matrix3::identity() * shift;
+        let mut r = rhs[i];
+        if i > 0 {
+            let c: &nalgebra::Cholesky<f64, nalgebra::Const<3>> = &chol[i - 1];
+            let b = &upper[i - 1];
+            s -= b.transpose() * c.solve(b);
+            r -= b.transpose() * c.solve(&y[i - 1]);
+        }
+        chol.push(s.cholesky()?);
+        y.push(r);
+    }
+    let mut x = vec![Vec3::zeros(); m];
+    for i in (0..m).rev() {
+        let r = if i + 1 < m {
+            y[i] - upper[i] * x[i + 1]
+        } else {
+            y[i]
+        };
+        x[i] = chol[i].solve(&r);
+    }
+    Some(x)
+}
+
 /// Minimises the total flight time over the interior waypoint velocities, from `init`.
+///
+/// Newton's method on `Σ T_i` with the exact gradient (the costate jumps) and the exact
+/// block-tridiagonal Hessian ([`Segment::velocity_hessian`]), globalised by a
+/// Levenberg–Marquardt shift and backtracking on the projected path. A waypoint whose
+/// speed sits on its cap with the gradient pushing outwards is held on the sphere: its
+/// radial direction is removed from the step, and the step is projected back onto the
+/// cap. A zero cap fixes the velocity at zero.
+///
+/// Every evaluation solves each segment with the certified solver, which returns the
+/// smallest reachable time for its boundary data and never a slower extremal; a trial
+/// point whose segments cannot be solved is rejected like one that does not descend.
 pub fn optimize_velocities(
     p: &WaypointProblem,
     init: &[Vec3],
@@ -179,20 +277,17 @@ pub fn optimize_velocities(
             init.len()
         )));
     }
+    if let Some(i) = init.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
+        return Err(Error::InvalidInput(format!(
+            "init velocity {i} must be finite"
+        )));
+    }
     let mut v = init.to_vec();
     v[0] = p.start_velocity;
     v[n - 1] = p.end_velocity;
     p.project(&mut v);
     let (mut f, mut segs) = p.evaluate(&v)?;
     let mut evaluations = 1;
-    let grad = |segs: &[Segment]| -> Vec<Vec3> {
-        let mut g = vec![Vec3::zeros(); n];
-        for i in 1..n - 1 {
-            g[i] =
-                segs[i - 1].sensitivities().end_velocity + segs[i].sensitivities().start_velocity;
-        }
-        g
-    };
     let pg_norm = |v: &[Vec3], g: &[Vec3]| -> f64 {
         let mut trial: Vec<Vec3> = v.iter().zip(g).map(|(x, d)| x - d).collect();
         p.project(&mut trial);
@@ -201,61 +296,80 @@ pub fn optimize_velocities(
             .fold(0.0, f64::max)
             * p.accel_max
     };
-    // A speed scale for the first, steepest-descent step: a tenth of a rest-to-rest cruise.
-    let legs: f64 = p
-        .waypoints
-        .windows(2)
-        .map(|w| (w[1] - w[0]).norm())
-        .sum::<f64>()
-        / (n - 1) as f64;
-    let v_scale = 0.1 * (p.accel_max * legs).sqrt();
-    let mut g = grad(&segs);
-    let mut memory: VecDeque<(Vec<Vec3>, Vec<Vec3>, f64)> = VecDeque::new();
     let mut iterations = 0;
-    let mut pg = pg_norm(&v, &g);
-    while pg > settings.tolerance && iterations < settings.max_iterations {
+    let mut shift = 0.0;
+    let mut m = model(&segs)?;
+    let mut pg = pg_norm(&v, &m.grad);
+    let mut stop = StopReason::MaxIterations;
+    loop {
+        if pg <= settings.tolerance || n <= 2 {
+            stop = StopReason::Converged;
+            break;
+        }
+        if iterations >= settings.max_iterations {
+            break;
+        }
         iterations += 1;
-        // Two-loop recursion on the interior coordinates.
-        let mut q = g.clone();
-        let mut alphas = Vec::with_capacity(memory.len());
-        for (s, y, rho) in memory.iter().rev() {
-            let a = rho * dot(s, &q);
-            axpy(&mut q, -a, y);
-            alphas.push(a);
+        // The reduced model on the interior velocities, with active caps held.
+        let mut diag = m.diag[1..n - 1].to_vec();
+        let mut upper = m.upper[1..n - 2].to_vec();
+        let mut g = m.grad[1..n - 1].to_vec();
+        let scale = diag.iter().map(|d| d.trace().abs() / 3.0).sum::<f64>() / diag.len() as f64;
+        let scale = if scale.is_finite() && scale > 0.0 {
+            scale
+        } else {
+            1.0
+        };
+        for k in 0..diag.len() {
+            let (cap, vi) = (p.speed_caps[k + 1], v[k + 1]);
+            let held = if cap == 0.0 {
+                Some(Matrix3::zeros())
+            } else if vi.norm() >= cap * (1.0 - 1e-12) && g[k].dot(&vi) < 0.0 {
+                let u = vi.normalize();
+                Some(Matrix3::identity() - u * u.transpose())
+            } else {
+                None
+            };
+            if let Some(proj) = held {
+                diag[k] = proj * diag[k] * proj + (Matrix3::identity() - proj) * scale;
+                g[k] = proj * g[k];
+                if k > 0 {
+                    upper[k - 1] *= proj;
+                }
+                if k + 1 < diag.len() {
+                    upper[k] = proj * upper[k];
+                }
+            }
         }
-        let gamma = memory
-            .back()
-            .map(|(s, y, _)| dot(s, y) / dot(y, y))
-            .unwrap_or_else(|| v_scale / norm_inf(&g).max(1e-300));
-        for x in q.iter_mut() {
-            *x *= gamma;
+        let rhs: Vec<Vec3> = g.iter().map(|x| -x).collect();
+        let mut dir = None;
+        for _ in 0..60 {
+            if let Some(d) = solve_tridiagonal(&diag, &upper, shift * scale, &rhs) {
+                dir = Some(d);
+                break;
+            }
+            shift = (shift * 10.0).max(1e-8);
         }
-        for ((s, y, rho), a) in memory.iter().zip(alphas.iter().rev()) {
-            let b = rho * dot(y, &q);
-            axpy(&mut q, a - b, s);
-        }
-        let mut dir: Vec<Vec3> = q.iter().map(|x| -x).collect();
-        if dot(&dir, &g) >= 0.0 {
-            memory.clear();
-            dir = g
-                .iter()
-                .map(|x| -x * (v_scale / norm_inf(&g).max(1e-300)))
-                .collect();
-        }
-        // Backtracking along the projected path.
+        let Some(dir) = dir else {
+            stop = StopReason::NoDescent; // the shifted model never became positive definite
+            break;
+        };
         let mut step = 1.0;
         let mut accepted = None;
         for _ in 0..40 {
-            let mut trial: Vec<Vec3> = v.iter().zip(&dir).map(|(x, d)| x + d * step).collect();
-            trial[0] = p.start_velocity;
-            trial[n - 1] = p.end_velocity;
+            let mut trial = v.clone();
+            for (k, d) in dir.iter().enumerate() {
+                trial[k + 1] += d * step;
+            }
             p.project(&mut trial);
-            let moved: Vec<Vec3> = trial.iter().zip(&v).map(|(a, b)| a - b).collect();
-            let decrease = dot(&g, &moved);
+            let decrease: f64 = (1..n - 1).map(|i| m.grad[i].dot(&(trial[i] - v[i]))).sum();
             if decrease < 0.0 {
                 evaluations += 1;
                 if let Ok((ft, st)) = p.evaluate(&trial) {
-                    if ft <= f + 1e-4 * decrease {
+                    // Near the optimum the decrease is below the rounding of the total
+                    // (~1e-15 of it); there any step that does not increase it is taken.
+                    let rounding = 4.0 * f64::EPSILON * f;
+                    if ft <= f + 1e-4 * decrease || (-decrease <= rounding && ft <= f + rounding) {
                         accepted = Some((trial, ft, st));
                         break;
                     }
@@ -264,21 +378,22 @@ pub fn optimize_velocities(
             step *= 0.5;
         }
         let Some((trial, ft, st)) = accepted else {
-            break; // no descent left at rounding level
+            stop = StopReason::NoDescent;
+            break;
         };
-        let gt = grad(&st);
-        let s: Vec<Vec3> = trial.iter().zip(&v).map(|(a, b)| a - b).collect();
-        let y: Vec<Vec3> = gt.iter().zip(&g).map(|(a, b)| a - b).collect();
-        let sy = dot(&s, &y);
-        if sy > 1e-16 * dot(&s, &s).sqrt() * dot(&y, &y).sqrt() {
-            memory.push_back((s, y, 1.0 / sy));
-            if memory.len() > settings.memory {
-                memory.pop_front();
+        shift = if step == 1.0 {
+            let s = shift * 0.1;
+            if s < 1e-12 {
+                0.0
+            } else {
+                s
             }
-        }
-        (v, f, segs, g) = (trial, ft, st, gt);
-        let _ = f;
-        pg = pg_norm(&v, &g);
+        } else {
+            (shift * 10.0).max(1e-8)
+        };
+        (v, f, segs) = (trial, ft, st);
+        m = model(&segs)?;
+        pg = pg_norm(&v, &m.grad);
     }
     Ok(OptimizedPlan {
         velocities: v,
@@ -286,22 +401,8 @@ pub fn optimize_velocities(
         iterations,
         evaluations,
         projected_gradient: pg,
-        converged: pg <= settings.tolerance,
+        stop,
     })
-}
-
-fn dot(a: &[Vec3], b: &[Vec3]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x.dot(y)).sum()
-}
-
-fn axpy(y: &mut [Vec3], a: f64, x: &[Vec3]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += xi * a;
-    }
-}
-
-fn norm_inf(a: &[Vec3]) -> f64 {
-    a.iter().map(|x| x.norm()).fold(0.0, f64::max)
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@ use crate::convert::{rows, to_py_err, vec3, InvalidInputError};
 use crate::segment::Segment;
 use numpy::{AllowTypeChange, PyArray2, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use tofly_core::{OptimizerSettings, Vec3, WaypointProblem};
+use tofly_core::{OptimizerSettings, StopReason, Vec3, WaypointProblem};
 
 fn rows_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
     let a: PyArrayLike2<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
@@ -30,10 +30,11 @@ fn rows_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
 
 /// Minimise the total flight time over the interior waypoint velocities; see `tofly.plan`.
 ///
-/// Returns (velocities (N, 3), segments, iterations, evaluations, projected_gradient, converged).
+/// Returns (velocities (N, 3), segments, iterations, evaluations, projected_gradient, stop) with
+/// `stop` one of "converged", "no_descent", "max_iterations".
 #[pyfunction]
 #[pyo3(signature = (waypoints, start_velocity, end_velocity, *, accel_max, gravity, speed_caps,
-                    init = None, max_iterations = 500, tolerance = 1e-9))]
+                    init = None, max_iterations = 200, tolerance = 1e-9))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn optimize_velocities<'py>(
     py: Python<'py>,
@@ -52,7 +53,7 @@ pub fn optimize_velocities<'py>(
     usize,
     usize,
     f64,
-    bool,
+    &'static str,
 )> {
     let caps: PyArrayLike1<'_, f64, AllowTypeChange> = speed_caps
         .extract()
@@ -86,6 +87,10 @@ pub fn optimize_velocities<'py>(
         plan.iterations,
         plan.evaluations,
         plan.projected_gradient,
-        plan.converged,
+        match plan.stop {
+            StopReason::Converged => "converged",
+            StopReason::NoDescent => "no_descent",
+            StopReason::MaxIterations => "max_iterations",
+        },
     ))
 }
