@@ -356,6 +356,7 @@ pub fn optimize_velocities(
         };
         let mut step = 1.0;
         let mut accepted = None;
+        let mut halvings = 0;
         for _ in 0..40 {
             let mut trial = v.clone();
             for (k, d) in dir.iter().enumerate() {
@@ -376,12 +377,13 @@ pub fn optimize_velocities(
                 }
             }
             step *= 0.5;
+            halvings += 1;
         }
         let Some((trial, ft, st)) = accepted else {
             stop = StopReason::NoDescent;
             break;
         };
-        shift = if step == 1.0 {
+        shift = if halvings == 0 {
             let s = shift * 0.1;
             if s < 1e-12 {
                 0.0
