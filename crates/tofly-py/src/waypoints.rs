@@ -73,7 +73,6 @@ pub fn optimize_velocities<'py>(
     let settings = OptimizerSettings {
         max_iterations,
         tolerance,
-        ..OptimizerSettings::default()
     };
     let plan = py
         .detach(|| tofly_core::optimize_velocities(&problem, &start, &settings))
