@@ -98,8 +98,8 @@ def optimize_velocities(
     init: npt.ArrayLike | None = ...,
     max_iterations: int = ...,
     tolerance: float = ...,
-) -> tuple[F64, list[Segment], int, int, float, bool]:
-    """Experimental: L-BFGS on the interior waypoint velocities, minimising the sum of exact
-    two-point times (gradient = costate jumps). Returns (velocities, segments, iterations,
-    evaluations, projected_gradient, converged). Not yet a `tofly.plan` method: the total time
-    has cliffs where a segment's goal is reached only tangentially, and it does not yet converge."""
+) -> tuple[F64, list[Segment], int, int, float, str]:
+    """Newton's method on the interior waypoint velocities, minimising the sum of exact two-point
+    times (gradient = costate jumps, exact block-tridiagonal Hessian). `init=None` starts from the
+    cheap Rust guess. Returns (velocities, segments, iterations, evaluations, projected_gradient,
+    stop) with stop "converged", "no_descent" or "max_iterations". Used by `tofly.plan`."""

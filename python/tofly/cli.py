@@ -206,6 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     from .survey_cli import add_parser as add_survey
 
     add_survey(sub)
+    from .report import add_parser as add_report
+
+    add_report(sub)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))

@@ -37,7 +37,7 @@ __all__ = ["OptimizerReport", "Trajectory", "plan"]
 
 #: Default stopping tolerance of the optimal method: the largest normalised costate jump
 #: ``accel_max ‖Δq‖`` at a waypoint whose cap is not active (dimensionless).
-OPTIMAL_TOL = 1e-9
+OPTIMAL_TOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,8 @@ class OptimizerReport:
     Attributes
     ----------
     init : str
-        ``"heuristic"`` (Rust's cheap guess) or ``"nlp"``.
+        ``"heuristic"`` (Rust's cheap guess), ``"nlp"``, or ``"nlp (fallback)"`` when the heuristic
+        start did not converge and the NLP's velocities gave the better plan.
     iterations, evaluations : int
         Newton iterations; evaluations of the total time (each solves every segment).
     projected_gradient : float
@@ -377,15 +378,29 @@ def plan(
     )
     n = len(wp)
     if method == "optimal":
-        res = _nlp(wp, amax, g, v0, vf, caps, switching_points, progress) if init == "nlp" else None
-        vel, segs, iterations, evaluations, pg, stop = _core.optimize_velocities(
-            wp, v0, vf, accel_max=amax, gravity=g, speed_caps=caps,
-            init=None if res is None else res.waypoint_velocities,
-            max_iterations=int(max_iterations), tolerance=tol,
-        )
-        report = OptimizerReport(init, iterations, evaluations, pg, stop, tol)
-        durations = np.array([seg.duration for seg in segs])
-        traj = Trajectory("optimal", wp, durations, vel, amax, g, res, tuple(segs), report)
+
+        def optimise(start: NlpResult | None, label: str) -> Trajectory:
+            vel, segs, iterations, evaluations, pg, stop = _core.optimize_velocities(
+                wp, v0, vf, accel_max=amax, gravity=g, speed_caps=caps,
+                init=None if start is None else start.waypoint_velocities,
+                max_iterations=int(max_iterations), tolerance=tol,
+            )
+            report = OptimizerReport(label, iterations, evaluations, pg, stop, tol)
+            durations = np.array([seg.duration for seg in segs])
+            return Trajectory("optimal", wp, durations, vel, amax, g, start, tuple(segs), report)
+
+        if init == "nlp":
+            traj = optimise(_nlp(wp, amax, g, v0, vf, caps, switching_points, progress), "nlp")
+        else:
+            traj = optimise(None, "heuristic")
+            if traj.optimizer is not None and not traj.optimizer.converged:
+                # The cheap start can lead Newton into a corner of Σ T (a segment whose end velocity
+                # is the fastest it can reach has a one-sided, unbounded gradient) that is not the
+                # optimum, as on collinear waypoints across gravity. Retry from the NLP's velocities.
+                retry = optimise(_nlp(wp, amax, g, v0, vf, caps, switching_points, progress),
+                                 "nlp (fallback)")
+                if retry.duration < traj.duration:
+                    traj = retry
         _verify(traj, caps)
         return traj
     res = _nlp(wp, amax, g, v0, vf, caps, switching_points, progress)

@@ -38,7 +38,7 @@ pub struct WaypointProblem {
 pub struct OptimizerSettings {
     /// Largest number of Newton iterations (default 200).
     pub max_iterations: usize,
-    /// Stop when `accel_max · ‖projected gradient‖∞` is below this (default 1e-9): the
+    /// Stop when `accel_max · ‖projected gradient‖∞` is below this (default 1e-8): the
     /// normalised costate jump of math.md at every free waypoint.
     pub tolerance: f64,
 }
@@ -47,7 +47,7 @@ impl Default for OptimizerSettings {
     fn default() -> Self {
         Self {
             max_iterations: 200,
-            tolerance: 1e-9,
+            tolerance: 1e-8,
         }
     }
 }

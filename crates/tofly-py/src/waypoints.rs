@@ -34,7 +34,7 @@ fn rows_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
 /// `stop` one of "converged", "no_descent", "max_iterations".
 #[pyfunction]
 #[pyo3(signature = (waypoints, start_velocity, end_velocity, *, accel_max, gravity, speed_caps,
-                    init = None, max_iterations = 200, tolerance = 1e-9))]
+                    init = None, max_iterations = 200, tolerance = 1e-8))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn optimize_velocities<'py>(
     py: Python<'py>,

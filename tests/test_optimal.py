@@ -1,0 +1,239 @@
+"""Tests of ``tofly.plan(method="optimal")``: waypoint velocities that minimise the total time.
+
+Independent checks: the totals are compared with the PMP extension and a fine NLP (K = 5), which
+reach their velocities by a different route (IPOPT on a discretised problem); stationarity is checked
+by central differences of two-point times from :func:`tofly.steer`, not by the optimiser's own
+gradient; the flight is re-integrated from the start by SciPy's DOP853 on the sampled thrust.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tofly
+from test_nlp import PMM_TRACKS, load_pmm_track
+from test_plan import PAPER, _integrate_through, zigzag
+
+TRACKS = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "pmm_tracks"
+PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}
+#: Normalised costate jump the issue asks for at convergence with no active cap.
+JUMP_TOL = 1e-6
+
+
+def _random_path(seed: int, n: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.cumsum(rng.uniform(-12.0, 12.0, (n, 3)), axis=0)
+
+
+CASES = {
+    "survey 5x4": (zigzag(), PAPER, None),
+    "random 3D": (_random_path(3, 9), {"accel_max": 20.0, "gravity": (0.0, 0.0, -9.81)}, None),
+    "reversal": (np.array([[0.0, 0, 5], [12.0, 0, 5], [0.0, 0, 5], [12.0, 3, 5]]), PAPER, None),
+    "collinear": (np.array([[0.0, 0, 5], [10.0, 0, 5], [20.0, 0, 5], [30.0, 0, 5]]), PAPER, None),
+    "capped survey": (zigzag(4, 3), PAPER, 7.0),
+    "two waypoints": (np.array([[0.0, 0, 0], [12.0, -5, 3]]), PAPER, None),
+}
+
+
+@pytest.fixture(scope="module")
+def plans() -> dict[str, dict[str, tofly.Trajectory]]:
+    out = {}
+    for name, (wp, limits, cap) in CASES.items():
+        out[name] = {
+            "optimal": tofly.plan(wp, speed_cap=cap, **limits),
+            "pmp": tofly.plan(wp, speed_cap=cap, method="pmp", **limits),
+            "nlp5": tofly.plan(wp, speed_cap=cap, method="nlp", switching_points=5, **limits),
+        }
+    return out
+
+
+def _jumps(traj: tofly.Trajectory) -> np.ndarray:
+    """(N-2,) normalised costate jump ``accel_max ‖Δq‖`` at each interior waypoint."""
+    return traj.accel_max * np.linalg.norm(traj.costate_jumps, axis=1)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_optimal_is_no_slower_than_pmp_and_a_fine_nlp(plans, name):
+    p = plans[name]
+    t_opt = p["optimal"].duration
+    # Each total is a sum of exact or IPOPT-converged times; 1e-12 relative is rounding only, so a
+    # slower optimum than either method fails.
+    assert t_opt <= p["pmp"].duration * (1 + 1e-12), (t_opt, p["pmp"].duration)
+    assert t_opt <= p["nlp5"].duration * (1 + 1e-12), (t_opt, p["nlp5"].duration)
+    assert p["optimal"].optimizer.stop != "max_iterations"
+
+
+@pytest.mark.parametrize("name", ["survey 5x4", "random 3D", "reversal", "collinear", "two waypoints"])
+def test_costate_is_continuous_at_convergence(plans, name):
+    traj = plans[name]["optimal"]
+    assert traj.optimizer.converged
+    jumps = _jumps(traj)
+    assert np.all(jumps <= JUMP_TOL), jumps
+    # The PMP extension of the paper is visibly not costate-continuous (except with no interior point).
+    if len(jumps):
+        assert np.max(_jumps(plans[name]["pmp"])) > 100 * JUMP_TOL
+
+
+@pytest.mark.parametrize("name", ["survey 5x4", "random 3D"])
+def test_total_time_is_stationary_by_finite_differences(plans, name):
+    """Central differences of ``T_{i-1} + T_i`` in ``v_i`` from independent two-point solves."""
+    traj = plans[name]["optimal"]
+    wp, vel = traj.waypoints, traj.waypoint_velocities
+    limits = {"accel_max": traj.accel_max, "gravity": traj.gravity}
+
+    def local(i: int, vi: np.ndarray) -> float:
+        a = tofly.steer(wp[i - 1], vel[i - 1], wp[i], vi, **limits).duration
+        b = tofly.steer(wp[i], vi, wp[i + 1], vel[i + 1], **limits).duration
+        return a + b
+
+    def central(i: int, k: int, h: float) -> float:
+        dv = np.zeros(3)
+        dv[k] = h
+        return (local(i, vel[i] + dv) - local(i, vel[i] - dv)) / (2 * h)
+
+    # Each two-point time (~1 s) is computed to ~1e-14 s (measured: differences at h = 1e-8 scatter
+    # by ~2e-7), so a central difference carries noise(h) ≈ 2e-14/h s²/m; truncation is h²T'''/6.
+    # T''' is ≲ 1e3 at most waypoints, where h = 1e-5 m/s makes both ~2e-9 and the check is tight:
+    # |FD| ≤ 1e-6/accel_max + 3 noise, a normalised jump of ~1e-6. But the survey's first waypoint
+    # lies just short of a cliff of its segment from rest (5e-5 m/s faster in x, that segment's time
+    # jumps by 8 ms) where T''' reaches ~4e9, and only h = 1e-8 resolves the curvature; there the
+    # noise bound is ~6e-6 s²/m. So: the largest h whose FD(h) and FD(2h)
+    # agree to within 1e-7 + 3 noise (the step does not straddle strong curvature), then Richardson
+    # (4 FD(h) − FD(2h))/3 against the bound for that h; and nine in ten components must pass at the
+    # tight h = 1e-5. The PMP plan's jumps are above 1e-4 (previous test), so it would fail.
+    rng = np.random.default_rng(5)
+    a = traj.accel_max
+    tight = total = 0
+    for i in range(1, len(wp) - 1):
+        for k in range(3):
+            for h in (1e-5, 1e-6, 1e-7, 1e-8):
+                noise = 2e-14 / h
+                d1, d2 = central(i, k, h), central(i, k, 2 * h)
+                if abs(d1 - d2) <= 1e-7 + 3 * noise:
+                    break
+            else:
+                pytest.fail(f"waypoint {i}, axis {k}: no step gives consistent differences ({d1}, {d2})")
+            richardson = (4 * d1 - d2) / 3
+            assert abs(richardson) <= 1e-6 / a + 3 * noise, (i, k, h, richardson)
+            total += 1
+            tight += h == 1e-5
+        # A minimum, not a saddle: a random 1 % speed perturbation never lowers the local total. The
+        # total is computed to ~1e-13 s; 1e-12 s of slack covers that.
+        e = rng.normal(size=3)
+        step = 0.01 * (np.linalg.norm(vel[i]) + 1.0) * e / np.linalg.norm(e)
+        assert local(i, vel[i] + step) >= local(i, vel[i]) - 1e-12
+        assert local(i, vel[i] - step) >= local(i, vel[i]) - 1e-12
+    assert tight * 10 >= total * 9, f"only {tight} of {total} components checked at h = 1e-5"
+
+
+@pytest.mark.parametrize("name", ["survey 5x4", "random 3D", "collinear", "capped survey"])
+def test_independent_integration_passes_every_waypoint(plans, name):
+    traj = plans[name]["optimal"]
+    ends = _integrate_through(traj, per_segment=False)
+    for i, (r, v) in enumerate(ends):
+        # DOP853 at rtol 1e-12 from the start over the whole flight: ~1e-9 m; 1e-6 m is the bound of
+        # the verification the plan passed.
+        assert np.linalg.norm(r - traj.waypoints[i + 1]) <= 1e-6, i
+        assert np.linalg.norm(v - traj.waypoint_velocities[i + 1]) <= 1e-6, i
+
+
+def test_thrust_direction_is_continuous_through_the_waypoints(plans):
+    traj = plans["survey 5x4"]["optimal"]
+    n = len(traj.waypoints)
+    for i in range(1, n - 1):
+        before = traj.segments[i - 1].sample(traj.segments[i - 1].duration).thrust[0]
+        after = traj.segments[i].sample(0.0).thrust[0]
+        q = np.linalg.norm(traj.segments[i].sensitivities.start_velocity) * traj.accel_max
+        jump = _jumps(traj)[i - 1]
+        # u = −a q/‖q‖, so a jump Δq turns u by at most 2‖Δq‖/‖q‖ (both normalised). Where ‖q‖ → 0 at
+        # the waypoint (the thrust flips exactly there, as on each survey line's middle point) the
+        # direction is genuinely discontinuous and is not checked; 1e-12 absorbs rounding.
+        if q > 1e-3:
+            turn = np.linalg.norm(after - before) / traj.accel_max
+            assert turn <= 2 * jump / q + 1e-12, (i, turn, jump, q)
+
+
+def test_caps_hold_and_are_active_with_kkt_signs(plans):
+    traj = plans["capped survey"]["optimal"]
+    cap = 7.0
+    assert traj.optimizer.converged
+    speeds = np.linalg.norm(traj.waypoint_velocities, axis=1)
+    # The optimiser projects onto the cap exactly (1e-12 for the rescale's rounding).
+    assert np.all(speeds <= cap * (1 + 1e-12))
+    active = speeds[1:-1] >= cap * (1 - 1e-9)
+    assert np.any(active) and not np.all(active)
+    for k, grad in enumerate(traj.costate_jumps):
+        v = traj.waypoint_velocities[k + 1]
+        if active[k]:
+            u = v / np.linalg.norm(v)
+            # KKT on the sphere: the gradient points inwards (more speed would save time) and has no
+            # tangential part, to the same tolerance as the free jumps.
+            assert grad @ u <= 0.0
+            tangential = grad - (grad @ u) * u
+            assert traj.accel_max * np.linalg.norm(tangential) <= JUMP_TOL
+        else:
+            assert traj.accel_max * np.linalg.norm(grad) <= JUMP_TOL
+
+
+def test_a_start_that_does_not_converge_falls_back_to_the_nlp(plans):
+    # Collinear waypoints across gravity with the paper's weak drone: from the cheap start Newton runs
+    # into a corner of the total time (vz → 0 at both waypoints, 5.6292 s) that is not the optimum
+    # (the drone dips between the waypoints, 5.6219 s); plan() retries from the NLP's velocities.
+    traj = plans["collinear"]["optimal"]
+    assert traj.optimizer.init == "nlp (fallback)" and traj.optimizer.converged
+    assert np.all(_jumps(traj) <= JUMP_TOL)
+
+
+def test_init_from_the_nlp_only_improves_on_pmp():
+    wp = zigzag(4, 3)
+    pmp = tofly.plan(wp, method="pmp", **PAPER)
+    opt = tofly.plan(wp, init="nlp", **PAPER)
+    assert opt.optimizer.init == "nlp" and opt.nlp is not None
+    # The Newton iteration only accepts descent steps from the NLP's velocities.
+    assert opt.duration <= pmp.duration
+    heuristic = tofly.plan(wp, **PAPER)
+    # Both starts reach the same optimum; the totals agree to the tolerance of the stationarity (a
+    # costate jump of 1e-9 moves the total by ~1e-18 s), so 1e-9 s is loose.
+    assert opt.duration == pytest.approx(heuristic.duration, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(PMM_TRACKS))
+def test_faster_than_pmm_uav_planner_on_its_tracks(name):
+    wp = load_pmm_track(TRACKS / f"{name}.yaml")
+    traj = tofly.plan(wp, **PMM)
+    assert traj.optimizer.converged
+    assert np.all(_jumps(traj) <= JUMP_TOL)
+    # pmm_uav_planner's flight times (shared/benchmarks/README.md) for the same limits.
+    assert traj.duration < PMM_TRACKS[name]
+
+
+def test_a_thousand_waypoints():
+    rows = []
+    for j in range(500):
+        xs = (0.0, 200.0) if j % 2 == 0 else (200.0, 0.0)
+        rows += [(x, 10.0 * j, 20.0) for x in xs]
+    wp = np.array(rows)
+    traj = tofly.plan(wp, accel_max=19.6, gravity=(0.0, 0.0, -9.81), speed_cap=15.0)
+    assert len(traj.segments) == 999
+    assert traj.optimizer.converged
+    speeds = np.linalg.norm(traj.waypoint_velocities, axis=1)
+    assert np.all(speeds <= 15.0 * (1 + 1e-12))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"init": "magic"}, "init"),
+        ({"tolerance": 0.0}, "tolerance"),
+        ({"tolerance": float("nan")}, "tolerance"),
+        ({"max_iterations": -1}, "max_iterations"),
+        ({"max_iterations": 2.5}, "max_iterations"),
+        ({"speed_cap": -1.0}, "speed_cap"),
+        ({"start_velocity": (1.0, np.nan, 0.0)}, "start_velocity"),
+    ],
+)
+def test_bad_input(kwargs, match):
+    with pytest.raises(tofly.InvalidInputError, match=match):
+        tofly.plan(zigzag(3, 2), **kwargs, **PAPER)
