@@ -31,7 +31,7 @@ impl BatchStatus {
 
 /// Problems per rayon task: small batches (a plan's segments) stay on one thread,
 /// where waking the pool would cost more than the solves.
-const MIN_PER_TASK: usize = 128;
+pub(crate) const MIN_PER_TASK: usize = 128;
 
 /// Solves every problem; one bad problem never spoils the others.
 pub fn steer_many(problems: &[Problem]) -> Vec<Result<Segment, Error>> {

@@ -29,7 +29,7 @@ pub use batch::{steer_many, BatchStatus};
 pub use error::Error;
 pub use problem::Problem;
 pub use segment::{Sample, Segment, Sensitivities, VelocityHessian};
-pub use steer::steer;
+pub use steer::{steer, steer_with_hint};
 pub use waypoints::{
     initial_velocities, optimize_velocities, OptimizedPlan, OptimizerSettings, StopReason,
     WaypointProblem,

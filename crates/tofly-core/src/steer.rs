@@ -159,6 +159,24 @@ fn velocity_lower_bound(dv0: &Vec3, g: &Vec3) -> Result<f64, Error> {
 /// [`Error::Infeasible`] when no trajectory exists (only possible when
 /// `accel_max ≤ ‖g‖`); [`Error::Solver`] if the result fails verification.
 pub fn steer(problem: &Problem) -> Result<Segment, Error> {
+    solve(problem, None)
+}
+
+/// [`fn@steer`] warm-started from the solution of a nearby problem, such as the previous
+/// cycle of a planning loop or the previous iterate of an optimiser.
+///
+/// The hint's costate `λ` enters only through the certificate: the first root of `φ_λ` after
+/// the usual lower bound is itself a proven lower bound on `T*` (every `T` before it has
+/// `φ_λ > 0`), and the monotone iteration goes on from there. So the result is the same
+/// certified minimum as [`fn@steer`] gives, for any hint; a good hint only saves iterations.
+pub fn steer_with_hint(problem: &Problem, hint: &Segment) -> Result<Segment, Error> {
+    let usable = hint.duration > 0.0
+        && hint.a.iter().chain(hint.b.iter()).all(|x| x.is_finite())
+        && (hint.a.norm() > 0.0 || hint.b.norm() > 0.0);
+    solve(problem, usable.then_some((hint.a, hint.b)))
+}
+
+fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error> {
     problem.validate()?;
     let p = problem;
     let am = p.accel_max;
@@ -188,8 +206,18 @@ pub fn steer(problem: &Problem) -> Result<Segment, Error> {
     let (dr, dv) = s.delta(0.0);
     let mut t = s.first_root(&dr, &dv, 0.0)?;
     t = t.max(velocity_lower_bound(&dv, &s.g)?);
+    // A hint in scaled units: `a` is per unit of time, so it scales with `ts`.
+    let hint = hint.map(|(a, b)| (a * ts, b));
+    if let Some((a, b)) = &hint {
+        // Any normal certifies: its first root is a lower bound too (see `steer_with_hint`).
+        if let Ok(th) = s.first_root(a, b, t) {
+            if th.is_finite() && th <= T_HORIZON {
+                t = th;
+            }
+        }
+    }
 
-    let mut normal: Option<(Vec3, Vec3)> = None;
+    let mut normal: Option<(Vec3, Vec3)> = hint;
     let mut iterations = 0;
     let mut converged = false;
     while iterations < MAX_OUTER {

@@ -12,7 +12,8 @@
 //! the speed caps `‖v_i‖ ≤ c_i` and backtracking on the projected path. Every evaluation solves each segment from scratch with the certified
 //! solver ([`fn@crate::steer`]), so a segment can never sit on a slower extremal.
 
-use crate::{steer_many, Error, Problem, Segment, Vec3, VelocityHessian};
+use crate::batch::MIN_PER_TASK;
+use crate::{steer, steer_with_hint, Error, Problem, Segment, Vec3, VelocityHessian};
 use nalgebra::Matrix3;
 use rayon::prelude::*;
 
@@ -125,20 +126,27 @@ impl WaypointProblem {
         Ok(())
     }
 
-    /// Segments and total time for the full velocity list.
-    fn evaluate(&self, v: &[Vec3]) -> Result<(f64, Vec<Segment>), Error> {
-        let problems: Vec<Problem> = (0..self.waypoints.len() - 1)
-            .map(|i| Problem {
+    /// Segments and total time for the full velocity list, each segment warm-started from
+    /// the matching segment of `near` if given ([`steer_with_hint`]: still certified).
+    fn evaluate(&self, v: &[Vec3], near: Option<&[Segment]>) -> Result<(f64, Vec<Segment>), Error> {
+        let solve = |i: usize| {
+            let problem = Problem {
                 start_position: self.waypoints[i],
                 start_velocity: v[i],
                 end_position: self.waypoints[i + 1],
                 end_velocity: v[i + 1],
                 accel_max: self.accel_max,
                 gravity: self.gravity,
-            })
-            .collect();
-        let segments = steer_many(&problems)
-            .into_iter()
+            };
+            match near {
+                Some(segs) => steer_with_hint(&problem, &segs[i]),
+                None => steer(&problem),
+            }
+        };
+        let segments = (0..self.waypoints.len() - 1)
+            .into_par_iter()
+            .with_min_len(MIN_PER_TASK)
+            .map(solve)
             .collect::<Result<Vec<_>, _>>()?;
         Ok((segments.iter().map(|s| s.duration()).sum(), segments))
     }
@@ -153,10 +161,23 @@ impl WaypointProblem {
     }
 }
 
-/// A cheap start: each interior velocity along the bisector of the neighbouring legs, with
+/// The cheap start of the optimiser: of two guesses, the one with the smaller total time
+/// (two evaluations). A cautious one ([`cautious_start`]) suits weak drones and dense
+/// surveys; a racing-line one ([`racing_line_start`]) suits agile drones on open tracks.
+/// Falls back to the cautious guess if either cannot be evaluated.
+pub fn initial_velocities(p: &WaypointProblem) -> Vec<Vec3> {
+    let cautious = cautious_start(p);
+    let racing = racing_line_start(p);
+    match (p.evaluate(&cautious, None), p.evaluate(&racing, None)) {
+        (Ok((fc, _)), Ok((fr, _))) if fr < fc => racing,
+        _ => cautious,
+    }
+}
+
+/// A cautious start: each interior velocity along the bisector of the neighbouring legs, with
 /// the speed of a rest-to-rest move over the shorter leg, shrunk by the turn (zero for a
 /// reversal), and clipped to the cap.
-pub fn initial_velocities(p: &WaypointProblem) -> Vec<Vec3> {
+fn cautious_start(p: &WaypointProblem) -> Vec<Vec3> {
     let n = p.waypoints.len();
     let mut v = vec![Vec3::zeros(); n];
     v[0] = p.start_velocity;
@@ -178,6 +199,63 @@ pub fn initial_velocities(p: &WaypointProblem) -> Vec<Vec3> {
     v
 }
 
+/// A racing-line guess: each interior velocity along the tangent
+/// of the circle through the waypoint and its neighbours (the bisector of the legs), with the
+/// speed at which the thrust left over from gravity, `a_e = √(accel_max² − ‖g‖²)`, holds that
+/// circle, limited by what `a_e` can gain or lose over the legs from the neighbouring speeds
+/// (a forward and a backward pass, as in lap-time planners), and by the caps.
+fn racing_line_start(p: &WaypointProblem) -> Vec<Vec3> {
+    let n = p.waypoints.len();
+    let mut v = vec![Vec3::zeros(); n];
+    v[0] = p.start_velocity;
+    v[n - 1] = p.end_velocity;
+    if n <= 2 {
+        return v;
+    }
+    let am = p.accel_max;
+    let a_e = (am * am - p.gravity.norm_squared())
+        .max(0.01 * am * am)
+        .sqrt();
+    let mut speed = vec![0.0; n];
+    let mut dir = vec![Vec3::zeros(); n];
+    speed[0] = p.start_velocity.norm();
+    speed[n - 1] = p.end_velocity.norm();
+    for i in 1..n - 1 {
+        let a = p.waypoints[i] - p.waypoints[i - 1];
+        let b = p.waypoints[i + 1] - p.waypoints[i];
+        let (la, lb) = (a.norm(), b.norm());
+        let d = a / la + b / lb;
+        // Circumradius of the three waypoints: |a||b||a + b| / (2 |a × b|).
+        let cross = a.cross(&b).norm();
+        let radius = if cross > 1e-12 * la * lb {
+            la * lb * (a + b).norm() / (2.0 * cross)
+        } else if a.dot(&b) > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0 // a reversal: stop there
+        };
+        speed[i] = (a_e * radius).sqrt().min(p.speed_caps[i]);
+        dir[i] = if d.norm() > 1e-12 {
+            d.normalize()
+        } else {
+            Vec3::zeros()
+        };
+    }
+    let leg = |i: usize| (p.waypoints[i + 1] - p.waypoints[i]).norm();
+    for i in 1..n {
+        let reach = (speed[i - 1] * speed[i - 1] + 2.0 * a_e * leg(i - 1)).sqrt();
+        speed[i] = speed[i].min(reach);
+    }
+    for i in (0..n - 1).rev() {
+        let reach = (speed[i + 1] * speed[i + 1] + 2.0 * a_e * leg(i)).sqrt();
+        speed[i] = speed[i].min(reach);
+    }
+    for i in 1..n - 1 {
+        v[i] = dir[i] * speed[i];
+    }
+    v
+}
+
 /// The Newton model of the total time: gradient and block-tridiagonal Hessian over all
 /// waypoint velocities (blocks for the fixed end velocities are computed and ignored).
 struct Model {
@@ -188,18 +266,15 @@ struct Model {
     upper: Vec<Matrix3<f64>>,
 }
 
-fn model(segs: &[Segment]) -> Result<Model, Error> {
+fn model(segs: &[Segment]) -> Model {
     let n = segs.len() + 1;
     let hessians: Vec<VelocityHessian> = segs
         .par_iter()
-        .with_min_len(64)
-        .enumerate()
-        .map(|(i, s)| {
-            s.velocity_hessian().ok_or_else(|| {
-                Error::Solver(format!("segment {i}: the Hessian of its time is singular"))
-            })
-        })
-        .collect::<Result<_, _>>()?;
+        .with_min_len(MIN_PER_TASK)
+        // A segment whose Hessian is undefined (singular implicit system) contributes none;
+        // the Levenberg–Marquardt shift then supplies the curvature.
+        .map(|s| s.velocity_hessian().unwrap_or_else(VelocityHessian::zeros))
+        .collect();
     let mut m = Model {
         grad: vec![Vec3::zeros(); n],
         diag: vec![Matrix3::zeros(); n],
@@ -214,7 +289,7 @@ fn model(segs: &[Segment]) -> Result<Model, Error> {
         // Symmetrise: the implicit solve is symmetric only to rounding.
         m.upper[i] = (h.fixed_view::<3, 3>(0, 3) + h.fixed_view::<3, 3>(3, 0).transpose()) * 0.5;
     }
-    Ok(m)
+    m
 }
 
 /// Solves `(H + shift I) x = rhs` for a block-tridiagonal symmetric `H` by block Cholesky;
@@ -286,7 +361,7 @@ pub fn optimize_velocities(
     v[0] = p.start_velocity;
     v[n - 1] = p.end_velocity;
     p.project(&mut v);
-    let (mut f, mut segs) = p.evaluate(&v)?;
+    let (mut f, mut segs) = p.evaluate(&v, None)?;
     let mut evaluations = 1;
     let pg_norm = |v: &[Vec3], g: &[Vec3]| -> f64 {
         let mut trial: Vec<Vec3> = v.iter().zip(g).map(|(x, d)| x - d).collect();
@@ -298,7 +373,7 @@ pub fn optimize_velocities(
     };
     let mut iterations = 0;
     let mut shift = 0.0;
-    let mut m = model(&segs)?;
+    let mut m = model(&segs);
     let mut pg = pg_norm(&v, &m.grad);
     let mut stop = StopReason::MaxIterations;
     loop {
@@ -366,11 +441,14 @@ pub fn optimize_velocities(
             let decrease: f64 = (1..n - 1).map(|i| m.grad[i].dot(&(trial[i] - v[i]))).sum();
             if decrease < 0.0 {
                 evaluations += 1;
-                if let Ok((ft, st)) = p.evaluate(&trial) {
-                    // Near the optimum the decrease is below the rounding of the total
-                    // (~1e-15 of it); there any step that does not increase it is taken.
-                    let rounding = 4.0 * f64::EPSILON * f;
-                    if ft <= f + 1e-4 * decrease || (-decrease <= rounding && ft <= f + rounding) {
+                if let Ok((ft, st)) = p.evaluate(&trial, Some(&segs)) {
+                    // Near the optimum the decrease is below the noise of the total: each
+                    // segment's time is certified to a gauge of 1 ± 1e-13, and cold and warm
+                    // solves differ by that much. There a step that does not raise the total
+                    // beyond the noise is taken, and the gradient decides convergence. A step
+                    // over a cliff (a segment falling onto a slower extremal) raises it far more.
+                    let noise = 1e-12 * f;
+                    if ft <= f + 1e-4 * decrease || (-decrease <= noise && ft <= f + noise) {
                         accepted = Some((trial, ft, st));
                         break;
                     }
@@ -394,7 +472,7 @@ pub fn optimize_velocities(
             (shift * 10.0).max(1e-8)
         };
         (v, f, segs) = (trial, ft, st);
-        m = model(&segs)?;
+        m = model(&segs);
         pg = pg_norm(&v, &m.grad);
     }
     Ok(OptimizedPlan {
@@ -434,7 +512,7 @@ mod tests {
     fn gradient_matches_finite_differences_of_the_total_time() {
         let p = zigzag();
         let v = initial_velocities(&p);
-        let (_, segs) = p.evaluate(&v).unwrap();
+        let (_, segs) = p.evaluate(&v, None).unwrap();
         let h = 1e-6;
         for i in [1, 4, 7] {
             let g =
@@ -443,7 +521,8 @@ mod tests {
                 let (mut vp, mut vm) = (v.clone(), v.clone());
                 vp[i][k] += h;
                 vm[i][k] -= h;
-                let fd = (p.evaluate(&vp).unwrap().0 - p.evaluate(&vm).unwrap().0) / (2.0 * h);
+                let fd = (p.evaluate(&vp, None).unwrap().0 - p.evaluate(&vm, None).unwrap().0)
+                    / (2.0 * h);
                 // T to ~1e-13 s over h = 1e-6: ~1e-7 of rounding; h² truncation is smaller.
                 assert!(
                     (fd - g[k]).abs() <= 1e-6,
@@ -458,7 +537,7 @@ mod tests {
     fn the_optimiser_only_descends_and_respects_caps() {
         let mut p = zigzag();
         let v0 = initial_velocities(&p);
-        let (t0, _) = p.evaluate(&v0).unwrap();
+        let (t0, _) = p.evaluate(&v0, None).unwrap();
         let plan = optimize_velocities(&p, &v0, &OptimizerSettings::default()).unwrap();
         let t1: f64 = plan.segments.iter().map(|s| s.duration()).sum();
         assert!(t1 <= t0, "{t1} > {t0}");
