@@ -1,11 +1,11 @@
-# Two entry points for a fresh clone: `make demo` (the main job) and `make test` (every check).
+# Two entry points for a fresh clone: `make report` (the main job) and `make test` (every check).
 # Both create a virtual environment in .venv with pinned versions (constraints.txt) and build
 # the Rust extension into it.
 VENV ?= .venv
 PY := $(VENV)/bin/python
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: demo test setup rust-checks python-checks bench
+.PHONY: report demo test setup rust-checks python-checks bench
 
 $(VENV)/.deps: constraints.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -14,6 +14,9 @@ $(VENV)/.deps: constraints.txt pyproject.toml
 
 setup: $(VENV)/.deps
 	$(VENV)/bin/maturin develop --release --quiet
+
+report: setup
+	$(VENV)/bin/tofly report --out out/report
 
 demo: setup
 	$(VENV)/bin/tofly demo --out out

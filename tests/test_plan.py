@@ -138,7 +138,8 @@ def test_hamiltonian_is_constant_on_each_segment_and_differs_between(survey_plan
         q = -(eta[None, :] - xi[None, :] * t[:, None])
         hp = 1.0 + (s.velocity / a) @ (-xi) + np.sum(q * (s.acceleration / a), axis=1)
         np.testing.assert_allclose(hp, h[i], rtol=1e-9, atol=1e-9)
-    # The paper's observation (Fig. 2): the NLP's velocities are not optimal, so H jumps.
+    # The paper's Fig. 2: H in its normalisation jumps between segments (it does so even at the
+    # optimum, since ‖η‖ = 1 rescales each segment; the optimality measure is the costate jump).
     assert np.ptp(h) > 1e-3
     assert np.all(np.isnan(survey_plans["nlp"].hamiltonians))
 

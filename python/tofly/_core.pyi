@@ -76,6 +76,7 @@ def steer(
     *,
     accel_max: float,
     gravity: Vec3Like | None = ...,
+    hint: Segment | None = ...,
 ) -> Segment: ...
 def steer_many(
     start_positions: npt.ArrayLike,

@@ -138,9 +138,11 @@ class Trajectory:
 
         ``H = 1 + p·v + q·(u + g)`` with ``q(0) = −η``: constant on a segment, equal to
         ``1 − 1/(accel_max ‖q_κ(0)‖)`` where ``q_κ`` is the costate scaled so that H = 0, in the
-        paper's units divided by ``accel_max`` (math.md, "Scaling"). It differs
-        between segments unless the waypoint velocities are optimal. NaN for ``"nlp"`` and for
-        zero-length segments.
+        paper's units divided by ``accel_max`` (math.md, "Scaling"). It differs between segments
+        even when the waypoint velocities are optimal: the paper's normalisation rescales the
+        costate at each segment's start, so a continuous ``q_κ`` still gives different values. The
+        optimality measure is :attr:`costate_jumps`. NaN for ``"nlp"`` and for zero-length
+        segments.
         """
         if not self.segments:
             return np.full(len(self.segment_durations), np.nan)

@@ -21,9 +21,14 @@ type Pair<'py, B> = (Bound<'py, PyArray1<f64>>, Bound<'py, B>);
 /// Raises InvalidInputError for NaN, inf, wrong shapes or accel_max <= 0;
 /// InfeasibleError when no trajectory exists (possible only if
 /// accel_max <= |gravity|); SolverError if verification fails.
+///
+/// ``hint``: a Segment of a nearby problem (the previous cycle of a planning
+/// loop) to warm-start from. The result is the same certified minimum for any
+/// hint; a good one only saves iterations.
 #[pyfunction]
 #[pyo3(signature = (start_position, start_velocity, end_position, end_velocity, *, accel_max,
-                    gravity = None))]
+                    gravity = None, hint = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn steer(
     py: Python<'_>,
     start_position: &Bound<'_, PyAny>,
@@ -32,6 +37,7 @@ pub fn steer(
     end_velocity: &Bound<'_, PyAny>,
     accel_max: &Bound<'_, PyAny>,
     gravity: Option<&Bound<'_, PyAny>>,
+    hint: Option<PyRef<'_, Segment>>,
 ) -> PyResult<Segment> {
     let accel_max: f64 = accel_max.extract().map_err(|_| {
         InvalidInputError::new_err(format!(
@@ -53,8 +59,12 @@ pub fn steer(
             None => Vec3::new(0.0, 0.0, -9.81),
         },
     };
+    let hint = hint.map(|h| h.inner);
     let inner = py
-        .detach(|| tofly_core::steer(&problem))
+        .detach(|| match &hint {
+            Some(h) => tofly_core::steer_with_hint(&problem, h),
+            None => tofly_core::steer(&problem),
+        })
         .map_err(to_py_err)?;
     Ok(Segment { inner })
 }
