@@ -270,3 +270,32 @@ def test_batch_and_scalar_arguments_of_the_wrong_kind_are_clear_errors():
     # Data whose squares would overflow is refused rather than solved wrongly.
     with pytest.raises(tofly.InvalidInputError, match="beyond"):
         tofly.steer((0, 0, 0), (0, 0, 0), (1, 0, 0), (0, 0, 0), accel_max=1.0, gravity=(0, 0, -1e155))
+
+
+def test_a_warm_start_hint_gives_the_cold_minimum():
+    rng = np.random.default_rng(21)
+    for _ in range(50):
+        r0, rf = rng.uniform(-10, 10, (2, 3))
+        v0, vf = rng.uniform(-4, 4, (2, 3))
+        cold = tofly.steer(r0, v0, rf, vf, accel_max=10.5, gravity=(0, 0, -9.8))
+        near = tofly.steer(r0, v0, rf + 0.01, vf, accel_max=10.5, gravity=(0, 0, -9.8))
+        other = tofly.steer(rf, vf, r0, v0, accel_max=10.5, gravity=(0, 0, -9.8))
+        for hint in (near, other):
+            warm = tofly.steer(r0, v0, rf, vf, accel_max=10.5, gravity=(0, 0, -9.8), hint=hint)
+            # Both stop at a gauge within 1e-13 of one (~1e-12 relative in T); a slower extremal
+            # would differ by far more than 1e-10.
+            assert warm.duration == pytest.approx(cold.duration, rel=1e-10)
+    with pytest.raises(TypeError):
+        tofly.steer(r0, v0, rf, vf, accel_max=10.5, hint="previous")
+
+
+def test_sample_segments_rejects_bad_indices():
+    seg = tofly.steer((0, 0, 0), (0, 0, 0), (5, 0, 0), (0, 0, 0), accel_max=10.5)
+    from tofly import _core
+
+    s = _core.sample_segments([seg, seg], np.array([0, 1]), np.array([0.0, seg.duration]))
+    np.testing.assert_allclose(s.position[1], (5, 0, 0), atol=1e-9)
+    with pytest.raises(tofly.InvalidInputError, match="out of range"):
+        _core.sample_segments([seg], np.array([1]), np.array([0.0]))
+    with pytest.raises(tofly.InvalidInputError, match="same length"):
+        _core.sample_segments([seg], np.array([0, 0]), np.array([0.0]))

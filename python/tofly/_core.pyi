@@ -88,6 +88,9 @@ def steer_many(
     gravity: Vec3Like | None = ...,
     progress: Callable[[int, int], None] | None = ...,
 ) -> BatchResult: ...
+def sample_segments(segments: list[Segment], index: npt.NDArray[np.int64], local: F64) -> Sample:
+    """Segment ``index[j]`` sampled at its own time ``local[j]`` (clipped to the segment); ``time``
+    of the result is ``local``. Used by ``Trajectory.sample``."""
 def optimize_velocities(
     waypoints: npt.ArrayLike,
     start_velocity: Vec3Like,

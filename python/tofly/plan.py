@@ -192,16 +192,12 @@ class Trajectory:
 
     def _sample_pmp(self, t: np.ndarray) -> _core.Sample:
         idx = self._segment_index(t)
-        edges = self.waypoint_times
-        out = {k: np.empty((len(t), 3)) for k in ("position", "velocity", "acceleration", "thrust")}
-        for i in np.unique(idx):
-            mask = idx == i
-            seg = self.segments[i]
-            local = np.clip(t[mask] - edges[i], 0.0, seg.duration)
-            s = seg.sample(local)
-            for k in out:
-                out[k][mask] = getattr(s, k)
-        return _core.Sample(t, out["position"], out["velocity"], out["acceleration"], out["thrust"])
+        return self._sample_segments(t, idx, t - self.waypoint_times[idx])
+
+    def _sample_segments(self, t: np.ndarray, idx: np.ndarray, local: np.ndarray) -> _core.Sample:
+        """Sample segment ``idx[j]`` at its own time ``local[j]`` (clipped to the segment)."""
+        s = _core.sample_segments(list(self.segments), idx.astype(np.int64), local)
+        return _core.Sample(t, s.position, s.velocity, s.acceleration, s.thrust)
 
     def _sample_pieces(self, t: np.ndarray) -> _core.Sample:
         # Each segment starts from its own waypoint and waypoint velocity, so that the NLP's small
@@ -245,17 +241,24 @@ def _verify(traj: Trajectory, caps: np.ndarray) -> None:
     lengths = np.linalg.norm(np.diff(traj.waypoints, axis=0), axis=1)
     tol = np.maximum(WAYPOINT_TOL, 1e-12 * lengths)
     if traj.segments:
-        for i, seg in enumerate(traj.segments):
-            ends = seg.sample([0.0, seg.duration])
-            for j, side in ((0, i), (1, i + 1)):
-                miss = np.linalg.norm(ends.position[j] - traj.waypoints[side])
-                dv = np.linalg.norm(ends.velocity[j] - traj.waypoint_velocities[side])
-                vs = np.linalg.norm(traj.waypoint_velocities[side]) + traj.accel_max * seg.duration
-                if miss > tol[i] or dv > max(1e-9 * vs, 1e-12):
-                    raise SolverError(
-                        f"verification failed: segment {i} misses waypoint {side} by {miss:.3e} m "
-                        f"and its velocity by {dv:.3e} m/s"
-                    )
+        # Both ends of every segment, each from the segment itself.
+        n = len(traj.segments)
+        seg_idx = np.repeat(np.arange(n), 2)
+        local = np.column_stack([np.zeros(n), traj.segment_durations]).ravel()
+        ends = traj._sample_segments(local, seg_idx, local)
+        side = seg_idx + np.tile([0, 1], n)
+        miss = np.linalg.norm(ends.position - traj.waypoints[side], axis=1)
+        dv = np.linalg.norm(ends.velocity - traj.waypoint_velocities[side], axis=1)
+        vs = np.linalg.norm(traj.waypoint_velocities[side], axis=1) + traj.accel_max * local.reshape(n, 2)[
+            :, 1
+        ].repeat(2)
+        bad = (miss > tol[seg_idx]) | (dv > np.maximum(1e-9 * vs, 1e-12))
+        if np.any(bad):
+            j = int(np.argmax(bad))
+            raise SolverError(
+                f"verification failed: segment {seg_idx[j]} misses waypoint {side[j]} by {miss[j]:.3e} m "
+                f"and its velocity by {dv[j]:.3e} m/s"
+            )
     else:
         # Each NLP segment is sampled from its own waypoint: check that it ends on the next one.
         miss = np.linalg.norm(at.position[0] - traj.waypoints[0])

@@ -257,3 +257,47 @@ impl Segment {
         )
     }
 }
+
+/// Samples many segments at once: segment `index[j]` at its own time `local[j]`
+/// (clipped to `[0, duration]`). Returns a Sample whose `time` is `local`.
+#[pyfunction]
+pub fn sample_segments(
+    py: Python<'_>,
+    segments: Vec<PyRef<'_, Segment>>,
+    index: numpy::PyReadonlyArray1<'_, i64>,
+    local: numpy::PyReadonlyArray1<'_, f64>,
+) -> PyResult<Sample> {
+    let (index, local) = (index.as_array(), local.as_array());
+    if index.len() != local.len() {
+        return Err(InvalidInputError::new_err(format!(
+            "index and local must have the same length, got {} and {}",
+            index.len(),
+            local.len()
+        )));
+    }
+    let inner: Vec<tofly_core::Segment> = segments.iter().map(|s| s.inner).collect();
+    let mut samples = Vec::with_capacity(index.len());
+    for (&i, &t) in index.iter().zip(local.iter()) {
+        let seg = usize::try_from(i)
+            .ok()
+            .and_then(|i| inner.get(i))
+            .ok_or_else(|| {
+                InvalidInputError::new_err(format!(
+                    "segment index {i} out of range for {} segments",
+                    inner.len()
+                ))
+            })?;
+        if !t.is_finite() {
+            return Err(InvalidInputError::new_err("local times must be finite"));
+        }
+        samples.push(seg.sample(t.clamp(0.0, seg.duration())));
+    }
+    let ts: Vec<f64> = local.iter().copied().collect();
+    Ok(Sample {
+        time: PyArray1::from_slice(py, &ts).unbind(),
+        position: rows(py, samples.iter().map(|x| x.position)).unbind(),
+        velocity: rows(py, samples.iter().map(|x| x.velocity)).unbind(),
+        acceleration: rows(py, samples.iter().map(|x| x.acceleration)).unbind(),
+        thrust: rows(py, samples.iter().map(|x| x.thrust)).unbind(),
+    })
+}
