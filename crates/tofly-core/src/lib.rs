@@ -31,8 +31,8 @@ pub use problem::Problem;
 pub use segment::{Sample, Segment, Sensitivities, VelocityHessian};
 pub use steer::{steer, steer_with_hint};
 pub use waypoints::{
-    initial_velocities, optimize_velocities, OptimizedPlan, OptimizerSettings, StopReason,
-    WaypointProblem,
+    optimize_velocities, optimize_velocities_from_cheap_starts, OptimizedPlan, OptimizerSettings,
+    StopReason, WaypointProblem,
 };
 
 /// Three-vectors of `f64`, as used throughout the crate.

@@ -151,6 +151,17 @@ impl WaypointProblem {
         Ok((segments.iter().map(|s| s.duration()).sum(), segments))
     }
 
+    /// `accel_max · max_i ‖P(v − g) − v‖_i` over the interior waypoints.
+    fn projected_gradient(&self, v: &[Vec3], g: &[Vec3]) -> f64 {
+        let n = v.len();
+        let mut trial: Vec<Vec3> = v.iter().zip(g).map(|(x, d)| x - d).collect();
+        self.project(&mut trial);
+        (1..n.saturating_sub(1))
+            .map(|i| (trial[i] - v[i]).norm())
+            .fold(0.0, f64::max)
+            * self.accel_max
+    }
+
     fn project(&self, v: &mut [Vec3]) {
         for (x, &c) in v.iter_mut().zip(&self.speed_caps) {
             let s = x.norm();
@@ -158,19 +169,6 @@ impl WaypointProblem {
                 *x *= c / s;
             }
         }
-    }
-}
-
-/// The cheap start of the optimiser: of two guesses, the one with the smaller total time
-/// (two evaluations). A cautious one ([`cautious_start`]) suits weak drones and dense
-/// surveys; a racing-line one ([`racing_line_start`]) suits agile drones on open tracks.
-/// Falls back to the cautious guess if either cannot be evaluated.
-pub fn initial_velocities(p: &WaypointProblem) -> Vec<Vec3> {
-    let cautious = cautious_start(p);
-    let racing = racing_line_start(p);
-    match (p.evaluate(&cautious, None), p.evaluate(&racing, None)) {
-        (Ok((fc, _)), Ok((fr, _))) if fr < fc => racing,
-        _ => cautious,
     }
 }
 
@@ -199,10 +197,9 @@ fn cautious_start(p: &WaypointProblem) -> Vec<Vec3> {
     v
 }
 
-/// A racing-line guess: each interior velocity along the tangent
-/// of the circle through the waypoint and its neighbours (the bisector of the legs), with the
-/// speed at which the thrust left over from gravity, `a_e = √(accel_max² − ‖g‖²)`, holds that
-/// circle, limited by what `a_e` can gain or lose over the legs from the neighbouring speeds
+/// A racing-line guess: each interior velocity along the bisector of the legs, with the
+/// speed at which the thrust left over from gravity, `a_e = √(accel_max² − ‖g‖²)`, holds a
+/// circle that turns by the waypoint's angle within its shorter leg, limited by what `a_e` can gain or lose over the legs from the neighbouring speeds
 /// (a forward and a backward pass, as in lap-time planners), and by the caps.
 fn racing_line_start(p: &WaypointProblem) -> Vec<Vec3> {
     let n = p.waypoints.len();
@@ -225,14 +222,17 @@ fn racing_line_start(p: &WaypointProblem) -> Vec<Vec3> {
         let b = p.waypoints[i + 1] - p.waypoints[i];
         let (la, lb) = (a.norm(), b.norm());
         let d = a / la + b / lb;
-        // Circumradius of the three waypoints: |a||b||a + b| / (2 |a × b|).
-        let cross = a.cross(&b).norm();
-        let radius = if cross > 1e-12 * la * lb {
-            la * lb * (a + b).norm() / (2.0 * cross)
-        } else if a.dot(&b) > 0.0 {
-            f64::INFINITY
-        } else {
+        // The radius of the turn: the circle tangent to both legs within the shorter one,
+        // min(|a|, |b|) / (2 sin(θ/2)) for a turn by θ (a U-turn over two corners then gets
+        // half the spacing, not the circumradius of a long leg).
+        let cos_turn = (a.dot(&b) / (la * lb)).clamp(-1.0, 1.0);
+        let sin_half = (0.5 * (1.0 - cos_turn)).sqrt();
+        let radius = if cos_turn <= -1.0 + 1e-12 {
             0.0 // a reversal: stop there
+        } else if sin_half > 0.0 {
+            la.min(lb) / (2.0 * sin_half)
+        } else {
+            f64::INFINITY
         };
         speed[i] = (a_e * radius).sqrt().min(p.speed_caps[i]);
         dir[i] = if d.norm() > 1e-12 {
@@ -327,64 +327,55 @@ fn solve_tridiagonal(
     Some(x)
 }
 
-/// Minimises the total flight time over the interior waypoint velocities, from `init`.
-///
-/// Newton's method on `Σ T_i` with the exact gradient (the costate jumps) and the exact
-/// block-tridiagonal Hessian ([`Segment::velocity_hessian`]), globalised by a
-/// Levenberg–Marquardt shift and backtracking on the projected path. A waypoint whose
-/// speed sits on its cap with the gradient pushing outwards is held on the sphere: its
-/// radial direction is removed from the step, and the step is projected back onto the
-/// cap. A zero cap fixes the velocity at zero.
-///
-/// Every evaluation solves each segment with the certified solver, which returns the
-/// smallest reachable time for its boundary data and never a slower extremal; a trial
-/// point whose segments cannot be solved is rejected like one that does not descend.
-pub fn optimize_velocities(
-    p: &WaypointProblem,
-    init: &[Vec3],
-    settings: &OptimizerSettings,
-) -> Result<OptimizedPlan, Error> {
-    p.validate()?;
-    let n = p.waypoints.len();
-    if init.len() != n {
-        return Err(Error::InvalidInput(format!(
-            "init must have {n} velocities, got {}",
-            init.len()
-        )));
+/// One Newton run on the total time: its iterate and its state between steps.
+struct Newton {
+    v: Vec<Vec3>,
+    f: f64,
+    segs: Vec<Segment>,
+    m: Model,
+    pg: f64,
+    shift: f64,
+    iterations: usize,
+    evaluations: usize,
+    stop: Option<StopReason>,
+}
+
+impl Newton {
+    fn start(p: &WaypointProblem, init: &[Vec3]) -> Result<Self, Error> {
+        let n = p.waypoints.len();
+        let mut v = init.to_vec();
+        v[0] = p.start_velocity;
+        v[n - 1] = p.end_velocity;
+        p.project(&mut v);
+        let (f, segs) = p.evaluate(&v, None)?;
+        let m = model(&segs);
+        let pg = p.projected_gradient(&v, &m.grad);
+        Ok(Self {
+            v,
+            f,
+            segs,
+            m,
+            pg,
+            shift: 0.0,
+            iterations: 0,
+            evaluations: 1,
+            stop: None,
+        })
     }
-    if let Some(i) = init.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
-        return Err(Error::InvalidInput(format!(
-            "init velocity {i} must be finite"
-        )));
-    }
-    let mut v = init.to_vec();
-    v[0] = p.start_velocity;
-    v[n - 1] = p.end_velocity;
-    p.project(&mut v);
-    let (mut f, mut segs) = p.evaluate(&v, None)?;
-    let mut evaluations = 1;
-    let pg_norm = |v: &[Vec3], g: &[Vec3]| -> f64 {
-        let mut trial: Vec<Vec3> = v.iter().zip(g).map(|(x, d)| x - d).collect();
-        p.project(&mut trial);
-        (1..n - 1)
-            .map(|i| (trial[i] - v[i]).norm())
-            .fold(0.0, f64::max)
-            * p.accel_max
-    };
-    let mut iterations = 0;
-    let mut shift = 0.0;
-    let mut m = model(&segs);
-    let mut pg = pg_norm(&v, &m.grad);
-    let mut stop = StopReason::MaxIterations;
-    loop {
-        if pg <= settings.tolerance || n <= 2 {
-            stop = StopReason::Converged;
-            break;
+
+    /// One Newton iteration; sets `stop` when the run is over.
+    fn step(&mut self, p: &WaypointProblem, settings: &OptimizerSettings) {
+        let n = p.waypoints.len();
+        if self.pg <= settings.tolerance || n <= 2 {
+            self.stop = Some(StopReason::Converged);
+            return;
         }
-        if iterations >= settings.max_iterations {
-            break;
+        if self.iterations >= settings.max_iterations {
+            self.stop = Some(StopReason::MaxIterations);
+            return;
         }
-        iterations += 1;
+        self.iterations += 1;
+        let (v, m) = (&self.v, &self.m);
         // The reduced model on the interior velocities, with active caps held.
         let mut diag = m.diag[1..n - 1].to_vec();
         let mut upper = m.upper[1..n - 2].to_vec();
@@ -395,11 +386,16 @@ pub fn optimize_velocities(
         } else {
             1.0
         };
+        // Bertsekas' ε-active set: a waypoint within ε of its cap, with the gradient pushing
+        // outwards, is held at its radius, so that the Newton step of the free ones is not
+        // clipped by the projection. ε shrinks with the projected gradient (m/s).
+        let eps = (self.pg / p.accel_max).min(0.01);
         for k in 0..diag.len() {
             let (cap, vi) = (p.speed_caps[k + 1], v[k + 1]);
+            let near = vi.norm() >= cap * (1.0 - 1e-12) - eps * cap;
             let held = if cap == 0.0 {
                 Some(Matrix3::zeros())
-            } else if vi.norm() >= cap * (1.0 - 1e-12) && g[k].dot(&vi) < 0.0 {
+            } else if near && vi.norm() > 0.0 && g[k].dot(&vi) < 0.0 {
                 let u = vi.normalize();
                 Some(Matrix3::identity() - u * u.transpose())
             } else {
@@ -419,15 +415,16 @@ pub fn optimize_velocities(
         let rhs: Vec<Vec3> = g.iter().map(|x| -x).collect();
         let mut dir = None;
         for _ in 0..60 {
-            if let Some(d) = solve_tridiagonal(&diag, &upper, shift * scale, &rhs) {
+            if let Some(d) = solve_tridiagonal(&diag, &upper, self.shift * scale, &rhs) {
                 dir = Some(d);
                 break;
             }
-            shift = (shift * 10.0).max(1e-8);
+            self.shift = (self.shift * 10.0).max(1e-8);
         }
         let Some(dir) = dir else {
-            stop = StopReason::NoDescent; // the shifted model never became positive definite
-            break;
+            // The shifted model never became positive definite.
+            self.stop = Some(StopReason::NoDescent);
+            return;
         };
         let mut step = 1.0;
         let mut accepted = None;
@@ -440,15 +437,17 @@ pub fn optimize_velocities(
             p.project(&mut trial);
             let decrease: f64 = (1..n - 1).map(|i| m.grad[i].dot(&(trial[i] - v[i]))).sum();
             if decrease < 0.0 {
-                evaluations += 1;
-                if let Ok((ft, st)) = p.evaluate(&trial, Some(&segs)) {
+                self.evaluations += 1;
+                if let Ok((ft, st)) = p.evaluate(&trial, Some(&self.segs)) {
                     // Near the optimum the decrease is below the noise of the total: each
                     // segment's time is certified to a gauge of 1 ± 1e-13, and cold and warm
                     // solves differ by that much. There a step that does not raise the total
                     // beyond the noise is taken, and the gradient decides convergence. A step
                     // over a cliff (a segment falling onto a slower extremal) raises it far more.
-                    let noise = 1e-12 * f;
-                    if ft <= f + 1e-4 * decrease || (-decrease <= noise && ft <= f + noise) {
+                    let noise = 1e-12 * self.f;
+                    if ft <= self.f + 1e-4 * decrease
+                        || (-decrease <= noise && ft <= self.f + noise)
+                    {
                         accepted = Some((trial, ft, st));
                         break;
                     }
@@ -458,31 +457,128 @@ pub fn optimize_velocities(
             halvings += 1;
         }
         let Some((trial, ft, st)) = accepted else {
-            stop = StopReason::NoDescent;
-            break;
+            self.stop = Some(StopReason::NoDescent);
+            return;
         };
-        shift = if halvings == 0 {
-            let s = shift * 0.1;
+        self.shift = if halvings == 0 {
+            let s = self.shift * 0.1;
             if s < 1e-12 {
                 0.0
             } else {
                 s
             }
         } else {
-            (shift * 10.0).max(1e-8)
+            (self.shift * 10.0).max(1e-8)
         };
-        (v, f, segs) = (trial, ft, st);
-        m = model(&segs);
-        pg = pg_norm(&v, &m.grad);
+        (self.v, self.f, self.segs) = (trial, ft, st);
+        self.m = model(&self.segs);
+        self.pg = p.projected_gradient(&self.v, &self.m.grad);
     }
-    Ok(OptimizedPlan {
-        velocities: v,
-        segments: segs,
-        iterations,
-        evaluations,
-        projected_gradient: pg,
-        stop,
-    })
+
+    fn finish(self) -> OptimizedPlan {
+        OptimizedPlan {
+            velocities: self.v,
+            segments: self.segs,
+            iterations: self.iterations,
+            evaluations: self.evaluations,
+            projected_gradient: self.pg,
+            stop: self.stop.unwrap_or(StopReason::MaxIterations),
+        }
+    }
+}
+
+fn check_init(p: &WaypointProblem, init: &[Vec3]) -> Result<(), Error> {
+    let n = p.waypoints.len();
+    if init.len() != n {
+        return Err(Error::InvalidInput(format!(
+            "init must have {n} velocities, got {}",
+            init.len()
+        )));
+    }
+    if let Some(i) = init.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
+        return Err(Error::InvalidInput(format!(
+            "init velocity {i} must be finite"
+        )));
+    }
+    Ok(())
+}
+
+/// Minimises the total flight time over the interior waypoint velocities, from `init`.
+///
+/// Newton's method on `Σ T_i` with the exact gradient (the costate jumps) and the exact
+/// block-tridiagonal Hessian ([`Segment::velocity_hessian`]), globalised by a
+/// Levenberg–Marquardt shift and backtracking on the projected path. A waypoint whose
+/// speed sits on its cap with the gradient pushing outwards is held on the sphere: its
+/// radial direction is removed from the step, and the step is projected back onto the
+/// cap. A zero cap fixes the velocity at zero.
+///
+/// Every evaluation solves each segment with the certified solver, which returns the
+/// smallest reachable time for its boundary data and never a slower extremal; a trial
+/// point whose segments cannot be solved is rejected like one that does not descend.
+pub fn optimize_velocities(
+    p: &WaypointProblem,
+    init: &[Vec3],
+    settings: &OptimizerSettings,
+) -> Result<OptimizedPlan, Error> {
+    p.validate()?;
+    check_init(p, init)?;
+    let mut run = Newton::start(p, init)?;
+    while run.stop.is_none() {
+        run.step(p, settings);
+    }
+    Ok(run.finish())
+}
+
+/// [`optimize_velocities`] from the two cheap starts at once, with no initial guess needed.
+///
+/// Newton runs from a cautious guess (bisector directions, rest-to-rest speeds over the
+/// shorter leg, shrunk by the turn; suits weak drones and dense surveys) and from a
+/// racing-line guess (turn-radius speeds with forward and backward passes; suits agile
+/// drones on open tracks)
+/// advance in lockstep, one iteration each per round (in parallel), until one of them
+/// converges: the cautious run if both do in the same round. If neither converges, the
+/// one with the smaller total is returned. The choice depends only on iteration counts,
+/// so the result is deterministic.
+pub fn optimize_velocities_from_cheap_starts(
+    p: &WaypointProblem,
+    settings: &OptimizerSettings,
+) -> Result<OptimizedPlan, Error> {
+    p.validate()?;
+    let (a, b) = rayon::join(
+        || Newton::start(p, &cautious_start(p)),
+        || Newton::start(p, &racing_line_start(p)),
+    );
+    let (mut a, mut b) = match (a, b) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Ok(run), Err(_)) | (Err(_), Ok(run)) => {
+            let mut run = run;
+            while run.stop.is_none() {
+                run.step(p, settings);
+            }
+            return Ok(run.finish());
+        }
+        (Err(e), Err(_)) => return Err(e),
+    };
+    loop {
+        match (a.stop, b.stop) {
+            (Some(StopReason::Converged), _) => return Ok(a.finish()),
+            (_, Some(StopReason::Converged)) => return Ok(b.finish()),
+            (Some(_), Some(_)) => return Ok(if b.f < a.f { b.finish() } else { a.finish() }),
+            _ => {}
+        }
+        rayon::join(
+            || {
+                if a.stop.is_none() {
+                    a.step(p, settings)
+                }
+            },
+            || {
+                if b.stop.is_none() {
+                    b.step(p, settings)
+                }
+            },
+        );
+    }
 }
 
 #[cfg(test)]
@@ -511,7 +607,7 @@ mod tests {
     #[test]
     fn gradient_matches_finite_differences_of_the_total_time() {
         let p = zigzag();
-        let v = initial_velocities(&p);
+        let v = cautious_start(&p);
         let (_, segs) = p.evaluate(&v, None).unwrap();
         let h = 1e-6;
         for i in [1, 4, 7] {
@@ -536,7 +632,7 @@ mod tests {
     #[test]
     fn the_optimiser_only_descends_and_respects_caps() {
         let mut p = zigzag();
-        let v0 = initial_velocities(&p);
+        let v0 = cautious_start(&p);
         let (t0, _) = p.evaluate(&v0, None).unwrap();
         let plan = optimize_velocities(&p, &v0, &OptimizerSettings::default()).unwrap();
         let t1: f64 = plan.segments.iter().map(|s| s.duration()).sum();

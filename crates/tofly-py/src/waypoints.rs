@@ -66,16 +66,16 @@ pub fn optimize_velocities<'py>(
         gravity: vec3(gravity, "gravity")?,
         speed_caps: caps.as_array().to_vec(),
     };
-    let start = match init {
-        Some(v) => rows_of(v, "init")?,
-        None => tofly_core::initial_velocities(&problem),
-    };
+    let start = init.map(|v| rows_of(v, "init")).transpose()?;
     let settings = OptimizerSettings {
         max_iterations,
         tolerance,
     };
     let plan = py
-        .detach(|| tofly_core::optimize_velocities(&problem, &start, &settings))
+        .detach(|| match &start {
+            Some(v) => tofly_core::optimize_velocities(&problem, v, &settings),
+            None => tofly_core::optimize_velocities_from_cheap_starts(&problem, &settings),
+        })
         .map_err(to_py_err)?;
     Ok((
         rows(py, plan.velocities.iter().copied()),
