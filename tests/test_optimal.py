@@ -8,6 +8,7 @@ gradient; the flight is re-integrated from the start by SciPy's DOP853 on the sa
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import numpy as np
@@ -155,6 +156,28 @@ def test_thrust_direction_is_continuous_through_the_waypoints(plans):
             assert turn <= 2 * jump / q + 1e-12, (i, turn, jump, q)
 
 
+@pytest.mark.parametrize("cap", [2.0, 4.0])
+def test_tight_caps_converge(cap):
+    # Every interior waypoint on its cap: the model needs the sphere's curvature (−∇T·u/c) P, without
+    # which Newton wandered at a jump of ~1e-6 to the iteration limit.
+    traj = tofly.plan(zigzag(4, 3), speed_cap=cap, **PAPER)
+    assert traj.optimizer.converged and traj.optimizer.init == "heuristic"
+    assert traj.duration <= tofly.plan(zigzag(4, 3), speed_cap=cap, method="pmp", **PAPER).duration
+
+
+def test_a_failed_fallback_keeps_the_verified_plan(monkeypatch):
+    plan_module = importlib.import_module("tofly.plan")  # the module, not the function it exports
+
+    def failing_nlp(*args: object, **kwargs: object) -> None:
+        raise tofly.SolverError("IPOPT failed (simulated)")
+
+    monkeypatch.setattr(plan_module, "_nlp", failing_nlp)
+    wp = CASES["collinear"][0]
+    traj = tofly.plan(wp, **PAPER)  # the cheap starts stall here (previous test)
+    assert traj.optimizer.init == "heuristic" and not traj.optimizer.converged
+    assert traj.duration > 0
+
+
 def test_caps_hold_and_are_active_with_kkt_signs(plans):
     traj = plans["capped survey"]["optimal"]
     cap = 7.0
@@ -232,6 +255,9 @@ def test_a_thousand_waypoints():
         ({"max_iterations": 2.5}, "max_iterations"),
         ({"speed_cap": -1.0}, "speed_cap"),
         ({"start_velocity": (1.0, np.nan, 0.0)}, "start_velocity"),
+        ({"switching_points": 0}, "switching_points"),
+        ({"progress": 5}, "progress"),
+        ({"max_iterations": 2**70}, "max_iterations"),
     ],
 )
 def test_bad_input(kwargs, match):

@@ -376,8 +376,11 @@ def plan(
         raise InvalidInputError(f"init must be 'heuristic' or 'nlp', got {init!r}")
     tol = positive_float("tolerance", tolerance)
     is_int = isinstance(max_iterations, (int, np.integer)) and not isinstance(max_iterations, bool)
-    if not is_int or max_iterations < 0:
-        raise InvalidInputError(f"max_iterations must be an integer >= 0, got {max_iterations!r}")
+    if not is_int or not 0 <= max_iterations <= 1_000_000:
+        raise InvalidInputError(f"max_iterations must be an integer in 0..1000000, got {max_iterations!r}")
+    NlpSettings(switching_points=switching_points)  # checks K even when no NLP runs
+    if progress is not None and not callable(progress):
+        raise InvalidInputError("progress must be callable or None")
     wp, amax, g, v0, vf, caps = waypoint_problem(
         waypoints, accel_max, gravity, start_velocity, end_velocity, speed_cap
     )
@@ -399,13 +402,19 @@ def plan(
         else:
             traj = optimise(None, "heuristic")
             if traj.optimizer is not None and not traj.optimizer.converged:
-                # The cheap start can lead Newton into a corner of Σ T (a segment whose end velocity
-                # is the fastest it can reach has a one-sided, unbounded gradient) that is not the
-                # optimum, as on collinear waypoints across gravity. Retry from the NLP's velocities.
-                retry = optimise(_nlp(wp, amax, g, v0, vf, caps, switching_points, progress),
-                                 "nlp (fallback)")
-                if retry.duration < traj.duration:
-                    traj = retry
+                # The cheap starts can lead Newton into a corner of Σ T (a segment whose end
+                # velocity is the fastest it can reach has a one-sided, unbounded gradient) that is
+                # not the optimum, as on collinear waypoints across gravity. Retry from the NLP's
+                # velocities; if IPOPT fails, the plan from the cheap start stands (it is verified
+                # below like any other).
+                try:
+                    start = _nlp(wp, amax, g, v0, vf, caps, switching_points, progress)
+                except SolverError:
+                    start = None
+                if start is not None:
+                    retry = optimise(start, "nlp (fallback)")
+                    if retry.duration < traj.duration:
+                        traj = retry
         _verify(traj, caps)
         return traj
     res = _nlp(wp, amax, g, v0, vf, caps, switching_points, progress)

@@ -168,7 +168,11 @@ pub fn steer(problem: &Problem) -> Result<Segment, Error> {
 /// The hint's costate `λ` enters only through the certificate: the first root of `φ_λ` after
 /// the usual lower bound is itself a proven lower bound on `T*` (every `T` before it has
 /// `φ_λ > 0`), and the monotone iteration goes on from there. So the result is the same
-/// certified minimum as [`fn@steer`] gives, for any hint; a good hint only saves iterations.
+/// certified minimum as [`fn@steer`] gives, for any hint, to the solver's stopping
+/// tolerance (a gauge within 1e-13 of one); a good hint only saves iterations. That
+/// tolerance is ~1e-12 of `T` for a drone with thrust to spare, but near hover
+/// (`accel_max → ‖g‖`) the gauge is flat in `T` and it widens: ~1e-9 relative at
+/// `accel_max = 1.0001 ‖g‖`, ~4e-7 at `accel_max = ‖g‖`.
 pub fn steer_with_hint(problem: &Problem, hint: &Segment) -> Result<Segment, Error> {
     let usable = hint.duration > 0.0
         && hint.a.iter().chain(hint.b.iter()).all(|x| x.is_finite())

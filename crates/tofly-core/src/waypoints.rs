@@ -99,6 +99,28 @@ impl WaypointProblem {
                 self.speed_caps.len()
             )));
         }
+        if !(self.accel_max.is_finite() && self.accel_max > 0.0) {
+            return Err(Error::InvalidInput(format!(
+                "accel_max must be a finite positive number, got {}",
+                self.accel_max
+            )));
+        }
+        if let Some(i) = self
+            .waypoints
+            .iter()
+            .position(|w| !w.iter().all(|x| x.is_finite()))
+        {
+            return Err(Error::InvalidInput(format!("waypoint {i} must be finite")));
+        }
+        for (v, name) in [
+            (self.start_velocity, "start_velocity"),
+            (self.end_velocity, "end_velocity"),
+            (self.gravity, "gravity"),
+        ] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(Error::InvalidInput(format!("{name} must be finite")));
+            }
+        }
         if let Some(i) = self.speed_caps.iter().position(|c| c.is_nan() || *c < 0.0) {
             return Err(Error::InvalidInput(format!(
                 "speed cap {i} must be >= 0, got {}",
@@ -162,8 +184,15 @@ impl WaypointProblem {
             * self.accel_max
     }
 
+    /// Clips the interior velocities to their caps (the end velocities are the user's).
     fn project(&self, v: &mut [Vec3]) {
-        for (x, &c) in v.iter_mut().zip(&self.speed_caps) {
+        let n = v.len();
+        for (x, &c) in v
+            .iter_mut()
+            .zip(&self.speed_caps)
+            .take(n.saturating_sub(1))
+            .skip(1)
+        {
             let s = x.norm();
             if s > c {
                 *x *= c / s;
@@ -402,7 +431,15 @@ impl Newton {
                 None
             };
             if let Some(proj) = held {
-                diag[k] = proj * diag[k] * proj + (Matrix3::identity() - proj) * scale;
+                // On the sphere ‖v‖ = c the second-order model gains the curvature of the
+                // constraint, (−∇T·u/c) P, positive when the gradient pushes outwards.
+                let curv = if cap > 0.0 && vi.norm() > 0.0 {
+                    (-g[k].dot(&vi) / vi.norm()).max(0.0) / cap
+                } else {
+                    0.0
+                };
+                diag[k] =
+                    proj * diag[k] * proj + proj * curv + (Matrix3::identity() - proj) * scale;
                 g[k] = proj * g[k];
                 if k > 0 {
                     upper[k - 1] *= proj;
@@ -487,6 +524,16 @@ impl Newton {
     }
 }
 
+fn check_settings(settings: &OptimizerSettings) -> Result<(), Error> {
+    if !(settings.tolerance.is_finite() && settings.tolerance > 0.0) {
+        return Err(Error::InvalidInput(format!(
+            "tolerance must be a finite positive number, got {}",
+            settings.tolerance
+        )));
+    }
+    Ok(())
+}
+
 fn check_init(p: &WaypointProblem, init: &[Vec3]) -> Result<(), Error> {
     let n = p.waypoints.len();
     if init.len() != n {
@@ -521,6 +568,7 @@ pub fn optimize_velocities(
     settings: &OptimizerSettings,
 ) -> Result<OptimizedPlan, Error> {
     p.validate()?;
+    check_settings(settings)?;
     check_init(p, init)?;
     let mut run = Newton::start(p, init)?;
     while run.stop.is_none() {
@@ -544,6 +592,7 @@ pub fn optimize_velocities_from_cheap_starts(
     settings: &OptimizerSettings,
 ) -> Result<OptimizedPlan, Error> {
     p.validate()?;
+    check_settings(settings)?;
     let (a, b) = rayon::join(
         || Newton::start(p, &cautious_start(p)),
         || Newton::start(p, &racing_line_start(p)),
@@ -646,5 +695,37 @@ mod tests {
             .all(|v| v.norm() <= 3.0 * (1.0 + 1e-12)));
         let t2: f64 = capped.segments.iter().map(|s| s.duration()).sum();
         assert!(t2 >= t1);
+    }
+
+    #[test]
+    fn both_cheap_starts_converge_and_bad_settings_are_errors() {
+        let p = zigzag();
+        let plan =
+            optimize_velocities_from_cheap_starts(&p, &OptimizerSettings::default()).unwrap();
+        assert_eq!(plan.stop, StopReason::Converged);
+        // The end velocities are the user's, never rescaled.
+        assert_eq!(plan.velocities[0], p.start_velocity);
+        for tolerance in [f64::NAN, 0.0, -1.0] {
+            let settings = OptimizerSettings {
+                tolerance,
+                ..OptimizerSettings::default()
+            };
+            assert!(matches!(
+                optimize_velocities_from_cheap_starts(&p, &settings),
+                Err(Error::InvalidInput(_))
+            ));
+        }
+        let mut bad = zigzag();
+        bad.accel_max = f64::NAN;
+        assert!(matches!(
+            optimize_velocities_from_cheap_starts(&bad, &OptimizerSettings::default()),
+            Err(Error::InvalidInput(m)) if m.contains("accel_max")
+        ));
+        bad = zigzag();
+        bad.speed_caps.pop();
+        assert!(matches!(
+            optimize_velocities_from_cheap_starts(&bad, &OptimizerSettings::default()),
+            Err(Error::InvalidInput(m)) if m.contains("speed_caps")
+        ));
     }
 }
