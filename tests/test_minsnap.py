@@ -245,3 +245,25 @@ def test_bad_input():
     for call in bad_calls:
         with pytest.raises(InvalidInputError):
             call()
+
+
+def test_snap_cost_gradient_matches_finite_differences():
+    """The allocation's exact gradient (envelope theorem) against Richardson central differences."""
+    from tofly.minsnap import _snap_cost_and_gradient
+
+    rng = np.random.default_rng(4)
+    w = np.cumsum(rng.uniform(-10, 10, (9, 3)), axis=0)
+    t = rng.uniform(0.5, 2.0, len(w) - 1)
+    cost, grad = _snap_cost_and_gradient(w, t)
+    assert cost == pytest.approx(snap_cost(w, t), rel=1e-12)
+    for _ in range(5):
+        d = rng.normal(size=len(t))
+        d -= d.mean()  # total-preserving, as the allocation uses it
+
+        def fd(h: float, d: np.ndarray = d) -> float:
+            return (snap_cost(w, t + h * d) - snap_cost(w, t - h * d)) / (2 * h)
+
+        richardson = (4 * fd(1e-4) - fd(2e-4)) / 3
+        # Measured agreement ~2e-9 relative; h⁴ truncation and the KKT solves' rounding (~1e-12 of J
+        # over h = 1e-4) stay below 1e-7.
+        assert grad @ d == pytest.approx(richardson, rel=1e-7, abs=1e-7 * cost)

@@ -93,8 +93,20 @@ def _plot_demo(t: np.ndarray, s: object, duration: float, png: Path) -> None:
 
 
 def _read_waypoints(path: str) -> np.ndarray:
-    """An (N, 3) array from a CSV or whitespace-separated file of x, y, z rows (a header is allowed)."""
+    """An (N, 3) array of ENU waypoints, m.
+
+    From a QGC ``.plan`` or ``QGC WPL 110`` (``.waypoints``) mission, in ENU about its home (as
+    written by ``tofly survey``), or else from a CSV or whitespace-separated file of x, y, z rows
+    (a header is allowed).
+    """
+    from . import formats
     from .errors import InvalidInputError
+
+    suffix = Path(path).suffix.lower()
+    if suffix == ".plan":
+        return formats.read_qgc_plan(path)[0]
+    if suffix in (".waypoints", ".wpl"):
+        return formats.read_wpl(path)[0]
 
     try:
         text = Path(path).read_text(encoding="utf-8").strip().splitlines()

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy import sparse
+from scipy.sparse import linalg as splinalg
 
 from ._core import Sample
 from .errors import InvalidInputError, SolverError
@@ -224,71 +226,114 @@ class MinSnapTrajectory:
 # 1. The polynomial solve
 
 
-def _solve_coefficients(w: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Normalised-time coefficients (M, 8, 3) of the minimum-snap interpolant; inputs already valid."""
+def _kkt(w: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Solve the minimum-snap KKT system (sparse LU) in conditioned units.
+
+    Returns ``(c, lam, scale, mean)``: the coefficients ``c`` (M·8, 3) for positions relative to the
+    first waypoint in units of ``scale`` and time in units of the mean segment ``mean``, and the
+    multipliers ``lam`` of the constraints (same units).
+    """
     m = len(times)
     # Conditioning: time in units of the mean segment (the minimiser does not change when the cost and
     # constraint rows are rescaled), positions relative to the first waypoint in units of the extent.
-    tn = times / np.mean(times)
+    mean = float(np.mean(times))
+    tn = times / mean
     origin = w[0]
     extent = float(np.max(np.abs(w - origin)))
     scale = extent if extent > 0 else 1.0
     wn = (w - origin) / scale
-
     nvar = _NC * m
-    rows: list[np.ndarray] = []
+    ri: list[int] = []
+    ci: list[int] = []
+    vals: list[float] = []
     rhs: list[np.ndarray] = []
     zero3 = np.zeros(3)
-    one = np.ones(_NC)
-    start = _FALL  # rows of d^r/dτ^r at τ = 0 are _FALL[r, r] on coefficient r only
+
+    def row(entries: list[tuple[int, float]], value: np.ndarray) -> None:
+        k = len(rhs)
+        for col, v in entries:
+            ri.append(k)
+            ci.append(col)
+            vals.append(v)
+        rhs.append(value)
+
     for i in range(m):
-        cols = slice(_NC * i, _NC * (i + 1))
-        row = np.zeros(nvar)
-        row[_NC * i] = 1.0  # p_i(0)
-        rows.append(row)
-        rhs.append(wn[i])
-        row = np.zeros(nvar)
-        row[cols] = one  # p_i(1)
-        rows.append(row)
-        rhs.append(wn[i + 1])
+        row([(_NC * i, 1.0)], wn[i])  # p_i(0)
+        row([(_NC * i + k, 1.0) for k in range(_NC)], wn[i + 1])  # p_i(1)
     for r in range(1, 4):
-        row = np.zeros(nvar)
-        row[r] = start[r, r]  # rest at the start
-        rows.append(row)
-        rhs.append(zero3)
-        row = np.zeros(nvar)
-        row[_NC * (m - 1) : _NC * m] = _FALL[r]  # rest at the end
-        rows.append(row)
-        rhs.append(zero3)
+        row([(r, _FALL[r, r])], zero3)  # rest at the start
+        row([(_NC * (m - 1) + k, _FALL[r, k]) for k in range(_NC)], zero3)  # rest at the end
         for i in range(m - 1):  # continuity of derivative r at the knot between segments i and i + 1
-            row = np.zeros(nvar)
-            row[_NC * i : _NC * (i + 1)] = _FALL[r] / tn[i] ** r
-            row[_NC * (i + 1) + r] = -start[r, r] / tn[i + 1] ** r
-            rows.append(row)
-            rhs.append(zero3)
-    a = np.array(rows)
-    b = np.array(rhs)
-    ncon = a.shape[0]
-    q = np.zeros((nvar, nvar))
-    for i in range(m):
-        cols = slice(_NC * i, _NC * (i + 1))
-        q[cols, cols] = 2.0 * _H / tn[i] ** 7
-    kkt = np.zeros((nvar + ncon, nvar + ncon))
-    kkt[:nvar, :nvar] = q
-    kkt[:nvar, nvar:] = a.T
-    kkt[nvar:, :nvar] = a
-    full_rhs = np.zeros((nvar + ncon, 3))
-    full_rhs[nvar:] = b
+            entries = [(_NC * i + k, _FALL[r, k] / tn[i] ** r) for k in range(_NC)]
+            entries.append((_NC * (i + 1) + r, -_FALL[r, r] / tn[i + 1] ** r))
+            row(entries, zero3)
+    ncon = len(rhs)
+    # KKT matrix [[Q, Aᵀ], [A, 0]] with Q block-diagonal: 2 H / tn_i⁷ on segment i.
+    qi, qj = np.meshgrid(np.arange(_NC), np.arange(_NC), indexing="ij")
+    q_rows = [(_NC * i + qi).ravel() for i in range(m)]
+    q_cols = [(_NC * i + qj).ravel() for i in range(m)]
+    q_vals = [(2.0 * _H / tn[i] ** 7).ravel() for i in range(m)]
+    a_r, a_c, a_v = np.array(ri), np.array(ci), np.array(vals)
+    rows_all = np.concatenate([*q_rows, a_c, nvar + a_r])
+    cols_all = np.concatenate([*q_cols, nvar + a_r, a_c])
+    vals_all = np.concatenate([*q_vals, a_v, a_v])
+    n_all = nvar + ncon
+    kkt = sparse.csc_matrix((vals_all, (rows_all, cols_all)), shape=(n_all, n_all))
+    full_rhs = np.zeros((n_all, 3))
+    full_rhs[nvar:] = np.array(rhs)
     try:
-        sol = np.linalg.solve(kkt, full_rhs)
-    except np.linalg.LinAlgError as exc:
+        sol = splinalg.splu(kkt).solve(full_rhs)
+    except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
         raise SolverError(f"minimum-snap KKT system is singular: {exc}") from None
-    residual = np.max(np.abs(kkt @ sol - full_rhs))
+    residual = float(np.max(np.abs(kkt @ sol - full_rhs)))
     if not np.all(np.isfinite(sol)) or residual > 1e-8 * max(1.0, float(np.max(np.abs(sol)))):
         raise SolverError(f"minimum-snap KKT solve is inaccurate (residual {residual:.3g})")
-    coeffs = sol[:nvar].reshape(m, _NC, 3) * scale
-    coeffs[:, 0, :] += origin
+    return sol[:nvar], sol[nvar:], scale, mean
+
+
+def _coefficients(w: np.ndarray, c: np.ndarray, scale: float) -> np.ndarray:
+    m = len(c) // _NC
+    coeffs = c.reshape(m, _NC, 3) * scale
+    coeffs[:, 0, :] += w[0]
     return coeffs
+
+
+def _solve_coefficients(w: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Normalised-time coefficients (M, 8, 3) of the minimum-snap interpolant; inputs already valid."""
+    c, _, scale, _ = _kkt(w, times)
+    return _coefficients(w, c, scale)
+
+
+def _snap_cost_and_gradient(w: np.ndarray, times: np.ndarray) -> tuple[float, np.ndarray]:
+    """The snap cost ``J(T)`` (m²/s⁷) and its gradient in the segment times, from one KKT solve.
+
+    Envelope theorem on ``L = ½ cᵀ Q(T) c + λᵀ (A(T) c − b)``: ``∂J/∂T_i = ½ cᵀ ∂Q/∂T_i c + λᵀ ∂A/∂T_i c``
+    at the minimiser, with ``Q`` (``2H/tn_i⁷`` on segment ``i``) and the continuity rows of ``A``
+    (``1/tn^r`` factors) the only parts that depend on the times. In conditioned units the cost is
+    ``J = scale² / mean⁷ · ½ cᵀ Q c``; the gradient returned is at fixed mean segment time (the total
+    fixed), which is all the allocation needs: any part along ``(1, …, 1)`` is dropped.
+    """
+    m = len(times)
+    c, lam, scale, mean = _kkt(w, times)
+    tn = times / mean
+    cs = c.reshape(m, _NC, 3)
+    quad = np.einsum("ijd,jk,ikd->i", cs, _H, cs)  # cᵢᵀ H cᵢ summed over axes
+    j_kkt = float(np.sum(quad / tn**7))
+    grad = -7.0 * quad / tn**8
+    # Constraint rows in the order _kkt builds them: 2m position rows, then for r = 1..3 the two rest
+    # rows and the m − 1 continuity rows.
+    k = 2 * m
+    for r in range(1, 4):
+        k += 2
+        for i in range(m - 1):
+            lr = lam[k]  # (3,)
+            left = float(np.sum(lr * (_FALL[r] @ cs[i]))) * (-r / tn[i] ** (r + 1))
+            right = float(np.sum(lr * cs[i + 1, r])) * (_FALL[r, r] * r / tn[i + 1] ** (r + 1))
+            grad[i] += left
+            grad[i + 1] += right
+            k += 1
+    factor = scale**2 / mean**7
+    return j_kkt * factor, grad * factor / mean
 
 
 def minimum_snap(
@@ -369,11 +414,12 @@ def allocate_times(
     """Mellinger & Kumar's allocation: minimise the snap cost over relative segment times, total fixed.
 
     Starting from ``initial`` (default: times proportional to segment length, one second per mean
-    segment length), gradient descent runs on the segment times. As in the paper, the gradient is
-    estimated by finite differences of the cost along the directions ``g_i`` (``1`` on segment ``i``,
-    ``−1/(M − 1)`` elsewhere), which keep the total time fixed; a backtracking line search keeps the times
-    positive and the cost decreasing. The search stops after ``iterations`` iterations or when the cost
-    stops decreasing (relative change below 1e-10).
+    segment length), gradient descent runs on the segment times. As in the paper, the gradient is taken
+    along the directions ``g_i`` (``1`` on segment ``i``, ``−1/(M − 1)`` elsewhere), which keep the total
+    time fixed; the paper estimates it by finite differences, here it is exact (envelope theorem on the
+    KKT system, one solve per iteration; checked against finite differences in the tests). A
+    backtracking line search keeps the times positive and the cost decreasing. The search stops after
+    ``iterations`` iterations or when the cost stops decreasing (relative change below 1e-10).
 
     Parameters
     ----------
@@ -414,8 +460,7 @@ def allocate_times(
         np.fill_diagonal(directions, 1.0)
         step = 0.1 * total / m
         for _ in range(int(iterations)):
-            h = 1e-5 * float(np.min(t))
-            grad = np.array([(cost(t + h * g) - cost(t - h * g)) / (2 * h) for g in directions])
+            grad = directions @ _snap_cost_and_gradient(w, t)[1]
             d = -directions.T @ grad  # sums to zero: the total stays fixed
             dnorm = float(np.linalg.norm(d))
             if dnorm == 0.0:
@@ -443,8 +488,8 @@ def allocate_times(
         t = t * (total / float(np.sum(t)))  # remove rounding drift of the total
         j = cost(t)
     note = (
-        f"Mellinger–Kumar gradient descent on relative segment times (total fixed, finite-difference "
-        f"gradient along total-preserving directions), {done} iterations from {origin}; "
+        f"Mellinger–Kumar gradient descent on relative segment times (total fixed, exact gradient "
+        f"along total-preserving directions), {done} iterations from {origin}; "
         f"snap cost {j0:.6g} → {j:.6g}"
     )
     return TimeAllocation(segment_times=t, note=note, iterations=done, initial_cost=j0, cost=j)

@@ -684,7 +684,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="compare minimum snap, the NLP, the PMP extension and tofly's optimum")
     p.add_argument("--out", default="report", help="output directory (default: report)")
     p.add_argument("--waypoints", default=None,
-                   help="file of x, y, z rows in metres (default: the built-in 5 x 4 zig-zag survey)")
+                   help="your waypoints: x, y, z rows in metres (CSV or whitespace), or a QGC .plan or "
+                        ".waypoints mission such as `tofly survey` writes (default: the built-in 5 x 4 "
+                        "zig-zag survey)")
     p.add_argument("--accel-max", type=float, default=DEFAULT_ACCEL_MAX,
                    help=f"thrust bound, m/s² (default {DEFAULT_ACCEL_MAX})")
     p.add_argument("--gravity", type=float, nargs=3, default=DEFAULT_GRAVITY, metavar=("GX", "GY", "GZ"),
