@@ -153,6 +153,51 @@ fn velocity_lower_bound(dv0: &Vec3, g: &Vec3) -> Result<f64, Error> {
     }
 }
 
+/// Minimum time of the 1D relaxation along the unit vector `e` (`accel_max = 1`):
+/// `ẍ = u + g·e` with `|u| ≤ 1`, from `(0, v₀·e)` to `(Δr₀·e, v_f·e)`.
+///
+/// Every 3D trajectory projects onto a feasible 1D one (`|u·e| ≤ ‖u‖`), so this is a
+/// proven lower bound on `T*`. The 1D optimum is bang-bang with at most one switch, so
+/// it is the least time over the (closed-form) candidates of both switching orders.
+/// `None` if `|g·e| ≥ 1` (one side cannot be driven) or no candidate is valid.
+fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<f64> {
+    let ge = g.dot(e);
+    let (x, u0, uf) = (dr.dot(e), v0.dot(e), vf.dot(e));
+    // Largest acceleration along +e and largest deceleration (along −e).
+    let (up, dn) = (1.0 + ge, 1.0 - ge);
+    if !(up > 0.0 && dn > 0.0) {
+        return None;
+    }
+    // Rounding slack on the switching-speed test; the phase times are clamped at zero.
+    let tol = 1e-12 * (u0.abs() + uf.abs() + x.abs().sqrt());
+    let mut best = f64::INFINITY;
+    // Accelerate to vm, then brake: vm ≥ max(u0, uf), x = (vm² − u0²)/2up + (vm² − uf²)/2dn.
+    // vm² = s is computed with absolute error below `err`; the time of each order grows
+    // with vm (resp. falls), so the end of the error interval that shortens it is used.
+    let err =
+        4.0 * f64::EPSILON * (2.0 * (x * up * dn).abs() + dn * u0 * u0 + up * uf * uf) / (up + dn);
+    let s1 = (2.0 * x * up * dn + dn * u0 * u0 + up * uf * uf) / (up + dn);
+    if s1 + err >= 0.0 {
+        let (lo, hi) = ((s1 - err).max(0.0).sqrt(), (s1 + err).sqrt());
+        for vm in [lo, -hi] {
+            if vm >= u0.max(uf) - tol {
+                best = best.min(((vm - u0) / up).max(0.0) + ((vm - uf) / dn).max(0.0));
+            }
+        }
+    }
+    // Brake to vm, then accelerate: vm ≤ min(u0, uf), x = (u0² − vm²)/2dn + (uf² − vm²)/2up.
+    let s2 = (up * u0 * u0 + dn * uf * uf - 2.0 * x * up * dn) / (up + dn);
+    if s2 + err >= 0.0 {
+        let (lo, hi) = ((s2 - err).max(0.0).sqrt(), (s2 + err).sqrt());
+        for vm in [hi, -lo] {
+            if vm <= u0.min(uf) + tol {
+                best = best.min(((u0 - vm) / dn).max(0.0) + ((uf - vm) / up).max(0.0));
+            }
+        }
+    }
+    best.is_finite().then_some(best)
+}
+
 /// Solves the minimum-time problem: the smallest `T` and its extremal.
 ///
 /// Errors: [`Error::InvalidInput`] for non-finite data or `accel_max ≤ 0`;
@@ -206,10 +251,20 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
         g: p.gravity / am,
     };
 
-    // T₀: the larger of two proven lower bounds.
+    // T₀: the largest of several proven lower bounds.
     let (dr, dv) = s.delta(0.0);
     let mut t = s.first_root(&dr, &dv, 0.0)?;
     t = t.max(velocity_lower_bound(&dv, &s.g)?);
+    // The exact minimum times of 1D relaxations along gravity, the displacement and the
+    // velocity change. Shrunk by 1e-12 so that rounding cannot lift them above `T*`.
+    for e in [s.g, dr, dv] {
+        let n = e.norm();
+        if n > 0.0 {
+            if let Some(t1) = bang_bang_1d(&(e / n), &dr, &s.v0, &s.vf, &s.g) {
+                t = t.max(t1 * (1.0 - 1e-12));
+            }
+        }
+    }
     // A hint in scaled units: `a` is per unit of time, so it scales with `ts`.
     let hint = hint.map(|(a, b)| (a * ts, b));
     if let Some((a, b)) = &hint {
@@ -222,6 +277,8 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
     }
 
     let mut normal: Option<(Vec3, Vec3)> = hint;
+    // The previous outer iterate's unit normal and time, for the extrapolated certificate.
+    let mut prev: Option<(Vec3, Vec3, f64)> = None;
     let mut iterations = 0;
     let mut converged = false;
     while iterations < MAX_OUTER {
@@ -253,7 +310,25 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
             converged = gg.converged;
             break;
         }
-        let next = s.first_root(&a, &b, t)?;
+        let mut next = s.first_root(&a, &b, t)?;
+        // While the iteration converges linearly the normals drift along a line: try the
+        // normal extrapolated to the limit of that drift (ratio ρ of successive T steps)
+        // and continue the certificate with it from `next`. Any normal certifies the
+        // interval on which its φ stays positive, so this is a proven lower bound too; if
+        // φ is not positive at `next` it costs one evaluation and changes nothing.
+        let nrm = (a.norm_squared() + b.norm_squared()).sqrt();
+        let (ua, ub) = (a / nrm, b / nrm);
+        if let Some((pa, pb, pt)) = prev {
+            let rho = (next - t) / (t - pt);
+            let beta = (rho / (1.0 - rho)).clamp(0.0, 1.0);
+            let (xa, xb) = (ua + (ua - pa) * beta, ub + (ub - pb) * beta);
+            if let Ok(n2) = s.first_root(&xa, &xb, next) {
+                if n2 > next && n2 <= T_HORIZON {
+                    next = n2;
+                }
+            }
+        }
+        prev = Some((ua, ub, t));
         if next > T_HORIZON {
             return Err(if s.g.norm() >= 1.0 {
                 Error::Infeasible(format!(
@@ -314,5 +389,70 @@ fn verify(seg: &Segment) -> Result<(), Error> {
         Err(Error::Solver(format!(
             "verification failed: end position misses by {er:e} m, end velocity by {ev:e} m/s (T = {t} s)"
         )))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force: the least T on a fine grid at which some one-switch bang-bang profile
+    /// (either order, any switching instant) reaches `(x, uf)` from `(0, u0)` to 1e-3.
+    fn brute_force(x: f64, u0: f64, uf: f64, ge: f64) -> f64 {
+        let (up, dn) = (1.0 + ge, -(1.0 - ge));
+        let mut best = f64::INFINITY;
+        for (a1, a2) in [(up, dn), (dn, up)] {
+            // Phase times t1, t2 from the velocity condition for each t1.
+            for k in 0..=40_000 {
+                let t1 = k as f64 * 2.5e-4;
+                let v1 = u0 + a1 * t1;
+                let t2 = (uf - v1) / a2;
+                if t2 < 0.0 {
+                    continue;
+                }
+                let xe = u0 * t1 + 0.5 * a1 * t1 * t1 + v1 * t2 + 0.5 * a2 * t2 * t2;
+                if (xe - x).abs() < 1e-3 {
+                    best = best.min(t1 + t2);
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn one_dimensional_bound_is_the_bang_bang_minimum() {
+        let e = Vec3::x();
+        let z = Vec3::zeros();
+        // Rest to rest without gravity: T = 2√x exactly.
+        let t = bang_bang_1d(&e, &Vec3::new(4.0, 0.0, 0.0), &z, &z, &z).unwrap();
+        assert!((t - 4.0).abs() <= 1e-14, "{t}");
+        // Against brute force with drift and boundary speeds; the grid (2.5e-4 s, 1e-3 m)
+        // limits agreement to ~1e-3 s.
+        for &(x, u0, uf, ge) in &[
+            (3.0, 1.0, -0.5, 0.3),
+            (-2.0, 0.5, 0.5, -0.6),
+            (0.5, 2.0, 0.0, 0.0),
+            (1.0, -1.0, 1.5, 0.2),
+        ] {
+            let t = bang_bang_1d(
+                &e,
+                &Vec3::new(x, 0.0, 0.0),
+                &Vec3::new(u0, 0.0, 0.0),
+                &Vec3::new(uf, 0.0, 0.0),
+                &Vec3::new(ge, 0.0, 0.0),
+            )
+            .unwrap();
+            let b = brute_force(x, u0, uf, ge);
+            assert!((t - b).abs() <= 2e-3, "{x} {u0} {uf} {ge}: {t} vs {b}");
+        }
+        // No bound when gravity along e beats the thrust.
+        assert!(bang_bang_1d(
+            &e,
+            &Vec3::new(1.0, 0.0, 0.0),
+            &z,
+            &z,
+            &Vec3::new(1.5, 0.0, 0.0)
+        )
+        .is_none());
     }
 }
