@@ -206,7 +206,11 @@ def test_allocation_from_initial_keeps_total():
 def test_min_snap_plan():
     waypoints = survey(2, 3)
     traj, note = min_snap_plan(waypoints, accel_max=15.0, gravity=G)
-    assert "Mellinger" in note and "time-scaled" in note
+    assert "Mellinger" in note and "time scaling" in note
+    # The baseline's best shot: no slower than the fully descended allocation, scaled the same way.
+    last = fit_to_thrust(minimum_snap(waypoints, allocate_times(waypoints, iterations=1000).segment_times,
+                                      gravity=G), 15.0, G)
+    assert traj.duration <= last.duration * (1 + 1e-12)
     peak = peak_thrust_independent(traj, G, 12)
     assert 15.0 * (1 - 1e-3) <= peak <= 15.0 * (1 + 1e-6)
     np.testing.assert_allclose(traj.sample(traj.knot_times).position, waypoints, rtol=0, atol=1e-9)

@@ -19,6 +19,7 @@ Each segment is stored in its normalised time ``τ = (t − t_i) / T_i ∈ [0, 1
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -410,6 +411,7 @@ def allocate_times(
     *,
     initial: ArrayLike | None = None,
     iterations: int = 100,
+    callback: Callable[[int, np.ndarray], None] | None = None,
 ) -> TimeAllocation:
     """Mellinger & Kumar's allocation: minimise the snap cost over relative segment times, total fixed.
 
@@ -429,6 +431,8 @@ def allocate_times(
         (N − 1,) positive starting segment times; their sum is kept.
     iterations : int
         Maximum number of gradient-descent iterations (≥ 0).
+    callback : callable, optional
+        ``callback(k, times)`` after the start (``k = 0``) and after every accepted iteration ``k``.
 
     Returns
     -------
@@ -454,6 +458,8 @@ def allocate_times(
     j0 = cost(t)
     j = j0
     done = 0
+    if callback is not None:
+        callback(0, t.copy())
     if m >= 2 and j0 > 0:
         total = float(np.sum(t))
         directions = np.full((m, m), -1.0 / (m - 1))
@@ -482,6 +488,8 @@ def allocate_times(
             done += 1
             improvement = (j - jt) / j
             t, j = trial, jt
+            if callback is not None:
+                callback(done, t * (total / float(np.sum(t))))
             step = 2.0 * alpha
             if improvement < 1e-10:
                 break
@@ -604,6 +612,7 @@ def min_snap_plan(
     *,
     accel_max: float,
     gravity: ArrayLike = _DEFAULT_GRAVITY,
+    iterations: int = 1000,
 ) -> tuple[MinSnapTrajectory, str]:
     """Minimum-snap baseline: allocate segment times, solve, and scale time to touch the thrust bound.
 
@@ -615,18 +624,40 @@ def min_snap_plan(
         Thrust bound ``‖a − g‖ ≤ accel_max`` (m/s²), above ``‖gravity‖``.
     gravity : ArrayLike
         (3,) gravity (m/s²).
+    iterations : int
+        Largest number of Mellinger–Kumar iterations (:func:`allocate_times`).
 
     Returns
     -------
     tuple[MinSnapTrajectory, str]
-        The trajectory and a note on how its segment times were allocated.
+        The fastest thrust-feasible trajectory among the allocation's iterates, and a note on how its
+        segment times were allocated.
     """
     w = _waypoints(waypoints)
     g = _array(gravity, "gravity", (3,))
-    _scalar(accel_max, "accel_max")
-    allocation = allocate_times(w)
-    traj = minimum_snap(w, allocation.segment_times, gravity=g)
-    fitted = fit_to_thrust(traj, accel_max, g)
-    factor = fitted.duration / traj.duration
-    note = f"{allocation.note}; then uniformly time-scaled ×{factor:.9g} to touch ‖a − g‖ = accel_max"
+    amax = _scalar(accel_max, "accel_max")
+    # Mellinger & Kumar minimise the snap cost over the relative times. Run to convergence, that
+    # allocation is a poor one for flight time (on the built-in survey it flies 59 % slower than
+    # tofly), and the iterates on the way are better: the baseline gets its best shot, the iterate
+    # whose thrust-scaled trajectory is fastest (checked every 5th iteration up to 200, where the
+    # fastest ones have been on every case tried, every 50th after, and at the end).
+    best: list[tuple[float, int, MinSnapTrajectory]] = []
+
+    def consider(k: int, times: np.ndarray) -> None:
+        if k % (5 if k <= 200 else 50) == 0:
+            fitted = fit_to_thrust(minimum_snap(w, times, gravity=g), amax, g)
+            if not best or fitted.duration < best[0][0]:
+                best[:] = [(fitted.duration, k, fitted)]
+
+    allocation = allocate_times(w, iterations=iterations, callback=consider)
+    final = fit_to_thrust(minimum_snap(w, allocation.segment_times, gravity=g), amax, g)
+    if not best or final.duration < best[0][0]:
+        best[:] = [(final.duration, allocation.iterations, final)]
+    duration, k, fitted = best[0]
+    note = (
+        f"{allocation.note}; of its iterates (every 5th to 200, every 50th after, and the last) the "
+        f"fastest after uniform "
+        f"time scaling to touch ‖a − g‖ = accel_max is iteration {k}, {duration:.4f} s; the last "
+        f"iterate flies {final.duration:.4f} s"
+    )
     return fitted, note

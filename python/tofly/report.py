@@ -539,7 +539,8 @@ def _markdown(p: ReportPlans, s: dict[str, Any], default: bool) -> str:
         cmp = (f"just below the paper's headline of ≈{PAPER_PENALTY:g} % slower (it agrees to the "
                "headline's rounding, but does not reach 20 %)")
     else:
-        cmp = f"below the paper's headline of ≈{PAPER_PENALTY:g} % slower"
+        cmp = (f"below the paper's headline of ≈{PAPER_PENALTY:g} % slower; the baseline here is the "
+               "fastest iterate of the Mellinger–Kumar descent, its best shot (see the allocation below)")
     o = s["optimal"]
     ck = s["checks"]
     lines = [
