@@ -356,6 +356,10 @@ fn solve_tridiagonal(
     Some(x)
 }
 
+/// Waypoints from which the two Newton runs of [`optimize_velocities_from_cheap_starts`]
+/// advance on two threads.
+const PARALLEL_ROUNDS_FROM: usize = 48;
+
 /// One Newton run on the total time: its iterate and its state between steps.
 struct Newton {
     v: Vec<Vec3>,
@@ -597,6 +601,9 @@ pub fn optimize_velocities_from_cheap_starts(
         || Newton::start(p, &cautious_start(p)),
         || Newton::start(p, &racing_line_start(p)),
     );
+    // Waking a second thread costs more than a round of a small plan: below this many
+    // segments the two runs take turns on one thread.
+    let parallel = p.waypoints.len() > PARALLEL_ROUNDS_FROM;
     let (mut a, mut b) = match (a, b) {
         (Ok(a), Ok(b)) => (a, b),
         (Ok(run), Err(_)) | (Err(_), Ok(run)) => {
@@ -615,18 +622,17 @@ pub fn optimize_velocities_from_cheap_starts(
             (Some(_), Some(_)) => return Ok(if b.f < a.f { b.finish() } else { a.finish() }),
             _ => {}
         }
-        rayon::join(
-            || {
-                if a.stop.is_none() {
-                    a.step(p, settings)
-                }
-            },
-            || {
-                if b.stop.is_none() {
-                    b.step(p, settings)
-                }
-            },
-        );
+        let advance = |run: &mut Newton| {
+            if run.stop.is_none() {
+                run.step(p, settings)
+            }
+        };
+        if parallel {
+            rayon::join(|| advance(&mut a), || advance(&mut b));
+        } else {
+            advance(&mut a);
+            advance(&mut b);
+        }
     }
 }
 
