@@ -96,3 +96,23 @@ def test_enu_csv_region_with_a_bad_row_is_a_clear_error(tmp_path, capsys):
     assert main(["survey", str(region), "--altitude", "40", "--out", str(tmp_path / "o"), "--quiet"]) == 2
     assert "line 4" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_survey_with_report_writes_the_comparison(tmp_path, capsys):
+    # A small field (a 40 m square at 40 m altitude: a few capture points) keeps this fast.
+    square = {"type": "Polygon", "coordinates": [[[-97.74, 30.28], [-97.7396, 30.28], [-97.7396, 30.28036],
+                                                   [-97.74, 30.28036], [-97.74, 30.28]]]}
+    region = tmp_path / "square.geojson"
+    region.write_text(json.dumps(square))
+    out = tmp_path / "out"
+    rc = main(["survey", str(region), "--altitude", "40", "--out", str(out), "--json", "--quiet", "--report"])
+    assert rc == 0
+    survey = json.loads(capsys.readouterr().out)
+    report = json.loads((out / "report" / "summary.json").read_text())
+    assert (out / "report" / "report.md").exists()
+    assert report["setup"]["waypoints"] == survey["capture_points"]
+    tot = report["total_time_s"]
+    # The survey's own plan is the optimal method on the same points and caps: the same deterministic
+    # computation, so the totals agree to rounding (1e-9 s).
+    assert abs(tot["optimal"] - survey["flight_time_s"]) <= 1e-9
+    assert tot["optimal"] <= tot["pmp"] <= tot["nlp"]

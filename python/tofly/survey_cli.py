@@ -54,6 +54,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=("optimal", "pmp", "nlp"), default="optimal",
                    help="waypoint-velocity method of tofly.plan (default optimal)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--report", action="store_true",
+                   help="also write `tofly report`'s comparison (minimum snap, NLP, PMP, optimal) for these "
+                        "capture points into OUT/report/")
     p.set_defaults(func=run)
 
 
@@ -155,6 +158,11 @@ def run(args: argparse.Namespace) -> int:
         formats.write_trajectory_csv(d / "trajectory.csv", sample, thrust=True)
         formats.write_trajectory_json(d / "trajectory.json", sample)
         _plot(region, points, sample, d / "survey.png")
+        if args.report:
+            from .report import build_report
+
+            build_report(points, accel_max=args.accel_max, gravity=(0.0, 0.0, -args.gravity),
+                         speed_cap=speed_cap, out=d / "report")
         summary = {
             "capture_points": len(points),
             "distance_to_surface_m": distance,
