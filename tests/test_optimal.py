@@ -267,3 +267,17 @@ def test_a_thousand_waypoints():
 def test_bad_input(kwargs, match):
     with pytest.raises(tofly.InvalidInputError, match=match):
         tofly.plan(zigzag(3, 2), **kwargs, **PAPER)
+
+
+@pytest.mark.parametrize("name", ["survey 5x4", "random 3D", "capped survey"])
+def test_every_segment_is_the_cold_minimum(plans, name):
+    """The optimiser warm-starts each trial solve from the previous iterate; a warm start that landed
+    on a slower extremal would be a bug. Each returned segment must equal a cold, certified solve."""
+    traj = plans[name]["optimal"]
+    wp, vel = traj.waypoints, traj.waypoint_velocities
+    for i, seg in enumerate(traj.segments):
+        limits = {"accel_max": traj.accel_max, "gravity": traj.gravity}
+        cold = tofly.steer(wp[i], vel[i], wp[i + 1], vel[i + 1], **limits)
+        # Both stop at a gauge within 1e-13 of one: ~1e-12 relative in T here (thrust to spare); a
+        # slower extremal differs by orders of magnitude more than 1e-10.
+        assert seg.duration == pytest.approx(cold.duration, rel=1e-10), i
