@@ -295,6 +295,12 @@ struct Model {
     upper: Vec<Matrix3<f64>>,
 }
 
+/// Largest entry of a segment's velocity Hessian, in units of `1 / (accel_max² T)`, taken
+/// as genuine. On the surveys, tracks and random paths of the benchmarks genuine ones stay
+/// below 1e10 (most below 1e3), while near-singular implicit solves give 1e17 and more; a
+/// racing-line start on a zig-zag survey stalled on those (steps of 1e-19 m/s).
+const HESSIAN_BOUND: f64 = 1e12;
+
 fn model(segs: &[Segment]) -> Model {
     let n = segs.len() + 1;
     let hessians: Vec<VelocityHessian> = segs
@@ -302,7 +308,15 @@ fn model(segs: &[Segment]) -> Model {
         .with_min_len(MIN_PER_TASK)
         // A segment whose Hessian is undefined (singular implicit system) contributes none;
         // the Levenberg–Marquardt shift then supplies the curvature.
-        .map(|s| s.velocity_hessian().unwrap_or_else(VelocityHessian::zeros))
+        // So does one from a numerically singular system, which comes out finite but absurd.
+        .map(|s| {
+            s.velocity_hessian()
+                .filter(|h| {
+                    let a = s.problem().accel_max;
+                    h.abs().max() * a * a * s.duration() <= HESSIAN_BOUND
+                })
+                .unwrap_or_else(VelocityHessian::zeros)
+        })
         .collect();
     let mut m = Model {
         grad: vec![Vec3::zeros(); n],
@@ -368,6 +382,10 @@ struct Newton {
     m: Model,
     pg: f64,
     shift: f64,
+    /// The first trial step of the next line search: twice the last accepted one, capped at
+    /// the full step. A run whose Newton steps are all too long (caps, cliffs) then does not
+    /// pay for the same halvings again at every iteration.
+    first_step: f64,
     iterations: usize,
     evaluations: usize,
     stop: Option<StopReason>,
@@ -390,6 +408,7 @@ impl Newton {
             m,
             pg,
             shift: 0.0,
+            first_step: 1.0,
             iterations: 0,
             evaluations: 1,
             stop: None,
@@ -467,7 +486,7 @@ impl Newton {
             self.stop = Some(StopReason::NoDescent);
             return;
         };
-        let mut step = 1.0;
+        let mut step = self.first_step;
         let mut accepted = None;
         let mut halvings = 0;
         for _ in 0..40 {
@@ -511,6 +530,7 @@ impl Newton {
         } else {
             (self.shift * 10.0).max(1e-8)
         };
+        self.first_step = (2.0 * step).min(1.0);
         (self.v, self.f, self.segs) = (trial, ft, st);
         self.m = model(&self.segs);
         self.pg = p.projected_gradient(&self.v, &self.m.grad);
