@@ -81,23 +81,28 @@ impl<const D: usize> Closest<D> {
         }
         let e = w1 / a;
         let y0 = w0.dot(&e);
-        let sc = -y0 / a;
         let wc = w0 - e * y0;
         let delta = wc.norm();
-        // Singularities of the integrand at σ = σ_c ± iδ/A, mapped to [-1, 1].
+        // Singularities of the integrand at σ = σ_c ± iδ/A, mapped to [-1, 1]:
+        // `z = ((σ_c − ½len) ± iδ/A)/(½len)`. Outside the ellipse of semi-axes
+        // `big` and `small` when `(Re z/big)² + (Im z/small)² ≥ 1`, tested here
+        // multiplied through by `(A · ½len · big · small)²`, free of divisions
+        // (`A (σ_c − ½len) = −(y₀ + A ½len)`).
         let half = 0.5 * len;
-        let zr = (sc - half) / half;
-        let zi = delta / (a * half);
         let big = 0.5 * (BERNSTEIN_RHO + 1.0 / BERNSTEIN_RHO);
         let small = 0.5 * (BERNSTEIN_RHO - 1.0 / BERNSTEIN_RHO);
-        if (zr / big).powi(2) + (zi / small).powi(2) >= 1.0 {
+        let ah = a * half;
+        let re = (y0 + ah) * small;
+        let im = delta * big;
+        let radius = ah * (big * small);
+        if re * re + im * im >= radius * radius {
             return None;
         }
         let y1 = y0 + a * len;
         Some(Self {
             a,
             e,
-            sc,
+            sc: -y0 / a,
             wc,
             delta,
             y0,
@@ -152,7 +157,7 @@ pub fn line_moments<const D: usize>(
     len: f64,
 ) -> LineMoments<D> {
     match Closest::new(w0, w1, len) {
-        Some(c) => closed_form(&c),
+        Some(c) => closed_form(&c, &Brackets::new(&c)),
         None => gauss_legendre(w0, w1, len),
     }
 }
@@ -186,16 +191,30 @@ pub fn line_norm_integral<const D: usize>(
     }
 }
 
-fn closed_form<const D: usize>(c: &Closest<D>) -> LineMoments<D> {
-    let d_rho = c.d_rho();
-    let d_y_rho = c.d_y_rho();
+/// The bracketed terms the closed forms share: `[ρ]`, `[y ρ]` and `[asinh(y/δ)]`
+/// (zero when `δ = 0`, where it only ever appears multiplied by `δ`).
+#[derive(Clone, Copy)]
+struct Brackets {
+    d_rho: f64,
+    d_y_rho: f64,
+    lam: f64,
+}
+
+impl Brackets {
+    fn new<const D: usize>(c: &Closest<D>) -> Self {
+        Self {
+            d_rho: c.d_rho(),
+            d_y_rho: c.d_y_rho(),
+            lam: if c.delta > 0.0 { c.d_asinh() } else { 0.0 },
+        }
+    }
+}
+
+fn closed_form<const D: usize>(c: &Closest<D>, br: &Brackets) -> LineMoments<D> {
+    let (d_rho, d_y_rho, l) = (br.d_rho, br.d_y_rho, br.lam);
     // δ·[asinh] and δ²·[asinh] tend to zero with δ; `wc` carries the factor δ.
-    let (wc_l, d2_l) = if c.delta > 0.0 {
-        let l = c.d_asinh();
-        (c.wc * l, c.delta * c.delta * l)
-    } else {
-        (SVector::zeros(), 0.0)
-    };
+    let wc_l = c.wc * l;
+    let d2_l = c.delta * c.delta * l;
     let m0 = (c.e * d_rho + wc_l) / c.a;
     let m1 = m0 * c.sc + (c.e * (0.5 * (d_y_rho - d2_l)) + c.wc * d_rho) / (c.a * c.a);
     let norm = 0.5 * (d_y_rho + d2_l) / c.a;
@@ -236,33 +255,58 @@ fn gauss_legendre<const D: usize>(
 /// keeps them finite for a Newton direction.
 pub fn plane_hessian_moments(w0: &Vector2<f64>, w1: &Vector2<f64>, len: f64) -> [Matrix2<f64>; 3] {
     match Closest::new(w0, w1, len) {
-        Some(c) => hessian_closed_form(&c, w0.norm() + w1.norm() * len),
+        Some(c) => hessian_closed_form(&c, w0.norm() + w1.norm() * len, None),
         None => hessian_gauss_legendre(w0, w1, len),
     }
 }
 
-fn hessian_closed_form(c: &Closest<2>, size: f64) -> [Matrix2<f64>; 3] {
+/// [`line_moments`] and [`plane_hessian_moments`] of one line in the plane, from one
+/// closest-approach setup: the support function with its gradient and Hessian.
+pub fn plane_support_moments(
+    w0: &Vector2<f64>,
+    w1: &Vector2<f64>,
+    len: f64,
+) -> (LineMoments<2>, [Matrix2<f64>; 3]) {
+    match Closest::new(w0, w1, len) {
+        Some(c) => {
+            let br = Brackets::new(&c);
+            (
+                closed_form(&c, &br),
+                hessian_closed_form(&c, w0.norm() + w1.norm() * len, Some(&br)),
+            )
+        }
+        None => support_gauss_legendre(w0, w1, len),
+    }
+}
+
+/// `shared` are the moments' brackets of `c`, reused when `δ` is not floored.
+fn hessian_closed_form(c: &Closest<2>, size: f64, shared: Option<&Brackets>) -> [Matrix2<f64>; 3] {
     let e = c.e;
     let n = Vector2::new(-e[1], e[0]);
     // Signed offset along n, floored away from zero (see the doc comment).
     let floor = 1e-14 * size;
     let ds = c.wc.dot(&n);
-    let d = if ds.abs() < floor {
-        floor.copysign(ds + 0.0)
+    let (d, cl, br) = if ds.abs() < floor {
+        let d = floor.copysign(ds + 0.0);
+        let ad = d.abs();
+        let cl = Closest {
+            delta: ad,
+            r0: (ad * ad + c.y0 * c.y0).sqrt(),
+            r1: (ad * ad + c.y1 * c.y1).sqrt(),
+            ..*c
+        };
+        (d, cl, Brackets::new(&cl))
     } else {
-        ds
+        // In the plane `w_c = δ n` up to rounding: the moments' δ, ρ and brackets hold.
+        (
+            c.delta.copysign(ds),
+            *c,
+            shared.copied().unwrap_or_else(|| Brackets::new(c)),
+        )
     };
-    let ad = d.abs();
-    let (y0, y1) = (c.y0, c.y1);
-    let r0 = (ad * ad + y0 * y0).sqrt();
-    let r1 = (ad * ad + y1 * y1).sqrt();
-    let cl = Closest {
-        delta: ad,
-        r0,
-        r1,
-        ..*c
-    };
-    let lam = cl.d_asinh();
+    let ad = cl.delta;
+    let (y0, y1, r0, r1) = (cl.y0, cl.y1, cl.r0, cl.r1);
+    let lam = br.lam;
     let y_over_r = y1 / r1 - y0 / r0;
     let inv_r = 1.0 / r1 - 1.0 / r0;
     let d2 = ad * ad;
@@ -272,8 +316,8 @@ fn hessian_closed_form(c: &Closest<2>, size: f64) -> [Matrix2<f64>; 3] {
     let d2k2 = d2 * (lam - y_over_r);
     let k1 = -inv_r;
     let k2 = lam - y_over_r;
-    let k3 = cl.d_rho() + d2 * inv_r;
-    let k4 = 0.5 * cl.d_y_rho() - 1.5 * d2 * lam + d2 * y_over_r;
+    let k3 = br.d_rho + d2 * inv_r;
+    let k4 = 0.5 * br.d_y_rho - 1.5 * d2 * lam + d2 * y_over_r;
     let nn = n * n.transpose();
     let ss = n * e.transpose() + e * n.transpose();
     let ee = e * e.transpose();
@@ -304,6 +348,38 @@ fn hessian_gauss_legendre(w0: &Vector2<f64>, w1: &Vector2<f64>, len: f64) -> [Ma
         }
     }
     q
+}
+
+/// [`gauss_legendre`] and [`hessian_gauss_legendre`] in one pass over the nodes.
+fn support_gauss_legendre(
+    w0: &Vector2<f64>,
+    w1: &Vector2<f64>,
+    len: f64,
+) -> (LineMoments<2>, [Matrix2<f64>; 3]) {
+    let half = 0.5 * len;
+    let mut out = LineMoments {
+        m0: Vector2::zeros(),
+        m1: Vector2::zeros(),
+        norm: 0.0,
+    };
+    let mut q = [Matrix2::zeros(); 3];
+    for &(x, wt) in &GAUSS_LEGENDRE_16 {
+        for s in [half * (1.0 - x), half * (1.0 + x)] {
+            let w = w0 + w1 * s;
+            let r = w.norm();
+            let u = w / r;
+            let k = wt * half;
+            out.m0 += u * k;
+            out.m1 += u * (k * s);
+            out.norm += r * k;
+            let p = Vector2::new(-u[1], u[0]);
+            let base = p * p.transpose() * (k / r);
+            q[0] += base;
+            q[1] += base * s;
+            q[2] += base * (s * s);
+        }
+    }
+    (out, q)
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@
 //! By the reflection symmetry of `K(T)`, the maximising `λ` lies in the plane of
 //! `Δr` and `Δv`; the solve works there, in two dimensions.
 
-use crate::line_integrals::{line_moments, line_norm_integral, plane_hessian_moments};
+use crate::line_integrals::{line_moments, line_norm_integral, plane_support_moments};
 use nalgebra::{Matrix4, Vector2, Vector4};
 
 /// The support function of `K(T)` in the plane, with its gradient and Hessian.
@@ -45,15 +45,19 @@ pub fn support_value(l: &Vector4<f64>, t: f64) -> (f64, Vector4<f64>) {
 
 /// `h(λ)`, `∇h(λ)` and `∇²h(λ)`.
 pub fn support(l: &Vector4<f64>, t: f64) -> Support {
-    let (h, grad) = support_value(l, t);
     let (a, b) = split(l);
-    let [q0, q1, q2] = plane_hessian_moments(&b, &a, t);
+    let (m, [q0, q1, q2]) = plane_support_moments(&b, &a, t);
+    let grad = Vector4::new(m.m1[0], m.m1[1], m.m0[0], m.m0[1]);
     let mut hess = Matrix4::zeros();
     hess.fixed_view_mut::<2, 2>(0, 0).copy_from(&q2);
     hess.fixed_view_mut::<2, 2>(0, 2).copy_from(&q1);
     hess.fixed_view_mut::<2, 2>(2, 0).copy_from(&q1);
     hess.fixed_view_mut::<2, 2>(2, 2).copy_from(&q0);
-    Support { h, grad, hess }
+    Support {
+        h: m.norm,
+        grad,
+        hess,
+    }
 }
 
 /// The minimum-energy (L2) costate for the same boundary data: a good start for [`gauge`].
@@ -71,6 +75,8 @@ pub struct Gauge {
     pub normal: Vector4<f64>,
     /// `m = λ·Δ / h(λ)`: a lower bound on the gauge for any `λ`, exact at the optimum.
     pub m: f64,
+    /// `h(λ)` at the returned normal.
+    pub h: f64,
     /// Newton iterations used.
     pub iterations: usize,
     /// Whether `λ` is the minimiser to rounding.
@@ -91,10 +97,9 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
     if dn == 0.0 || t.is_nan() || t <= 0.0 {
         return None;
     }
-    let f_of = |l: &Vector4<f64>| {
+    let h_of = |l: &Vector4<f64>| {
         let (a, b) = split(l);
-        let h = line_norm_integral(&b, &a, t);
-        0.5 * h * h - l.dot(delta)
+        line_norm_integral(&b, &a, t)
     };
     // The best multiple of the start (F is quadratic along a ray), taken from one
     // evaluation: h is 1-homogeneous, so ∇h is unchanged and ∇²h scales by 1/c.
@@ -108,15 +113,17 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
             (l * c, s)
         })
     };
-    let (mut x, mut s) = rescaled(*start).or_else(|| rescaled(energy_optimal_normal(delta, t)))?;
+    let (mut x, s0) = rescaled(*start).or_else(|| rescaled(energy_optimal_normal(delta, t)))?;
+    // The support at `x` when already known, and `h(x)` alone when only that is.
+    let mut known = Some(s0);
+    let mut hx = Some(s0.h);
     let mut nu = 0.0;
     let mut iterations = 0;
     let mut converged = false;
     while iterations < max_iter && !converged {
         iterations += 1;
-        if iterations > 1 {
-            s = support(&x, t);
-        }
+        let s = known.take().unwrap_or_else(|| support(&x, t));
+        hx = Some(s.h);
         let g = s.grad * s.h - delta;
         if g.norm() <= 1e-15 * dn {
             converged = true;
@@ -125,20 +132,24 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
         let hm = s.grad * s.grad.transpose() + s.hess * s.h;
         let scale = hm.diagonal().max().max(f64::MIN_POSITIVE);
         let f0 = 0.5 * s.h * s.h - x.dot(delta);
+        // Another Newton step follows this one: the full support at the trial point
+        // of the whole step, which is usually accepted, serves it too.
+        let more = iterations < max_iter;
         let mut accepted = false;
         for _ in 0..40 {
             let shifted = hm + Matrix4::identity() * (nu * scale);
-            let Some(chol) = shifted.cholesky() else {
+            let Some(p) = cholesky_solve(&shifted, &g) else {
                 nu = (nu * 10.0).max(1e-14);
                 continue;
             };
-            let p = -chol.solve(&g);
+            let p = -p;
             // The Newton decrement, about twice the distance to the minimum of F.
             let decrement = -g.dot(&p);
             // Close to the minimum the decrease of F is below its rounding, and
             // Armijo cannot see it: there a Newton step is taken whole.
             if decrement <= 1e-13 * f0.abs() {
                 x += p;
+                hx = None;
                 accepted = true;
                 converged = decrement <= 1e-20 * f0.abs();
                 break;
@@ -147,8 +158,16 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
             let mut halvings = 0;
             for _ in 0..30 {
                 let xn = x + p * step;
-                if f_of(&xn) <= f0 - 1e-4 * step * decrement {
+                let (hn, sn) = if more && halvings == 0 {
+                    let sn = support(&xn, t);
+                    (sn.h, Some(sn))
+                } else {
+                    (h_of(&xn), None)
+                };
+                if 0.5 * hn * hn - xn.dot(delta) <= f0 - 1e-4 * step * decrement {
                     x = xn;
+                    hx = Some(hn);
+                    known = sn;
                     accepted = true;
                     break;
                 }
@@ -173,16 +192,59 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
             converged = true;
         }
     }
-    let (h, _) = support_value(&x, t);
+    let h = hx.unwrap_or_else(|| h_of(&x));
     if !(h.is_finite() && h > 0.0) {
         return None;
     }
     Some(Gauge {
         normal: x,
         m: x.dot(delta) / h,
+        h,
         iterations,
         converged,
     })
+}
+
+/// Solves `m x = g` by Cholesky, reading the lower triangle of the symmetric `m`;
+/// `None` unless `m` is positive definite. Unrolled for 4×4: the Newton steps of
+/// [`gauge`] take one or more per iteration.
+fn cholesky_solve(m: &Matrix4<f64>, g: &Vector4<f64>) -> Option<Vector4<f64>> {
+    let mut l = [[0.0f64; 4]; 4];
+    let mut inv = [0.0f64; 4];
+    for j in 0..4 {
+        let row = l[j];
+        let d = m[(j, j)] - row[..j].iter().map(|x| x * x).sum::<f64>();
+        // Also refuses NaN.
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        inv[j] = 1.0 / d.sqrt();
+        for i in j + 1..4 {
+            let dot = l[i][..j]
+                .iter()
+                .zip(&row[..j])
+                .map(|(x, y)| x * y)
+                .sum::<f64>();
+            l[i][j] = (m[(i, j)] - dot) * inv[j];
+        }
+    }
+    let mut y = [0.0f64; 4];
+    for i in 0..4 {
+        let mut s = g[i];
+        for k in 0..i {
+            s -= l[i][k] * y[k];
+        }
+        y[i] = s * inv[i];
+    }
+    let mut x = [0.0f64; 4];
+    for i in (0..4).rev() {
+        let mut s = y[i];
+        for k in i + 1..4 {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s * inv[i];
+    }
+    Some(Vector4::from(x))
 }
 
 #[cfg(test)]

@@ -60,8 +60,12 @@ impl Scaled {
         let (dr, dv) = self.delta(t);
         let n = line_norm_integral(b, a, t);
         let value = a.dot(&dr) + b.dot(&dv) - n;
-        let slope = -(a.dot(&(self.v0 + self.g * t)) + b.dot(&self.g) + (b + a * t).norm());
-        (value, slope)
+        (value, self.phi_slope(a, b, t))
+    }
+
+    /// `φ_λ'(T)` alone.
+    fn phi_slope(&self, a: &Vec3, b: &Vec3, t: f64) -> f64 {
+        -(a.dot(&(self.v0 + self.g * t)) + b.dot(&self.g) + (b + a * t).norm())
     }
 
     /// First root of `φ_λ` after `t` (where `φ_λ(t) > 0`), approached from below.
@@ -69,9 +73,13 @@ impl Scaled {
     /// `φ'' = −a·g − a·u(T) ≥ −(a·g + ‖a‖) =: −M`, so `φ(t) + φ'(t) s − ½ M s²` is
     /// a lower bound whose first positive root is a safe step. If `M ≤ 0` and
     /// `φ' ≥ 0`, `φ` never returns to zero: the goal is unreachable at any time.
-    fn first_root(&self, a: &Vec3, b: &Vec3, mut t: f64) -> Result<f64, Error> {
+    /// `value` is `φ_λ(t)` when the caller already has it.
+    fn first_root(&self, a: &Vec3, b: &Vec3, mut t: f64, value: Option<f64>) -> Result<f64, Error> {
         let curv = a.dot(&self.g) + a.norm();
-        let (mut f, mut df) = self.phi(a, b, t);
+        let (mut f, mut df) = match value {
+            Some(f) => (f, self.phi_slope(a, b, t)),
+            None => self.phi(a, b, t),
+        };
         let size = a.norm() * (t + 1.0) + b.norm();
         for _ in 0..MAX_SAFE_STEPS {
             if f <= 1e-15 * size * (t + 1.0) {
@@ -105,14 +113,20 @@ impl Scaled {
 
 /// An orthonormal basis `(e1, e2)` of a plane holding `x` and `y`.
 pub(crate) fn plane_basis(x: &Vec3, y: &Vec3) -> (Vec3, Vec3) {
-    let (p, q) = if x.norm() >= y.norm() { (x, y) } else { (y, x) };
-    let e1 = p.normalize();
-    let rest = q - e1 * q.dot(&e1);
-    let e2 = if rest.norm() > 1e-12 * q.norm() {
-        // Orthogonalise twice: for nearly collinear data one pass leaves `rest`
-        // visibly non-orthogonal to e1.
-        let r = rest.normalize();
-        (r - e1 * r.dot(&e1)).normalize()
+    let (nx, ny) = (x.norm(), y.norm());
+    let (p, q, np, nq) = if nx >= ny {
+        (x, y, nx, ny)
+    } else {
+        (y, x, ny, nx)
+    };
+    let e1 = p / np;
+    // `e1 × q` is normal to the plane with the length of the part of q across e1.
+    let c = e1.cross(q);
+    let e2 = if c.norm() > 1e-12 * nq {
+        // Turned back into the plane by a second cross product: orthogonal to e1 to
+        // rounding however nearly collinear the data are, and normalised again since
+        // c is orthogonal to e1 only to rounding relative to its length.
+        c.cross(&e1).normalize()
     } else {
         // Collinear to rounding: any plane through the line will do. Dropping an
         // out-of-line part below 1e-12 moves the goal by less than verification allows.
@@ -253,8 +267,8 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
 
     // T₀: the largest of several proven lower bounds.
     let (dr, dv) = s.delta(0.0);
-    let mut t = s.first_root(&dr, &dv, 0.0)?;
-    t = t.max(velocity_lower_bound(&dv, &s.g)?);
+    let velocity = velocity_lower_bound(&dv, &s.g);
+    let mut t = velocity.as_ref().map_or(0.0, |&t| t);
     // The exact minimum times of 1D relaxations along gravity, the displacement and the
     // velocity change. Shrunk by 1e-12 so that rounding cannot lift them above `T*`.
     for e in [s.g, dr, dv] {
@@ -265,11 +279,15 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
             }
         }
     }
+    // The first root of φ with the normal (Δr₀, Δv₀), searched from the bound so far: no
+    // time before `t` works, nor any in `[t, root)`, where φ stays positive.
+    t = s.first_root(&dr, &dv, t, None)?;
+    velocity?;
     // A hint in scaled units: `a` is per unit of time, so it scales with `ts`.
     let hint = hint.map(|(a, b)| (a * ts, b));
     if let Some((a, b)) = &hint {
         // Any normal certifies: its first root is a lower bound too (see `steer_with_hint`).
-        if let Ok(th) = s.first_root(a, b, t) {
+        if let Ok(th) = s.first_root(a, b, t, None) {
             if th.is_finite() && th <= T_HORIZON {
                 t = th;
             }
@@ -310,7 +328,9 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
             converged = gg.converged;
             break;
         }
-        let mut next = s.first_root(&a, &b, t)?;
+        // φ_λ(T_k) = λ·Δ − h(λ): h is the gauge solve's (the embedding of the plane
+        // preserves ‖a τ + b‖), λ·Δ is taken in 3D, where Δ need not lie in the plane.
+        let mut next = s.first_root(&a, &b, t, Some(a.dot(&dr) + b.dot(&dv) - gg.h))?;
         // While the iteration converges linearly the normals drift along a line: try the
         // normal extrapolated to the limit of that drift (ratio ρ of successive T steps)
         // and continue the certificate with it from `next`. Any normal certifies the
@@ -322,7 +342,7 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
             let rho = (next - t) / (t - pt);
             let beta = (rho / (1.0 - rho)).clamp(0.0, 1.0);
             let (xa, xb) = (ua + (ua - pa) * beta, ub + (ub - pb) * beta);
-            if let Ok(n2) = s.first_root(&xa, &xb, next) {
+            if let Ok(n2) = s.first_root(&xa, &xb, next, None) {
                 if n2 > next && n2 <= T_HORIZON {
                     next = n2;
                 }
