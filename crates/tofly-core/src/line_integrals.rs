@@ -254,10 +254,7 @@ fn gauss_legendre<const D: usize>(
 /// like `ln(1/δ)`; `δ` is floored at `1e-14` of the line's size there, which
 /// keeps them finite for a Newton direction.
 pub fn plane_hessian_moments(w0: &Vector2<f64>, w1: &Vector2<f64>, len: f64) -> [Matrix2<f64>; 3] {
-    match Closest::new(w0, w1, len) {
-        Some(c) => hessian_closed_form(&c, w0.norm() + w1.norm() * len, None),
-        None => hessian_gauss_legendre(w0, w1, len),
-    }
+    plane_support_moments(w0, w1, len).1
 }
 
 /// [`line_moments`] and [`plane_hessian_moments`] of one line in the plane, from one
@@ -272,15 +269,18 @@ pub fn plane_support_moments(
             let br = Brackets::new(&c);
             (
                 closed_form(&c, &br),
-                hessian_closed_form(&c, w0.norm() + w1.norm() * len, Some(&br)),
+                hessian_closed_form(&c, w0.norm() + w1.norm() * len, &br),
             )
         }
-        None => support_gauss_legendre(w0, w1, len),
+        None => (
+            gauss_legendre(w0, w1, len),
+            hessian_gauss_legendre(w0, w1, len),
+        ),
     }
 }
 
 /// `shared` are the moments' brackets of `c`, reused when `δ` is not floored.
-fn hessian_closed_form(c: &Closest<2>, size: f64, shared: Option<&Brackets>) -> [Matrix2<f64>; 3] {
+fn hessian_closed_form(c: &Closest<2>, size: f64, shared: &Brackets) -> [Matrix2<f64>; 3] {
     let e = c.e;
     let n = Vector2::new(-e[1], e[0]);
     // Signed offset along n, floored away from zero (see the doc comment).
@@ -298,11 +298,7 @@ fn hessian_closed_form(c: &Closest<2>, size: f64, shared: Option<&Brackets>) -> 
         (d, cl, Brackets::new(&cl))
     } else {
         // In the plane `w_c = δ n` up to rounding: the moments' δ, ρ and brackets hold.
-        (
-            c.delta.copysign(ds),
-            *c,
-            shared.copied().unwrap_or_else(|| Brackets::new(c)),
-        )
+        (c.delta.copysign(ds), *c, *shared)
     };
     let ad = cl.delta;
     let (y0, y1, r0, r1) = (cl.y0, cl.y1, cl.r0, cl.r1);
@@ -348,38 +344,6 @@ fn hessian_gauss_legendre(w0: &Vector2<f64>, w1: &Vector2<f64>, len: f64) -> [Ma
         }
     }
     q
-}
-
-/// [`gauss_legendre`] and [`hessian_gauss_legendre`] in one pass over the nodes.
-fn support_gauss_legendre(
-    w0: &Vector2<f64>,
-    w1: &Vector2<f64>,
-    len: f64,
-) -> (LineMoments<2>, [Matrix2<f64>; 3]) {
-    let half = 0.5 * len;
-    let mut out = LineMoments {
-        m0: Vector2::zeros(),
-        m1: Vector2::zeros(),
-        norm: 0.0,
-    };
-    let mut q = [Matrix2::zeros(); 3];
-    for &(x, wt) in &GAUSS_LEGENDRE_16 {
-        for s in [half * (1.0 - x), half * (1.0 + x)] {
-            let w = w0 + w1 * s;
-            let r = w.norm();
-            let u = w / r;
-            let k = wt * half;
-            out.m0 += u * k;
-            out.m1 += u * (k * s);
-            out.norm += r * k;
-            let p = Vector2::new(-u[1], u[0]);
-            let base = p * p.transpose() * (k / r);
-            q[0] += base;
-            q[1] += base * s;
-            q[2] += base * (s * s);
-        }
-    }
-    (out, q)
 }
 
 #[cfg(test)]
