@@ -20,6 +20,14 @@ pub fn to_py_err(e: Error) -> PyErr {
 
 /// A 3-vector from any sequence of three numbers; the error names the argument.
 pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
+    // A float64 array of 3 is read directly: the sequence protocol would make a Python
+    // float of each element (~0.1 µs apiece on a microsecond solve).
+    if let Ok(a) = obj.extract::<numpy::PyReadonlyArray1<'_, f64>>() {
+        let v = a.as_array();
+        if v.len() == 3 {
+            return Ok(Vec3::new(v[0], v[1], v[2]));
+        }
+    }
     match obj.extract::<[f64; 3]>() {
         Ok(v) => Ok(Vec3::from(v)),
         Err(_) => Err(InvalidInputError::new_err(format!(
