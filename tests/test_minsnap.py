@@ -271,3 +271,17 @@ def test_snap_cost_gradient_matches_finite_differences():
         # Measured agreement ~2e-9 relative; h⁴ truncation and the KKT solves' rounding (~1e-12 of J
         # over h = 1e-4) stay below 1e-7.
         assert grad @ d == pytest.approx(richardson, rel=1e-7, abs=1e-7 * cost)
+
+
+def test_min_snap_plan_meets_speed_caps_at_the_waypoints():
+    waypoints = survey(2, 3)
+    free, _ = min_snap_plan(waypoints, accel_max=15.0, gravity=G)
+    free_speed = float(np.max(np.linalg.norm(free.evaluate(free.knot_times, 1), axis=1)))
+    cap = 0.5 * free_speed
+    capped, note = min_snap_plan(waypoints, accel_max=15.0, gravity=G, speed_cap=cap)
+    speeds = np.linalg.norm(capped.evaluate(capped.knot_times, 1), axis=1)
+    # Uniform slowing divides every speed by the same factor: the largest meets the cap to rounding.
+    assert np.max(speeds) <= cap * (1 + 1e-12)
+    assert "caps" in note and capped.duration > free.duration
+    # Slowing down keeps the thrust bound (sampled independently of the fit).
+    assert peak_thrust_independent(capped, G, 12) <= 15.0 * (1 + 1e-6)

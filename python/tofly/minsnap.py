@@ -411,7 +411,7 @@ def allocate_times(
     *,
     initial: ArrayLike | None = None,
     iterations: int = 100,
-    callback: Callable[[int, np.ndarray], None] | None = None,
+    callback: Callable[[int, np.ndarray], bool | None] | None = None,
 ) -> TimeAllocation:
     """Mellinger & Kumar's allocation: minimise the snap cost over relative segment times, total fixed.
 
@@ -432,7 +432,8 @@ def allocate_times(
     iterations : int
         Maximum number of gradient-descent iterations (≥ 0).
     callback : callable, optional
-        ``callback(k, times)`` after the start (``k = 0``) and after every accepted iteration ``k``.
+        ``callback(k, times)`` after the start (``k = 0``) and after every accepted iteration ``k``;
+        returning True stops the descent there.
 
     Returns
     -------
@@ -488,8 +489,8 @@ def allocate_times(
             done += 1
             improvement = (j - jt) / j
             t, j = trial, jt
-            if callback is not None:
-                callback(done, t * (total / float(np.sum(t))))
+            if callback is not None and callback(done, t * (total / float(np.sum(t)))):
+                break
             step = 2.0 * alpha
             if improvement < 1e-10:
                 break
@@ -613,6 +614,7 @@ def min_snap_plan(
     accel_max: float,
     gravity: ArrayLike = _DEFAULT_GRAVITY,
     iterations: int = 1000,
+    speed_cap: float | ArrayLike | None = None,
 ) -> tuple[MinSnapTrajectory, str]:
     """Minimum-snap baseline: allocate segment times, solve, and scale time to touch the thrust bound.
 
@@ -626,6 +628,9 @@ def min_snap_plan(
         (3,) gravity (m/s²).
     iterations : int
         Largest number of Mellinger–Kumar iterations (:func:`allocate_times`).
+    speed_cap : float or ArrayLike, optional
+        Largest speed at each waypoint (m/s), met by slowing the whole trajectory uniformly: the same
+        constraint tofly's methods obey at the waypoints.
 
     Returns
     -------
@@ -636,28 +641,45 @@ def min_snap_plan(
     w = _waypoints(waypoints)
     g = _array(gravity, "gravity", (3,))
     amax = _scalar(accel_max, "accel_max")
+    caps = None if speed_cap is None else np.broadcast_to(np.asarray(speed_cap, dtype=float), (len(w),))
+    if caps is not None and (np.any(np.isnan(caps)) or np.any(caps <= 0)):
+        raise InvalidInputError("speed_cap must be > 0 (np.inf for none) at every waypoint")
+
+    def flyable(times: np.ndarray) -> MinSnapTrajectory:
+        """The smallest uniform time scaling that meets the thrust bound and the waypoint caps."""
+        fitted = fit_to_thrust(minimum_snap(w, times, gravity=g), amax, g)
+        if caps is not None:
+            speeds = np.linalg.norm(fitted.evaluate(fitted.knot_times, 1), axis=1)
+            ratio = float(np.max(speeds / caps))
+            if ratio > 1.0:
+                # Slower in time by `ratio`: speeds fall by it, and ‖a/ratio² − g‖ stays within the
+                # bound (the feasible set of 1/scale² is an interval containing 0, as ‖g‖ < accel_max).
+                fitted = replace(fitted, segment_times=fitted.segment_times * ratio)
+        return fitted
+
     # Mellinger & Kumar minimise the snap cost over the relative times. Run to convergence, that
     # allocation is a poor one for flight time (on the built-in survey it flies 59 % slower than
     # tofly), and the iterates on the way are better: the baseline gets its best shot, the iterate
-    # whose thrust-scaled trajectory is fastest (checked every 5th iteration up to 200, where the
-    # fastest ones have been on every case tried, every 50th after, and at the end).
+    # whose flyable trajectory is fastest (checked every 5th iteration up to 200 and every 50th after;
+    # the descent stops 300 iterations after the best one, which has come early on every case tried).
     best: list[tuple[float, int, MinSnapTrajectory]] = []
 
-    def consider(k: int, times: np.ndarray) -> None:
+    def consider(k: int, times: np.ndarray) -> bool:
         if k % (5 if k <= 200 else 50) == 0:
-            fitted = fit_to_thrust(minimum_snap(w, times, gravity=g), amax, g)
+            fitted = flyable(times)
             if not best or fitted.duration < best[0][0]:
                 best[:] = [(fitted.duration, k, fitted)]
+        return bool(best) and k - best[0][1] >= 300
 
     allocation = allocate_times(w, iterations=iterations, callback=consider)
-    final = fit_to_thrust(minimum_snap(w, allocation.segment_times, gravity=g), amax, g)
+    final = flyable(allocation.segment_times)
     if not best or final.duration < best[0][0]:
         best[:] = [(final.duration, allocation.iterations, final)]
     duration, k, fitted = best[0]
+    capped = "" if caps is None else " and the waypoint speed caps"
     note = (
         f"{allocation.note}; of its iterates (every 5th to 200, every 50th after, and the last) the "
-        f"fastest after uniform "
-        f"time scaling to touch ‖a − g‖ = accel_max is iteration {k}, {duration:.4f} s; the last "
-        f"iterate flies {final.duration:.4f} s"
+        f"fastest after the smallest uniform time scaling that meets ‖a − g‖ ≤ accel_max{capped} is "
+        f"iteration {k}, {duration:.4f} s; the last iterate flies {final.duration:.4f} s"
     )
     return fitted, note

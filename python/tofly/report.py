@@ -190,12 +190,12 @@ def plan_methods(
         A planner failed.
     """
     wp_in = default_waypoints() if waypoints is None else waypoints
-    # Validate once, up front, with the same rules as tofly.plan (minimum snap has no speed caps).
+    # Validate once, up front, with the same rules as tofly.plan.
     wp, amax, g, *_ = waypoint_problem(wp_in, accel_max, gravity, (0, 0, 0), (0, 0, 0), speed_cap)
     ks = tuple(sorted(set(switching_points) | {1, 4}))
     common: dict[str, Any] = {"accel_max": amax, "gravity": tuple(g)}
     seconds: dict[str, float] = {}
-    (ms, note), seconds["minsnap"] = _timed(lambda: min_snap_plan(wp, **common))
+    (ms, note), seconds["minsnap"] = _timed(lambda: min_snap_plan(wp, speed_cap=speed_cap, **common))
     nlp1, seconds["nlp"] = _timed(lambda: plan(wp, method="nlp", speed_cap=speed_cap, **common))
     pmp1, seconds["pmp"] = _timed(lambda: plan(wp, method="pmp", speed_cap=speed_cap, **common))
     opt, seconds["optimal"] = _timed(lambda: plan(wp, method="optimal", speed_cap=speed_cap, **common))
@@ -531,7 +531,8 @@ def _markdown(p: ReportPlans, s: dict[str, Any], default: bool) -> str:
                 f"z {lo[2]:g}…{hi[2]:g} m")
     cap = "none"
     if p.speed_cap is not None:
-        cap = f"{p.speed_cap:g} m/s at every waypoint (tofly's methods only: minimum snap has no speed limit)"
+        cap = (f"{p.speed_cap:g} m/s at every waypoint, for every method (minimum snap meets it by "
+               "slowing down uniformly)")
     pen = s["minsnap_penalty_percent"]
     if pen >= PAPER_PENALTY:
         cmp = f"at least the paper's headline of ≈{PAPER_PENALTY:g} % slower"
