@@ -281,3 +281,28 @@ def test_every_segment_is_the_cold_minimum(plans, name):
         # Both stop at a gauge within 1e-13 of one: ~1e-12 relative in T here (thrust to spare); a
         # slower extremal differs by orders of magnitude more than 1e-10.
         assert seg.duration == pytest.approx(cold.duration, rel=1e-10), i
+
+
+def test_verification_catches_a_wrong_trajectory(plans):
+    """The check every plan passes before it is returned must fail on a trajectory that is off."""
+    import dataclasses
+
+    from tofly.plan import _verify
+
+    traj = plans["survey 5x4"]["optimal"]
+    n = len(traj.waypoints)
+    free = np.full(n, np.inf)
+    _verify(traj, free)  # the real one passes
+    moved = traj.waypoints.copy()
+    moved[3, 1] += 1e-3  # 1 mm: far above the 1e-6 m tolerance
+    with pytest.raises(tofly.SolverError, match="misses waypoint 3"):
+        _verify(dataclasses.replace(traj, waypoints=moved), free)
+    vel = traj.waypoint_velocities.copy()
+    vel[5] += 1e-4  # a velocity jump at waypoint 5
+    with pytest.raises(tofly.SolverError, match="waypoint 5"):
+        _verify(dataclasses.replace(traj, waypoint_velocities=vel), free)
+    speeds = np.linalg.norm(traj.waypoint_velocities, axis=1)
+    caps = np.full(n, np.inf)
+    caps[7] = 0.9 * speeds[7]
+    with pytest.raises(tofly.SolverError, match="waypoint 7 exceeds its cap"):
+        _verify(traj, caps)

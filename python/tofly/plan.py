@@ -225,63 +225,73 @@ class Trajectory:
 
 def _verify(traj: Trajectory, caps: np.ndarray) -> None:
     """Raise SolverError unless the trajectory meets the waypoints, the thrust bound, continuity and caps."""
-    edges = traj.waypoint_times
-    n_seg = len(traj.segment_durations)
-    # Sample every segment densely, including both of its ends.
-    local = np.linspace(0.0, 1.0, 21)
-    times = np.unique(np.concatenate([edges[i] + local * traj.segment_durations[i] for i in range(n_seg)]))
-    s = traj.sample(times)
-    thrust = np.linalg.norm(s.thrust, axis=1)
-    if traj.method == "nlp":
-        thrust = np.linalg.norm(traj._piece_thrust, axis=-1).ravel()  # every piece, however short
-    worst = float(np.max(thrust / traj.accel_max - 1.0))
-    if worst > THRUST_TOL:
-        raise SolverError(f"verification failed: thrust exceeds accel_max by {worst:.3e} (relative)")
-    at = traj.sample(edges)
     lengths = np.linalg.norm(np.diff(traj.waypoints, axis=0), axis=1)
     tol = np.maximum(WAYPOINT_TOL, 1e-12 * lengths)
     if traj.segments:
-        # Both ends of every segment, each from the segment itself.
-        n = len(traj.segments)
-        seg_idx = np.repeat(np.arange(n), 2)
-        local = np.column_stack([np.zeros(n), traj.segment_durations]).ravel()
-        ends = traj._sample_segments(local, seg_idx, local)
-        side = seg_idx + np.tile([0, 1], n)
-        miss = np.linalg.norm(ends.position - traj.waypoints[side], axis=1)
-        dv = np.linalg.norm(ends.velocity - traj.waypoint_velocities[side], axis=1)
-        vs = np.linalg.norm(traj.waypoint_velocities[side], axis=1) + traj.accel_max * local.reshape(n, 2)[
-            :, 1
-        ].repeat(2)
-        bad = (miss > tol[seg_idx]) | (dv > np.maximum(1e-9 * vs, 1e-12))
-        if np.any(bad):
-            j = int(np.argmax(bad))
-            raise SolverError(
-                f"verification failed: segment {seg_idx[j]} misses waypoint {side[j]} by {miss[j]:.3e} m "
-                f"and its velocity by {dv[j]:.3e} m/s"
-            )
+        speeds = _verify_segments(traj, tol)
     else:
-        # Each NLP segment is sampled from its own waypoint: check that it ends on the next one.
-        miss = np.linalg.norm(at.position[0] - traj.waypoints[0])
-        if miss > WAYPOINT_TOL:
-            raise SolverError(f"verification failed: the start is missed by {miss:.3e} m")
-        r, v = traj.waypoints[:-1].copy(), traj.waypoint_velocities[:-1].copy()
-        acc = traj._piece_thrust + traj.gravity
-        for k in range(traj._piece_durations.shape[1]):
-            dt = traj._piece_durations[:, k, None]
-            r, v = r + v * dt + 0.5 * acc[:, k] * dt**2, v + acc[:, k] * dt
-        miss = np.linalg.norm(r - traj.waypoints[1:], axis=1)
-        jump = np.linalg.norm(v - traj.waypoint_velocities[1:], axis=1)
-        if np.any(miss > tol) or np.any(jump > WAYPOINT_TOL):
-            i = int(np.argmax(miss + jump))
-            raise SolverError(
-                f"verification failed: NLP segment {i} ends {miss[i]:.3e} m from its waypoint "
-                f"with a velocity jump of {jump[i]:.3e} m/s"
-            )
-    speeds = np.linalg.norm(at.velocity, axis=1)
+        speeds = _verify_pieces(traj, tol)
     over = speeds - caps
     if np.any(over > 1e-6 * np.maximum(caps, 1.0)):
         i = int(np.argmax(over))
         raise SolverError(f"verification failed: speed {speeds[i]:.6g} m/s at waypoint {i} exceeds its cap")
+
+
+def _check_thrust(thrust: np.ndarray, accel_max: float) -> None:
+    worst = float(np.max(np.linalg.norm(thrust, axis=-1).ravel() / accel_max - 1.0))
+    if worst > THRUST_TOL:
+        raise SolverError(f"verification failed: thrust exceeds accel_max by {worst:.3e} (relative)")
+
+
+def _verify_segments(traj: Trajectory, tol: np.ndarray) -> np.ndarray:
+    """Exact segments: 21 samples of each, from the segment itself, ends included; the waypoint speeds."""
+    n = len(traj.segments)
+    k = 21
+    seg_idx = np.repeat(np.arange(n), k)
+    local = (np.linspace(0.0, 1.0, k)[None, :] * traj.segment_durations[:, None]).ravel()
+    s = traj._sample_segments(local, seg_idx, local)
+    _check_thrust(s.thrust, traj.accel_max)
+    # Both ends of every segment against its waypoints, position and velocity.
+    ends = np.column_stack([np.arange(n) * k, np.arange(n) * k + k - 1]).ravel()
+    seg = np.repeat(np.arange(n), 2)
+    side = seg + np.tile([0, 1], n)
+    miss = np.linalg.norm(s.position[ends] - traj.waypoints[side], axis=1)
+    dv = np.linalg.norm(s.velocity[ends] - traj.waypoint_velocities[side], axis=1)
+    vs = np.linalg.norm(traj.waypoint_velocities[side], axis=1) + traj.accel_max * traj.segment_durations[seg]
+    bad = (miss > tol[seg]) | (dv > np.maximum(1e-9 * vs, 1e-12))
+    if np.any(bad):
+        j = int(np.argmax(bad))
+        raise SolverError(
+            f"verification failed: segment {seg[j]} misses waypoint {side[j]} by {miss[j]:.3e} m "
+            f"and its velocity by {dv[j]:.3e} m/s"
+        )
+    # Speed at each waypoint as flown: the larger of the two segment ends that meet there.
+    speeds = np.zeros(n + 1)
+    np.maximum.at(speeds, side, np.linalg.norm(s.velocity[ends], axis=1))
+    return speeds
+
+
+def _verify_pieces(traj: Trajectory, tol: np.ndarray) -> np.ndarray:
+    """The NLP's pieces: every piece's thrust, each segment integrated from its waypoint; the speeds."""
+    _check_thrust(traj._piece_thrust, traj.accel_max)  # every piece, however short
+    at = traj.sample(traj.waypoint_times)
+    miss = np.linalg.norm(at.position[0] - traj.waypoints[0])
+    if miss > WAYPOINT_TOL:
+        raise SolverError(f"verification failed: the start is missed by {miss:.3e} m")
+    r, v = traj.waypoints[:-1].copy(), traj.waypoint_velocities[:-1].copy()
+    acc = traj._piece_thrust + traj.gravity
+    for k in range(traj._piece_durations.shape[1]):
+        dt = traj._piece_durations[:, k, None]
+        r, v = r + v * dt + 0.5 * acc[:, k] * dt**2, v + acc[:, k] * dt
+    miss_all = np.linalg.norm(r - traj.waypoints[1:], axis=1)
+    jump = np.linalg.norm(v - traj.waypoint_velocities[1:], axis=1)
+    if np.any(miss_all > tol) or np.any(jump > WAYPOINT_TOL):
+        i = int(np.argmax(miss_all + jump))
+        raise SolverError(
+            f"verification failed: NLP segment {i} ends {miss_all[i]:.3e} m from its waypoint "
+            f"with a velocity jump of {jump[i]:.3e} m/s"
+        )
+    return np.linalg.norm(at.velocity, axis=1)
 
 
 def _nlp(
