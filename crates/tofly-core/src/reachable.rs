@@ -205,44 +205,35 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
     })
 }
 
-/// Solves `m x = g` by Cholesky, reading the lower triangle of the symmetric `m`;
-/// `None` unless `m` is positive definite. Unrolled for 4×4: the Newton steps of
-/// [`gauge`] take one or more per iteration.
+/// Solves `m x = g` by the square-root-free Cholesky factorisation `m = L D Lᵀ`
+/// (unit lower `L`), reading the lower triangle of the symmetric `m`; `None` unless
+/// `m` is positive definite (every pivot of `D` positive). Unrolled for 4×4: the
+/// Newton steps of [`gauge`] take one or more per iteration.
 fn cholesky_solve(m: &Matrix4<f64>, g: &Vector4<f64>) -> Option<Vector4<f64>> {
+    // `l[i][j] d[j]` is kept for j < i, so that each entry costs one multiply-add.
     let mut l = [[0.0f64; 4]; 4];
-    let mut inv = [0.0f64; 4];
+    let mut ld = [[0.0f64; 4]; 4];
+    let mut inv_d = [0.0f64; 4];
     for j in 0..4 {
-        let row = l[j];
-        let d = m[(j, j)] - row[..j].iter().map(|x| x * x).sum::<f64>();
+        let d = m[(j, j)] - (0..j).map(|k| ld[j][k] * l[j][k]).sum::<f64>();
         // Also refuses NaN.
         if d.is_nan() || d <= 0.0 {
             return None;
         }
-        inv[j] = 1.0 / d.sqrt();
+        inv_d[j] = 1.0 / d;
         for i in j + 1..4 {
-            let dot = l[i][..j]
-                .iter()
-                .zip(&row[..j])
-                .map(|(x, y)| x * y)
-                .sum::<f64>();
-            l[i][j] = (m[(i, j)] - dot) * inv[j];
+            let v = m[(i, j)] - (0..j).map(|k| ld[i][k] * l[j][k]).sum::<f64>();
+            ld[i][j] = v;
+            l[i][j] = v * inv_d[j];
         }
     }
     let mut y = [0.0f64; 4];
     for i in 0..4 {
-        let mut s = g[i];
-        for k in 0..i {
-            s -= l[i][k] * y[k];
-        }
-        y[i] = s * inv[i];
+        y[i] = g[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>();
     }
     let mut x = [0.0f64; 4];
     for i in (0..4).rev() {
-        let mut s = y[i];
-        for k in i + 1..4 {
-            s -= l[k][i] * x[k];
-        }
-        x[i] = s * inv[i];
+        x[i] = y[i] * inv_d[i] - (i + 1..4).map(|k| l[k][i] * x[k]).sum::<f64>();
     }
     Some(Vector4::from(x))
 }
@@ -274,6 +265,34 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn ldl_solve_matches_nalgebra_and_refuses_indefinite() {
+        // Against nalgebra's Cholesky on SPD matrices BᵀB + εI of condition up to ~1e8:
+        // both are backward stable, so the solutions agree to ~cond · 1e-16 ≤ 1e-7 relative.
+        let mut seed = 0x5EEDu64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for k in 0..200 {
+            let b = Matrix4::from_fn(|_, _| next());
+            let m = b.transpose() * b + Matrix4::identity() * 10f64.powi(-(k % 8));
+            let g = Vector4::from_fn(|_, _| next());
+            let x = cholesky_solve(&m, &g).unwrap();
+            let reference = m.cholesky().unwrap().solve(&g);
+            assert!(
+                (x - reference).norm() <= 1e-7 * reference.norm(),
+                "{x:?} vs {reference:?}"
+            );
+        }
+        let indefinite = Matrix4::from_diagonal(&Vector4::new(1.0, 2.0, -1e-3, 4.0));
+        assert!(cholesky_solve(&indefinite, &Vector4::repeat(1.0)).is_none());
+        let nan = Matrix4::from_element(f64::NAN);
+        assert!(cholesky_solve(&nan, &Vector4::repeat(1.0)).is_none());
     }
 
     #[test]

@@ -345,6 +345,9 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
             if let Ok(n2) = s.first_root(&xa, &xb, next, None) {
                 if n2 > next && n2 <= T_HORIZON {
                     next = n2;
+                    // It certified further, so it is nearer the limit: the next gauge
+                    // solve starts from it.
+                    normal = Some((xa, xb));
                 }
             }
         }
