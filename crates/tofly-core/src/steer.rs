@@ -167,6 +167,31 @@ fn velocity_lower_bound(dv0: &Vec3, g: &Vec3) -> Result<f64, Error> {
     }
 }
 
+/// The optimum of a 1D relaxation: its minimum time and its switching structure.
+#[derive(Debug, Clone, Copy)]
+struct BangBang {
+    /// Minimum time of the relaxation, a proven lower bound on `T*`.
+    time: f64,
+    /// `+1` if the thrust along `e` is `+1` first (then `−1`), `−1` for the other order.
+    first: f64,
+    /// Duration of the first phase (`≤ time`).
+    switch: f64,
+}
+
+impl BangBang {
+    /// A costate `(a, b)` whose navigation formula reproduces this profile over a time
+    /// `t`: the line `w(τ) = b + a τ` (τ = t − elapsed) along `e`, crossing zero at the
+    /// same fraction of the flight, and moved off the origin by `offset` (unit vector ⊥ e,
+    /// times 1e-3 of `‖b‖`) so that the gauge's Newton model there is not the degenerate
+    /// one of an exact bang-bang arc.
+    fn costate(&self, e: &Vec3, offset: &Vec3, t: f64) -> (Vec3, Vec3) {
+        // The thrust is `first · e` for τ above the zero τ_s and `−first · e` below it.
+        let tau_s = (t * (1.0 - self.switch / self.time)).max(1e-3 * t);
+        let b = -e * self.first;
+        (e * (self.first / tau_s), b + offset * 1e-3)
+    }
+}
+
 /// Minimum time of the 1D relaxation along the unit vector `e` (`accel_max = 1`):
 /// `ẍ = u + g·e` with `|u| ≤ 1`, from `(0, v₀·e)` to `(Δr₀·e, v_f·e)`.
 ///
@@ -174,7 +199,7 @@ fn velocity_lower_bound(dv0: &Vec3, g: &Vec3) -> Result<f64, Error> {
 /// proven lower bound on `T*`. The 1D optimum is bang-bang with at most one switch, so
 /// it is the least time over the (closed-form) candidates of both switching orders.
 /// `None` if `|g·e| ≥ 1` (one side cannot be driven) or no candidate is valid.
-fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<f64> {
+fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<BangBang> {
     let ge = g.dot(e);
     let (x, u0, uf) = (dr.dot(e), v0.dot(e), vf.dot(e));
     // Largest acceleration along +e and largest deceleration (along −e).
@@ -184,7 +209,20 @@ fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<f
     }
     // Rounding slack on the switching-speed test; the phase times are clamped at zero.
     let tol = 1e-12 * (u0.abs() + uf.abs() + x.abs().sqrt());
-    let mut best = f64::INFINITY;
+    let mut best = BangBang {
+        time: f64::INFINITY,
+        first: 0.0,
+        switch: 0.0,
+    };
+    let mut consider = |first: f64, t1: f64, t2: f64| {
+        if t1 + t2 < best.time {
+            best = BangBang {
+                time: t1 + t2,
+                first,
+                switch: t1,
+            };
+        }
+    };
     // Accelerate to vm, then brake: vm ≥ max(u0, uf), x = (vm² − u0²)/2up + (vm² − uf²)/2dn.
     // vm² = s is computed with absolute error below `err`; the time of each order grows
     // with vm (resp. falls), so the end of the error interval that shortens it is used.
@@ -195,7 +233,7 @@ fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<f
         let (lo, hi) = ((s1 - err).max(0.0).sqrt(), (s1 + err).sqrt());
         for vm in [lo, -hi] {
             if vm >= u0.max(uf) - tol {
-                best = best.min(((vm - u0) / up).max(0.0) + ((vm - uf) / dn).max(0.0));
+                consider(1.0, ((vm - u0) / up).max(0.0), ((vm - uf) / dn).max(0.0));
             }
         }
     }
@@ -205,11 +243,11 @@ fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<f
         let (lo, hi) = ((s2 - err).max(0.0).sqrt(), (s2 + err).sqrt());
         for vm in [hi, -lo] {
             if vm <= u0.min(uf) + tol {
-                best = best.min(((u0 - vm) / dn).max(0.0) + ((uf - vm) / up).max(0.0));
+                consider(-1.0, ((u0 - vm) / dn).max(0.0), ((uf - vm) / up).max(0.0));
             }
         }
     }
-    best.is_finite().then_some(best)
+    best.time.is_finite().then_some(best)
 }
 
 /// Solves the minimum-time problem: the smallest `T` and its extremal.
@@ -270,12 +308,18 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
     let velocity = velocity_lower_bound(&dv, &s.g);
     let mut t = velocity.as_ref().map_or(0.0, |&t| t);
     // The exact minimum times of 1D relaxations along gravity, the displacement and the
-    // velocity change. Shrunk by 1e-12 so that rounding cannot lift them above `T*`.
+    // velocity change. Shrunk by 1e-12 so that rounding cannot lift them above `T*`. The
+    // tightest one also gives the first normal of a cold solve: its bang-bang costate.
+    let mut tightest: Option<(Vec3, BangBang)> = None;
     for e in [s.g, dr, dv] {
         let n = e.norm();
         if n > 0.0 {
-            if let Some(t1) = bang_bang_1d(&(e / n), &dr, &s.v0, &s.vf, &s.g) {
-                t = t.max(t1 * (1.0 - 1e-12));
+            let e = e / n;
+            if let Some(bb) = bang_bang_1d(&e, &dr, &s.v0, &s.vf, &s.g) {
+                t = t.max(bb.time * (1.0 - 1e-12));
+                if tightest.is_none_or(|(_, best)| bb.time > best.time) {
+                    tightest = Some((e, bb));
+                }
             }
         }
     }
@@ -294,7 +338,15 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
         }
     }
 
-    let mut normal: Option<(Vec3, Vec3)> = hint;
+    // Without a hint, the tightest 1D relaxation's costate: the paper's drone often flies
+    // nearly bang-bang along one line, where the minimum-energy normal (the gauge's
+    // default start) is a poor guess. Any normal certifies, so this only saves iterations.
+    let mut normal: Option<(Vec3, Vec3)> = hint.or_else(|| {
+        tightest.map(|(e, bb)| {
+            let (_, across) = plane_basis(&e, &e);
+            bb.costate(&e, &across, t)
+        })
+    });
     // The previous outer iterate's unit normal and time, for the extrapolated certificate.
     let mut prev: Option<(Vec3, Vec3, f64)> = None;
     let mut iterations = 0;
@@ -420,11 +472,12 @@ mod tests {
     use super::*;
 
     /// Brute force: the least T on a fine grid at which some one-switch bang-bang profile
-    /// (either order, any switching instant) reaches `(x, uf)` from `(0, u0)` to 1e-3.
-    fn brute_force(x: f64, u0: f64, uf: f64, ge: f64) -> f64 {
+    /// (either order, any switching instant) reaches `(x, uf)` from `(0, u0)` to 1e-3,
+    /// with the sign of its first phase and that phase's duration.
+    fn brute_force(x: f64, u0: f64, uf: f64, ge: f64) -> (f64, f64, f64) {
         let (up, dn) = (1.0 + ge, -(1.0 - ge));
-        let mut best = f64::INFINITY;
-        for (a1, a2) in [(up, dn), (dn, up)] {
+        let mut best = (f64::INFINITY, 0.0, 0.0);
+        for (first, a1, a2) in [(1.0, up, dn), (-1.0, dn, up)] {
             // Phase times t1, t2 from the velocity condition for each t1.
             for k in 0..=40_000 {
                 let t1 = k as f64 * 2.5e-4;
@@ -434,8 +487,8 @@ mod tests {
                     continue;
                 }
                 let xe = u0 * t1 + 0.5 * a1 * t1 * t1 + v1 * t2 + 0.5 * a2 * t2 * t2;
-                if (xe - x).abs() < 1e-3 {
-                    best = best.min(t1 + t2);
+                if (xe - x).abs() < 1e-3 && t1 + t2 < best.0 {
+                    best = (t1 + t2, first, t1);
                 }
             }
         }
@@ -447,8 +500,10 @@ mod tests {
         let e = Vec3::x();
         let z = Vec3::zeros();
         // Rest to rest without gravity: T = 2√x exactly.
-        let t = bang_bang_1d(&e, &Vec3::new(4.0, 0.0, 0.0), &z, &z, &z).unwrap();
-        assert!((t - 4.0).abs() <= 1e-14, "{t}");
+        let bb = bang_bang_1d(&e, &Vec3::new(4.0, 0.0, 0.0), &z, &z, &z).unwrap();
+        assert!((bb.time - 4.0).abs() <= 1e-14, "{bb:?}");
+        // Accelerate for half the time, then brake.
+        assert!(bb.first > 0.0 && (bb.switch - 2.0).abs() <= 1e-14, "{bb:?}");
         // Against brute force with drift and boundary speeds; the grid (2.5e-4 s, 1e-3 m)
         // limits agreement to ~1e-3 s.
         for &(x, u0, uf, ge) in &[
@@ -457,7 +512,7 @@ mod tests {
             (0.5, 2.0, 0.0, 0.0),
             (1.0, -1.0, 1.5, 0.2),
         ] {
-            let t = bang_bang_1d(
+            let bb = bang_bang_1d(
                 &e,
                 &Vec3::new(x, 0.0, 0.0),
                 &Vec3::new(u0, 0.0, 0.0),
@@ -465,8 +520,16 @@ mod tests {
                 &Vec3::new(ge, 0.0, 0.0),
             )
             .unwrap();
-            let b = brute_force(x, u0, uf, ge);
-            assert!((t - b).abs() <= 2e-3, "{x} {u0} {uf} {ge}: {t} vs {b}");
+            let (b, first, switch) = brute_force(x, u0, uf, ge);
+            assert!(
+                (bb.time - b).abs() <= 2e-3,
+                "{x} {u0} {uf} {ge}: {bb:?} vs {b}"
+            );
+            // The switching structure, which seeds the first normal of a cold solve.
+            assert!(
+                bb.first * first > 0.0 && (bb.switch - switch).abs() <= 2e-3,
+                "{x} {u0} {uf} {ge}: {bb:?} vs ({first}, {switch})"
+            );
         }
         // No bound when gravity along e beats the thrust.
         assert!(bang_bang_1d(
