@@ -81,6 +81,9 @@ pub struct Gauge {
     pub iterations: usize,
     /// Whether `λ` is the minimiser to rounding.
     pub converged: bool,
+    /// The last normal at which the full support (with its Hessian) was evaluated, and
+    /// that support: a local model of `K(T)` for the caller.
+    pub model: Option<(Vector4<f64>, Support)>,
 }
 
 /// Gauge of `Δ = (Δr, Δv)` (plane coordinates) with respect to `K(T)`.
@@ -120,9 +123,11 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
     let mut nu = 0.0;
     let mut iterations = 0;
     let mut converged = false;
+    let mut model = None;
     while iterations < max_iter && !converged {
         iterations += 1;
         let s = known.take().unwrap_or_else(|| support(&x, t));
+        model = Some((x, s));
         hx = Some(s.h);
         let g = s.grad * s.h - delta;
         if g.norm() <= 1e-15 * dn {
@@ -138,7 +143,7 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
         let mut accepted = false;
         for _ in 0..40 {
             let shifted = hm + Matrix4::identity() * (nu * scale);
-            let Some(p) = cholesky_solve(&shifted, &g) else {
+            let Some(p) = ldl_solve(&shifted, &g) else {
                 nu = (nu * 10.0).max(1e-14);
                 continue;
             };
@@ -202,6 +207,7 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
         h,
         iterations,
         converged,
+        model,
     })
 }
 
@@ -209,7 +215,7 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
 /// (unit lower `L`), reading the lower triangle of the symmetric `m`; `None` unless
 /// `m` is positive definite (every pivot of `D` positive). Unrolled for 4×4: the
 /// Newton steps of [`gauge`] take one or more per iteration.
-fn cholesky_solve(m: &Matrix4<f64>, g: &Vector4<f64>) -> Option<Vector4<f64>> {
+pub(crate) fn ldl_solve(m: &Matrix4<f64>, g: &Vector4<f64>) -> Option<Vector4<f64>> {
     // `l[i][j] d[j]` is kept for j < i, so that each entry costs one multiply-add.
     let mut l = [[0.0f64; 4]; 4];
     let mut ld = [[0.0f64; 4]; 4];
@@ -282,7 +288,7 @@ mod tests {
             let b = Matrix4::from_fn(|_, _| next());
             let m = b.transpose() * b + Matrix4::identity() * 10f64.powi(-(k % 8));
             let g = Vector4::from_fn(|_, _| next());
-            let x = cholesky_solve(&m, &g).unwrap();
+            let x = ldl_solve(&m, &g).unwrap();
             let reference = m.cholesky().unwrap().solve(&g);
             assert!(
                 (x - reference).norm() <= 1e-7 * reference.norm(),
@@ -290,9 +296,9 @@ mod tests {
             );
         }
         let indefinite = Matrix4::from_diagonal(&Vector4::new(1.0, 2.0, -1e-3, 4.0));
-        assert!(cholesky_solve(&indefinite, &Vector4::repeat(1.0)).is_none());
+        assert!(ldl_solve(&indefinite, &Vector4::repeat(1.0)).is_none());
         let nan = Matrix4::from_element(f64::NAN);
-        assert!(cholesky_solve(&nan, &Vector4::repeat(1.0)).is_none());
+        assert!(ldl_solve(&nan, &Vector4::repeat(1.0)).is_none());
     }
 
     #[test]

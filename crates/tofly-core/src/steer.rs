@@ -20,7 +20,7 @@
 //! The final normal is the costate of the optimal trajectory.
 
 use crate::line_integrals::line_norm_integral;
-use crate::reachable::{energy_optimal_normal, gauge};
+use crate::reachable::{energy_optimal_normal, gauge, ldl_solve, Support};
 use crate::segment::Segment;
 use crate::{Error, Problem, Vec3};
 use nalgebra::Vector4;
@@ -109,6 +109,60 @@ impl Scaled {
         }
         Ok(t)
     }
+}
+
+/// The normal at `next` predicted from the gauge's model at `T = t`.
+///
+/// At the minimum time the costate satisfies `∇h(λ; T) = Δ(T)` (the goal is the boundary
+/// point with normal λ). Linearised about the model `(x, ∇h, ∇²h)` in `(λ, T)`:
+///
+/// ```text
+/// ∇²h dλ + c dT = Δ(t) − ∇h(x),   c = (T u_T + v₀ + g T, u_T + g),
+/// ```
+///
+/// from `∂_T ∇h = (T u_T, u_T)` (`u_T` the thrust at the start) and `Δ' = −(v₀ + g T, g)`.
+/// With `dT = next − t` fixed, `∇²h` is block diagonal in the plane `(e1, e2)` of `Δ(t)` and
+/// across it (`e3`): in the plane it is singular along `x` (`∇²h x = 0`, `h` being
+/// 1-homogeneous), a direction that only rescales λ, so that part of the right-hand side is
+/// dropped and `∇²h + α x xᵀ` solved instead; across it is `[[tr Q₂, tr Q₁], [tr Q₁, tr Q₀]]`,
+/// which tilts λ to follow the plane of `Δ(T)`. This is the costate part of a joint Newton
+/// step on `(λ, T)`; the caller only uses it as a normal to certify with.
+fn follow(
+    s: &Scaled,
+    (e1, e2): (Vec3, Vec3),
+    (x, sup): &(Vector4<f64>, Support),
+    delta: &Vector4<f64>,
+    t: f64,
+    next: f64,
+) -> Option<(Vec3, Vec3)> {
+    let hm = &sup.hess;
+    let (a, b) = (e1 * x[0] + e2 * x[1], e1 * x[2] + e2 * x[3]);
+    let w_t = b + a * t;
+    let u_t = w_t / w_t.norm();
+    let c_r = u_t * t + s.v0 + s.g * t;
+    let c_v = u_t + s.g;
+    let dt = next - t;
+    let xx = x.norm_squared();
+    let alpha = hm.trace() / xx;
+    let c_in = Vector4::new(c_r.dot(&e1), c_r.dot(&e2), c_v.dot(&e1), c_v.dot(&e2));
+    let rhs = delta - sup.grad - c_in * dt;
+    let rhs = rhs - x * (x.dot(&rhs) / xx);
+    let d = ldl_solve(&(hm + x * x.transpose() * alpha), &rhs)?;
+    let e3 = e1.cross(&e2);
+    let (q2, q1, q0) = (
+        hm[(0, 0)] + hm[(1, 1)],
+        hm[(0, 2)] + hm[(1, 3)],
+        hm[(2, 2)] + hm[(3, 3)],
+    );
+    let (r0, r1) = (-c_r.dot(&e3) * dt, -c_v.dot(&e3) * dt);
+    let det = q2 * q0 - q1 * q1;
+    let (da3, db3) = ((q0 * r0 - q1 * r1) / det, (q2 * r1 - q1 * r0) / det);
+    let pa = a + e1 * d[0] + e2 * d[1] + e3 * da3;
+    let pb = b + e1 * d[2] + e2 * d[3] + e3 * db3;
+    pa.iter()
+        .chain(pb.iter())
+        .all(|v| v.is_finite())
+        .then_some((pa, pb))
 }
 
 /// An orthonormal basis `(e1, e2)` of a plane holding `x` and `y`.
@@ -383,22 +437,34 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
         // φ_λ(T_k) = λ·Δ − h(λ): h is the gauge solve's (the embedding of the plane
         // preserves ‖a τ + b‖), λ·Δ is taken in 3D, where Δ need not lie in the plane.
         let mut next = s.first_root(&a, &b, t, Some(a.dot(&dr) + b.dot(&dv) - gg.h))?;
-        // While the iteration converges linearly the normals drift along a line: try the
-        // normal extrapolated to the limit of that drift (ratio ρ of successive T steps)
-        // and continue the certificate with it from `next`. Any normal certifies the
-        // interval on which its φ stays positive, so this is a proven lower bound too; if
-        // φ is not positive at `next` it costs one evaluation and changes nothing.
+        // Continue the certificate from `next` with a normal predicted for it: any normal
+        // certifies the interval on which its φ stays positive, so this is a proven lower
+        // bound too; if φ is not positive at `next` it costs one evaluation and changes
+        // nothing. A normal that certified further is nearer the limit, and the next gauge
+        // solve starts from it. First the linearised boundary condition ([`follow`]).
+        let mut followed = false;
+        if let Some(model) = &gg.model {
+            if let Some((fa, fb)) = follow(&s, (e1, e2), model, &delta, t, next) {
+                if let Ok(n2) = s.first_root(&fa, &fb, next, None) {
+                    if n2 > next && n2 <= T_HORIZON {
+                        next = n2;
+                        normal = Some((fa, fb));
+                        followed = true;
+                    }
+                }
+            }
+        }
+        // Otherwise, while the iteration converges linearly the normals drift along a line:
+        // the normal extrapolated to the limit of that drift (ratio ρ of successive T steps).
         let nrm = (a.norm_squared() + b.norm_squared()).sqrt();
         let (ua, ub) = (a / nrm, b / nrm);
-        if let Some((pa, pb, pt)) = prev {
+        if let Some((pa, pb, pt)) = prev.filter(|_| !followed) {
             let rho = (next - t) / (t - pt);
             let beta = (rho / (1.0 - rho)).clamp(0.0, 1.0);
             let (xa, xb) = (ua + (ua - pa) * beta, ub + (ub - pb) * beta);
             if let Ok(n2) = s.first_root(&xa, &xb, next, None) {
                 if n2 > next && n2 <= T_HORIZON {
                     next = n2;
-                    // It certified further, so it is nearer the limit: the next gauge
-                    // solve starts from it.
                     normal = Some((xa, xb));
                 }
             }
