@@ -62,5 +62,8 @@ fn any_hint_gives_the_cold_minimum() {
     println!("outer iterations: cold {cold_iters}, warm from a near hint {near_iters}");
     // The point of a hint: a near one must save outer iterations overall, at least 40 %
     // of them (measured: 45 %; a cold solve takes ~3.9 outer iterations here, a warm one ~2.1).
-    assert!(near_iters * 5 < cold_iters * 3, "{near_iters} vs {cold_iters}");
+    assert!(
+        near_iters * 5 < cold_iters * 3,
+        "{near_iters} vs {cold_iters}"
+    );
 }
