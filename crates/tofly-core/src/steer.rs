@@ -436,36 +436,42 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
         }
         // φ_λ(T_k) = λ·Δ − h(λ): h is the gauge solve's (the embedding of the plane
         // preserves ‖a τ + b‖), λ·Δ is taken in 3D, where Δ need not lie in the plane.
-        let mut next = s.first_root(&a, &b, t, Some(a.dot(&dr) + b.dot(&dv) - gg.h))?;
-        // Continue the certificate from `next` with a normal predicted for it: any normal
-        // certifies the interval on which its φ stays positive, so this is a proven lower
-        // bound too; if φ is not positive at `next` it costs one evaluation and changes
-        // nothing. A normal that certified further is nearer the limit, and the next gauge
-        // solve starts from it. First the linearised boundary condition ([`follow`]).
-        let mut followed = false;
-        if let Some(model) = &gg.model {
-            if let Some((fa, fb)) = follow(&s, (e1, e2), model, &delta, t, next) {
-                if let Ok(n2) = s.first_root(&fa, &fb, next, None) {
-                    if n2 > next && n2 <= T_HORIZON {
-                        next = n2;
-                        normal = Some((fa, fb));
-                        followed = true;
-                    }
-                }
-            }
-        }
-        // Otherwise, while the iteration converges linearly the normals drift along a line:
-        // the normal extrapolated to the limit of that drift (ratio ρ of successive T steps).
+        let value = a.dot(&dr) + b.dot(&dv) - gg.h;
+        // Any normal certifies the interval after T_k on which its φ stays positive, so the
+        // first root of any normal with φ > 0 at T_k is a proven lower bound. The one tried
+        // first is predicted for the time a Newton step on φ_λ reaches ([`follow`]): it
+        // usually certifies nearer T* than λ_k itself, and the next gauge solve starts from it.
+        let slope = s.phi_slope(&a, &b, t);
+        let followed = gg
+            .model
+            .as_ref()
+            .filter(|_| slope < 0.0)
+            .and_then(|model| follow(&s, (e1, e2), model, &delta, t, t + value / -slope))
+            .and_then(|(fa, fb)| match s.first_root(&fa, &fb, t, None) {
+                Ok(n) if n > t && n <= T_HORIZON => Some((n, fa, fb)),
+                _ => None,
+            });
         let nrm = (a.norm_squared() + b.norm_squared()).sqrt();
         let (ua, ub) = (a / nrm, b / nrm);
-        if let Some((pa, pb, pt)) = prev.filter(|_| !followed) {
-            let rho = (next - t) / (t - pt);
-            let beta = (rho / (1.0 - rho)).clamp(0.0, 1.0);
-            let (xa, xb) = (ua + (ua - pa) * beta, ub + (ub - pb) * beta);
-            if let Ok(n2) = s.first_root(&xa, &xb, next, None) {
-                if n2 > next && n2 <= T_HORIZON {
-                    next = n2;
-                    normal = Some((xa, xb));
+        let mut next;
+        if let Some((n, fa, fb)) = followed {
+            next = n;
+            normal = Some((fa, fb));
+        } else {
+            next = s.first_root(&a, &b, t, Some(value))?;
+            // While the iteration converges linearly the normals drift along a line: continue
+            // the certificate from `next` with the normal extrapolated to the limit of that
+            // drift (ratio ρ of successive T steps). If its φ is not positive at `next` this
+            // costs one evaluation and changes nothing.
+            if let Some((pa, pb, pt)) = prev {
+                let rho = (next - t) / (t - pt);
+                let beta = (rho / (1.0 - rho)).clamp(0.0, 1.0);
+                let (xa, xb) = (ua + (ua - pa) * beta, ub + (ub - pb) * beta);
+                if let Ok(n2) = s.first_root(&xa, &xb, next, None) {
+                    if n2 > next && n2 <= T_HORIZON {
+                        next = n2;
+                        normal = Some((xa, xb));
+                    }
                 }
             }
         }
