@@ -56,14 +56,17 @@ pub struct LineMoments<const D: usize> {
 struct Closest<const D: usize> {
     /// `‖w1‖`.
     a: f64,
+    /// `1/‖w1‖`.
+    inv_a: f64,
     /// `w1/‖w1‖`.
     e: SVector<f64, D>,
-    /// Parameter of the closest approach, `σ_c = −(w0·ê)/A`.
+    /// Parameter of the closest approach, `σ_c = −(w0·w1)/A²`.
     sc: f64,
     /// Closest point `w_c = w0 + σ_c w1`, orthogonal to `ê`.
     wc: SVector<f64, D>,
-    /// `‖w_c‖`.
+    /// `δ = ‖w_c‖` and `δ²`.
     delta: f64,
+    delta2: f64,
     /// `y` at both ends, `y = A (σ − σ_c)`.
     y0: f64,
     y1: f64,
@@ -74,15 +77,22 @@ struct Closest<const D: usize> {
 
 impl<const D: usize> Closest<D> {
     /// `None` when Gauss–Legendre is accurate (line far from the origin or constant).
+    #[inline]
     fn new(w0: &SVector<f64, D>, w1: &SVector<f64, D>, len: f64) -> Option<Self> {
-        let a = w1.norm();
-        if a == 0.0 || len <= 0.0 {
+        let a2 = w1.norm_squared();
+        // An overflowing `A²` goes to the quadrature, as an infinite `A` would through
+        // the ellipse test.
+        if a2 == 0.0 || a2 == f64::INFINITY || len <= 0.0 {
             return None;
         }
-        let e = w1 / a;
-        let y0 = w0.dot(&e);
-        let wc = w0 - e * y0;
-        let delta = wc.norm();
+        // `σ_c = −(w0·w1)/A²` needs no square root, so `w_c` and `δ` do not wait
+        // for `A`, nor do the norms at the ends; then `y₀ = −A σ_c`.
+        let sc = -w0.dot(w1) / a2;
+        let wc = w0 + w1 * sc;
+        let delta2 = wc.norm_squared();
+        let a = a2.sqrt();
+        let delta = delta2.sqrt();
+        let y0 = -a * sc;
         // Singularities of the integrand at σ = σ_c ± iδ/A, mapped to [-1, 1]:
         // `z = ((σ_c − ½len) ± iδ/A)/(½len)`. Outside the ellipse of semi-axes
         // `big` and `small` when `(Re z/big)² + (Im z/small)² ≥ 1`, tested here
@@ -98,21 +108,24 @@ impl<const D: usize> Closest<D> {
         if re * re + im * im >= radius * radius {
             return None;
         }
-        let y1 = y0 + a * len;
+        let inv_a = 1.0 / a;
         Some(Self {
             a,
-            e,
-            sc: -y0 / a,
+            inv_a,
+            e: w1 * inv_a,
+            sc,
             wc,
             delta,
+            delta2,
             y0,
-            y1,
+            y1: y0 + a * len,
             r0: w0.norm(),
             r1: (w0 + w1 * len).norm(),
         })
     }
 
     /// `[ρ]` without cancellation.
+    #[inline]
     fn d_rho(&self) -> f64 {
         let s = self.r0 + self.r1;
         if s > 0.0 {
@@ -125,16 +138,20 @@ impl<const D: usize> Closest<D> {
     /// `[asinh(y/δ)]`, for `δ > 0`, without cancellation when both ends lie on one side.
     ///
     /// `asinh(y/δ) = ln((y + ρ)/δ)`; with both ends at `y ≥ 0` the difference is
-    /// `ln_1p(([y] + [ρ])/(y₀ + ρ₀))`, and its mirror image for `y ≤ 0`.
+    /// `ln_1p(([y] + [ρ])/(y₀ + ρ₀))`, and its mirror image for `y ≤ 0`. The
+    /// numerator is `≥ 0` however `ρ` rounds. The denominator is `≥ δ` in exact
+    /// arithmetic and is held there: `ρ` is the norm of the vector, which is zero
+    /// at an end on the origin, while `y` and `δ` there are rounding noise.
+    #[inline]
     fn d_asinh(&self) -> f64 {
         let (y0, y1, r0, r1) = (self.y0, self.y1, self.r0, self.r1);
         if y0 >= 0.0 {
-            ((y1 - y0 + self.d_rho()) / (y0 + r0)).ln_1p()
+            ((y1 - y0 + self.d_rho()) / (y0 + r0).max(self.delta)).ln_1p()
         } else if y1 <= 0.0 {
-            ((y1 - y0 - self.d_rho()) / (r1 - y1)).ln_1p()
+            ((y1 - y0 - self.d_rho()) / (r1 - y1).max(self.delta)).ln_1p()
         } else if self.delta > 1e-150 {
             // One logarithm: ln((y₁ + ρ₁)(ρ₀ − y₀)/δ²), safe from underflow at this δ.
-            ((y1 + r1) * (r0 - y0) / (self.delta * self.delta)).ln()
+            ((y1 + r1) * (r0 - y0) / self.delta2).ln()
         } else {
             let ld = self.delta.ln();
             ((y1 + r1).ln() - ld) + ((r0 - y0).ln() - ld)
@@ -142,6 +159,7 @@ impl<const D: usize> Closest<D> {
     }
 
     /// `[y ρ]`.
+    #[inline]
     fn d_y_rho(&self) -> f64 {
         self.y1 * self.r1 - self.y0 * self.r0
     }
@@ -171,22 +189,23 @@ pub fn line_norm_integral<const D: usize>(
     match Closest::new(w0, w1, len) {
         Some(c) => {
             let d2_l = if c.delta > 0.0 {
-                c.delta * c.delta * c.d_asinh()
+                c.delta2 * c.d_asinh()
             } else {
                 0.0
             };
-            0.5 * (c.d_y_rho() + d2_l) / c.a
+            0.5 * (c.d_y_rho() + d2_l) * c.inv_a
         }
         None => {
             let half = 0.5 * len;
-            GAUSS_LEGENDRE_16
+            let sum: f64 = GAUSS_LEGENDRE_16
                 .iter()
                 .map(|&(x, wt)| {
                     let lo = (w0 + w1 * (half * (1.0 - x))).norm();
                     let hi = (w0 + w1 * (half * (1.0 + x))).norm();
-                    wt * half * (lo + hi)
+                    wt * (lo + hi)
                 })
-                .sum()
+                .sum();
+            half * sum
         }
     }
 }
@@ -201,6 +220,7 @@ struct Brackets {
 }
 
 impl Brackets {
+    #[inline]
     fn new<const D: usize>(c: &Closest<D>) -> Self {
         Self {
             d_rho: c.d_rho(),
@@ -214,10 +234,12 @@ fn closed_form<const D: usize>(c: &Closest<D>, br: &Brackets) -> LineMoments<D> 
     let (d_rho, d_y_rho, l) = (br.d_rho, br.d_y_rho, br.lam);
     // δ·[asinh] and δ²·[asinh] tend to zero with δ; `wc` carries the factor δ.
     let wc_l = c.wc * l;
-    let d2_l = c.delta * c.delta * l;
-    let m0 = (c.e * d_rho + wc_l) / c.a;
-    let m1 = m0 * c.sc + (c.e * (0.5 * (d_y_rho - d2_l)) + c.wc * d_rho) / (c.a * c.a);
-    let norm = 0.5 * (d_y_rho + d2_l) / c.a;
+    let d2_l = c.delta2 * l;
+    let ia = c.inv_a;
+    let m0 = (c.e * d_rho + wc_l) * ia;
+    // Twice `· (1/A)`: `1/A²` itself overflows for `A < 1e-154`.
+    let m1 = m0 * c.sc + (c.e * (0.5 * (d_y_rho - d2_l)) + c.wc * d_rho) * ia * ia;
+    let norm = 0.5 * (d_y_rho + d2_l) * ia;
     LineMoments { m0, m1, norm }
 }
 
@@ -233,11 +255,11 @@ fn gauss_legendre<const D: usize>(
         norm: 0.0,
     };
     for &(x, wt) in &GAUSS_LEGENDRE_16 {
+        let k = wt * half;
         for s in [half * (1.0 - x), half * (1.0 + x)] {
             let w = w0 + w1 * s;
             let r = w.norm();
-            let u = w / r;
-            let k = wt * half;
+            let u = w * (1.0 / r);
             out.m0 += u * k;
             out.m1 += u * (k * s);
             out.norm += r * k;
@@ -267,30 +289,32 @@ pub fn plane_support_moments(
     match Closest::new(w0, w1, len) {
         Some(c) => {
             let br = Brackets::new(&c);
-            (
-                closed_form(&c, &br),
-                hessian_closed_form(&c, w0.norm() + w1.norm() * len, &br),
-            )
+            // The line's size `‖w0‖ + ‖w1‖ len`, for the floor of δ.
+            let size = c.r0 + c.a * len;
+            (closed_form(&c, &br), hessian_closed_form(&c, size, &br))
         }
-        None => (
-            gauss_legendre(w0, w1, len),
-            hessian_gauss_legendre(w0, w1, len),
-        ),
+        None => plane_gauss_legendre(w0, w1, len),
     }
 }
 
 /// `shared` are the moments' brackets of `c`, reused when `δ` is not floored.
+///
+/// With `n = ê` turned by 90°, `w = y ê + d n` for the signed offset `d`, so
+/// `u⊥u⊥ᵀ = (y² N − y d S + d² E)/ρ²` with `N = nnᵀ`, `S = nêᵀ + ênᵀ`,
+/// `E = êêᵀ`. All three are symmetric and, with `p = ê₁²`, `q = ê₂²`, `r = ê₁ê₂`,
+/// `N = [q, −r; −r, p]`, `S = [−2r, p − q; p − q, 2r]`, `E = [p, r; r, q]`: the
+/// result is built entrywise from its three distinct entries.
 fn hessian_closed_form(c: &Closest<2>, size: f64, shared: &Brackets) -> [Matrix2<f64>; 3] {
     let e = c.e;
-    let n = Vector2::new(-e[1], e[0]);
-    // Signed offset along n, floored away from zero (see the doc comment).
+    // Signed offset along n = (−ê₂, ê₁), floored away from zero (see the doc comment).
     let floor = 1e-14 * size;
-    let ds = c.wc.dot(&n);
+    let ds = e[0] * c.wc[1] - e[1] * c.wc[0];
     let (d, cl, br) = if ds.abs() < floor {
         let d = floor.copysign(ds + 0.0);
         let ad = d.abs();
         let cl = Closest {
             delta: ad,
+            delta2: ad * ad,
             r0: (ad * ad + c.y0 * c.y0).sqrt(),
             r1: (ad * ad + c.y1 * c.y1).sqrt(),
             ..*c
@@ -300,12 +324,12 @@ fn hessian_closed_form(c: &Closest<2>, size: f64, shared: &Brackets) -> [Matrix2
         // In the plane `w_c = δ n` up to rounding: the moments' δ, ρ and brackets hold.
         (c.delta.copysign(ds), *c, *shared)
     };
-    let ad = cl.delta;
-    let (y0, y1, r0, r1) = (cl.y0, cl.y1, cl.r0, cl.r1);
+    let (y0, y1) = (cl.y0, cl.y1);
+    let (ir0, ir1) = (1.0 / cl.r0, 1.0 / cl.r1);
     let lam = br.lam;
-    let y_over_r = y1 / r1 - y0 / r0;
-    let inv_r = 1.0 / r1 - 1.0 / r0;
-    let d2 = ad * ad;
+    let y_over_r = y1 * ir1 - y0 * ir0;
+    let inv_r = ir1 - ir0;
+    let d2 = cl.delta2;
     // K_k = ∫ y^k / ρ³ dy, each multiplied by the power of δ it appears with.
     let d2k0 = y_over_r;
     let d2k1 = -d2 * inv_r;
@@ -314,36 +338,66 @@ fn hessian_closed_form(c: &Closest<2>, size: f64, shared: &Brackets) -> [Matrix2
     let k2 = lam - y_over_r;
     let k3 = br.d_rho + d2 * inv_r;
     let k4 = 0.5 * br.d_y_rho - 1.5 * d2 * lam + d2 * y_over_r;
-    let nn = n * n.transpose();
-    let ss = n * e.transpose() + e * n.transpose();
-    let ee = e * e.transpose();
-    // C_j = ∫ y^j (y² N − y δ S + δ² E)/ρ³ dy.
-    let c0 = nn * k2 - ss * (d * k1) + ee * d2k0;
-    let c1 = nn * k3 - ss * (d * k2) + ee * d2k1;
-    let c2 = nn * k4 - ss * (d * k3) + ee * d2k2;
-    let (a, sc) = (cl.a, cl.sc);
-    [
-        c0 / a,
-        (c0 * sc + c1 / a) / a,
-        (c0 * (sc * sc) + c1 * (2.0 * sc / a) + c2 / (a * a)) / a,
-    ]
+    let (p, q, r) = (e[0] * e[0], e[1] * e[1], e[0] * e[1]);
+    let (s00, s01, s11) = (-2.0 * r, p - q, 2.0 * r);
+    // C_j = ∫ y^j (y² N − y δ S + δ² E)/ρ³ dy as its entries (00, 01, 11).
+    let cj = |kn: f64, ks: f64, ke: f64| {
+        [
+            q * kn - s00 * ks + p * ke,
+            -r * kn - s01 * ks + r * ke,
+            p * kn - s11 * ks + q * ke,
+        ]
+    };
+    let c0 = cj(k2, d * k1, d2k0);
+    let c1 = cj(k3, d * k2, d2k1);
+    let c2 = cj(k4, d * k3, d2k2);
+    // Back from y to σ = σ_c + y/A: Q_k = ∫ σ^k … dσ, with dσ = dy/A.
+    let (ia, sc) = (cl.inv_a, cl.sc);
+    let (t1, t3) = (2.0 * sc * ia, sc * sc);
+    let sym = |x: [f64; 3]| Matrix2::new(x[0], x[1], x[1], x[2]);
+    let q0 = std::array::from_fn(|i| c0[i] * ia);
+    let q1 = std::array::from_fn(|i| (c0[i] * sc + c1[i] * ia) * ia);
+    let q2 = std::array::from_fn(|i| (c0[i] * t3 + c1[i] * t1 + c2[i] * ia * ia) * ia);
+    [sym(q0), sym(q1), sym(q2)]
 }
 
-fn hessian_gauss_legendre(w0: &Vector2<f64>, w1: &Vector2<f64>, len: f64) -> [Matrix2<f64>; 3] {
+/// The moments and Hessian moments by 16-point Gauss–Legendre, sharing `w` and
+/// `‖w‖` at the nodes.
+fn plane_gauss_legendre(
+    w0: &Vector2<f64>,
+    w1: &Vector2<f64>,
+    len: f64,
+) -> (LineMoments<2>, [Matrix2<f64>; 3]) {
     let half = 0.5 * len;
-    let mut q = [Matrix2::zeros(); 3];
+    let mut out = LineMoments {
+        m0: Vector2::zeros(),
+        m1: Vector2::zeros(),
+        norm: 0.0,
+    };
+    // The distinct entries (00, 01, 11) of each symmetric Q_k.
+    let mut q = [[0.0; 3]; 3];
     for &(x, wt) in &GAUSS_LEGENDRE_16 {
+        let k = wt * half;
         for s in [half * (1.0 - x), half * (1.0 + x)] {
             let w = w0 + w1 * s;
             let r = w.norm();
-            let p = Vector2::new(-w[1], w[0]) / r;
-            let base = p * p.transpose() * (wt * half / r);
-            q[0] += base;
-            q[1] += base * s;
-            q[2] += base * (s * s);
+            let ir = 1.0 / r;
+            let u = w * ir;
+            out.m0 += u * k;
+            out.m1 += u * (k * s);
+            out.norm += r * k;
+            // u⊥u⊥ᵀ/‖w‖ with u⊥ = (−u₂, u₁).
+            let b = k * ir;
+            let base = [u[1] * u[1] * b, -u[0] * u[1] * b, u[0] * u[0] * b];
+            for i in 0..3 {
+                q[0][i] += base[i];
+                q[1][i] += base[i] * s;
+                q[2][i] += base[i] * (s * s);
+            }
         }
     }
-    q
+    let sym = |x: [f64; 3]| Matrix2::new(x[0], x[1], x[1], x[2]);
+    (out, [sym(q[0]), sym(q[1]), sym(q[2])])
 }
 
 #[cfg(test)]
