@@ -524,6 +524,49 @@ mod tests {
     }
 
     #[test]
+    fn a_line_ending_on_the_origin_is_finite_and_exact() {
+        // w(σ) = w0 (1 − σ/len) on [0, len], with w1 = −w0/len rounded: the end lands on the
+        // origin to rounding, where y and δ are rounding noise and ρ may be exactly 0 (these
+        // three gave NaN or inf before the one-sided brackets' denominators were held ≥ δ).
+        // u = ŵ0 throughout: ∫u = ŵ0 len, ∫σu = ŵ0 len²/2, ∫‖w‖ = ‖w0‖ len/2. 1e-14: rounding.
+        for (w0, len) in [
+            (
+                Vector3::new(0.590895498507064, 0.001022565590008906, 0.10787072262545849),
+                0.8925158718454247,
+            ),
+            (
+                Vector3::new(
+                    -0.22561210646640695,
+                    0.5765589928454418,
+                    0.17938593451307838,
+                ),
+                0.8295201972703332,
+            ),
+            (
+                Vector3::new(0.9295132922669012, 0.7758235044857111, -0.4335690440811617),
+                4.341670802416825,
+            ),
+            (Vector3::new(0.3, 0.7, -0.2), 1.0),
+        ] {
+            let w1 = -w0 / len;
+            let got = line_moments(&w0, &w1, len);
+            let u = w0.normalize();
+            assert!((got.m0 - u * len).norm() <= 1e-14 * len, "{w0:?}: {got:?}");
+            assert!(
+                (got.m1 - u * (0.5 * len * len)).norm() <= 1e-14 * len * len,
+                "{w0:?}: {got:?}"
+            );
+            let exact = 0.5 * w0.norm() * len;
+            assert_relative_eq!(got.norm, exact, max_relative = 1e-14);
+            assert_relative_eq!(
+                line_norm_integral(&w0, &w1, len),
+                exact,
+                max_relative = 1e-14
+            );
+        }
+    }
+
+    #[test]
     fn rest_to_rest_bang_bang_is_exact() {
         // A line through the origin at σ = 1 on [0, 2]: u = +ê then −ê.
         let got = line_moments(
