@@ -216,32 +216,28 @@ pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize
 /// `m` is positive definite (every pivot of `D` positive). Unrolled for 4×4: the
 /// Newton steps of [`gauge`] take one or more per iteration.
 pub(crate) fn ldl_solve(m: &Matrix4<f64>, g: &Vector4<f64>) -> Option<Vector4<f64>> {
-    // `l[i][j] d[j]` is kept for j < i, so that each entry costs one multiply-add.
-    let mut l = [[0.0f64; 4]; 4];
-    let mut ld = [[0.0f64; 4]; 4];
-    let mut inv_d = [0.0f64; 4];
-    for j in 0..4 {
-        let d = m[(j, j)] - (0..j).map(|k| ld[j][k] * l[j][k]).sum::<f64>();
-        // Also refuses NaN.
-        if d.is_nan() || d <= 0.0 {
-            return None;
-        }
-        inv_d[j] = 1.0 / d;
-        for i in j + 1..4 {
-            let v = m[(i, j)] - (0..j).map(|k| ld[i][k] * l[j][k]).sum::<f64>();
-            ld[i][j] = v;
-            l[i][j] = v * inv_d[j];
-        }
-    }
-    let mut y = [0.0f64; 4];
-    for i in 0..4 {
-        y[i] = g[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>();
-    }
-    let mut x = [0.0f64; 4];
-    for i in (0..4).rev() {
-        x[i] = y[i] * inv_d[i] - (i + 1..4).map(|k| l[k][i] * x[k]).sum::<f64>();
-    }
-    Some(Vector4::from(x))
+    // Written out: `v_ij = l_ij d_j` before the division, `i_j = 1/d_j`.
+    let pivot = |d: f64| (d > 0.0).then(|| 1.0 / d); // also refuses NaN
+    let i0 = pivot(m[(0, 0)])?;
+    let (v10, v20, v30) = (m[(1, 0)], m[(2, 0)], m[(3, 0)]);
+    let (l10, l20, l30) = (v10 * i0, v20 * i0, v30 * i0);
+    let i1 = pivot(m[(1, 1)] - v10 * l10)?;
+    let (v21, v31) = (m[(2, 1)] - v20 * l10, m[(3, 1)] - v30 * l10);
+    let (l21, l31) = (v21 * i1, v31 * i1);
+    let i2 = pivot(m[(2, 2)] - v20 * l20 - v21 * l21)?;
+    let v32 = m[(3, 2)] - v30 * l20 - v31 * l21;
+    let l32 = v32 * i2;
+    let i3 = pivot(m[(3, 3)] - v30 * l30 - v31 * l31 - v32 * l32)?;
+    // L y = g, then Lᵀ x = D⁻¹ y.
+    let y0 = g[0];
+    let y1 = g[1] - l10 * y0;
+    let y2 = g[2] - l20 * y0 - l21 * y1;
+    let y3 = g[3] - l30 * y0 - l31 * y1 - l32 * y2;
+    let x3 = y3 * i3;
+    let x2 = y2 * i2 - l32 * x3;
+    let x1 = y1 * i1 - l21 * x2 - l31 * x3;
+    let x0 = y0 * i0 - l10 * x1 - l20 * x2 - l30 * x3;
+    Some(Vector4::new(x0, x1, x2, x3))
 }
 
 #[cfg(test)]
