@@ -414,8 +414,15 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
             Some((a, b)) => Vector4::new(a.dot(&e1), a.dot(&e2), b.dot(&e1), b.dot(&e2)),
             None => energy_optimal_normal(&delta, t),
         };
-        // A couple of Newton steps suffice while far from T*: any normal certifies.
-        let Some(gg) = gauge(&delta, t, &start, 2).and_then(|g| {
+        // A couple of Newton steps suffice while far from T*: any normal certifies. The
+        // first solve of a cold start begins from the roughest normal and gets one more
+        // (4.25 → 3.97 outer iterations on the paper drone, 3.63 → 3.27 agile).
+        let steps = if iterations == 1 && hint.is_none() {
+            3
+        } else {
+            2
+        };
+        let Some(gg) = gauge(&delta, t, &start, steps).and_then(|g| {
             if g.m > 1.0 + GAUGE_TOL || g.converged {
                 Some(g)
             } else {
