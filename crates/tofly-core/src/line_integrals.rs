@@ -186,6 +186,17 @@ pub fn line_norm_integral<const D: usize>(
     w1: &SVector<f64, D>,
     len: f64,
 ) -> f64 {
+    line_norm_integral_and_end(w0, w1, len).0
+}
+
+/// [`line_norm_integral`] and the norm at the end of the interval, `‖w0 + len w1‖`,
+/// which the closed form computes on the way (the slope of the support function in `len`).
+#[inline]
+pub fn line_norm_integral_and_end<const D: usize>(
+    w0: &SVector<f64, D>,
+    w1: &SVector<f64, D>,
+    len: f64,
+) -> (f64, f64) {
     match Closest::new(w0, w1, len) {
         Some(c) => {
             let d2_l = if c.delta > 0.0 {
@@ -193,7 +204,7 @@ pub fn line_norm_integral<const D: usize>(
             } else {
                 0.0
             };
-            0.5 * (c.d_y_rho() + d2_l) * c.inv_a
+            (0.5 * (c.d_y_rho() + d2_l) * c.inv_a, c.r1)
         }
         None => {
             let half = 0.5 * len;
@@ -205,7 +216,7 @@ pub fn line_norm_integral<const D: usize>(
                     wt * (lo + hi)
                 })
                 .sum();
-            half * sum
+            (half * sum, (w0 + w1 * len).norm())
         }
     }
 }

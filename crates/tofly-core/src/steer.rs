@@ -19,7 +19,7 @@
 //! one. Near the end it converges quadratically, like Newton on `m(T) = 1`.
 //! The final normal is the costate of the optimal trajectory.
 
-use crate::line_integrals::line_norm_integral;
+use crate::line_integrals::line_norm_integral_and_end;
 use crate::reachable::{energy_optimal_normal, gauge, ldl_solve, Support};
 use crate::segment::Segment;
 use crate::{Error, Problem, Vec3};
@@ -58,14 +58,19 @@ impl Scaled {
     /// `φ_λ(T)` and `φ_λ'(T)` for `λ = (a, b)` in 3D.
     fn phi(&self, a: &Vec3, b: &Vec3, t: f64) -> (f64, f64) {
         let (dr, dv) = self.delta(t);
-        let n = line_norm_integral(b, a, t);
+        let (n, end) = line_norm_integral_and_end(b, a, t);
         let value = a.dot(&dr) + b.dot(&dv) - n;
-        (value, self.phi_slope(a, b, t))
+        (value, self.phi_slope_with(a, b, t, end))
     }
 
     /// `φ_λ'(T)` alone.
     fn phi_slope(&self, a: &Vec3, b: &Vec3, t: f64) -> f64 {
-        -(a.dot(&(self.v0 + self.g * t)) + b.dot(&self.g) + (b + a * t).norm())
+        self.phi_slope_with(a, b, t, (b + a * t).norm())
+    }
+
+    /// `φ_λ'(T) = −(a·(v₀ + g T) + b·g + ‖b + a T‖)`, given that norm.
+    fn phi_slope_with(&self, a: &Vec3, b: &Vec3, t: f64, end: f64) -> f64 {
+        -(a.dot(&(self.v0 + self.g * t)) + b.dot(&self.g) + end)
     }
 
     /// First root of `φ_λ` after `t` (where `φ_λ(t) > 0`), approached from below.
