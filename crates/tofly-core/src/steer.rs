@@ -9,15 +9,19 @@
 //! 2. at `T_k`, computes the gauge `m(T_k)` and its optimal normal `λ_k`
 //!    ([`crate::reachable::gauge`]); if `m(T_k) = 1` the goal is on the boundary
 //!    of the reachable set and `T_k` is the minimum time;
-//! 3. otherwise `φ_{λ_k}(T_k) = m(m − 1) > 0`, and `T_{k+1}` is the first root of
-//!    `φ_{λ_k}` after `T_k`, found by safe steps on a quadratic lower bound of
-//!    `φ_{λ_k}` (its second derivative is bounded below in closed form).
+//! 3. otherwise `φ_{λ_k}(T_k) = m(m − 1) > 0`, and `T_{k+1}` is the first root
+//!    after `T_k` of `φ_μ` for a normal `μ` with `φ_μ(T_k) > 0`, found by safe steps
+//!    on a quadratic lower bound of `φ_μ` (its second derivative is bounded below in
+//!    closed form). `μ` is first the normal predicted for the next time by a
+//!    linearised joint Newton step in `(λ, T)` (see `follow`), else `λ_k` itself,
+//!    continued with an extrapolated normal; the next gauge solve starts from it.
 //!
 //! Every iterate is a proven lower bound, the sequence increases, and it
 //! cannot stop short of the first time at which the goal becomes reachable: it
 //! converges to the smallest root of the paper's equations, never a larger
 //! one. Near the end it converges quadratically, like Newton on `m(T) = 1`.
-//! The final normal is the costate of the optimal trajectory.
+//! The final normal is the costate of the optimal trajectory. A cold solve's
+//! first normal is the bang-bang costate of the tightest 1D relaxation.
 
 use crate::line_integrals::line_norm_integral_and_end;
 use crate::reachable::{energy_optimal_normal, gauge, ldl_solve, Support};
