@@ -4,17 +4,20 @@
 //!    paper-drone and agile regimes;
 //! 2. latency: every one of 100 000 solves per regime timed on its own with
 //!    `Instant`, reported as median, p99, p99.9 and worst case (µs);
-//! 3. throughput: `steer_many` over all cores, in solves per second, against a
+//! 3. warm latency: the same timing for `steer_with_hint`, hinted with the solution of
+//!    the previous cycle of a 100 Hz planning loop (start state 10 ms earlier along the
+//!    start velocity, start velocity off by up to 0.05 m/s, same goal);
+//! 4. throughput: `steer_many` over all cores, in solves per second, against a
 //!    serial loop over the same problems.
 //!
 //! `cargo bench -p tofly-core --bench steer` runs everything; under
-//! `cargo test --benches` criterion runs each benchmark once and parts 2–3 use
+//! `cargo test --benches` criterion runs each benchmark once and parts 2–4 use
 //! 1 000 problems, so that the check stays quick.
 
 use criterion::{Criterion, Throughput};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
-use tofly_core::{steer, steer_many, Problem, Vec3};
+use tofly_core::{steer, steer_many, steer_with_hint, Problem, Vec3};
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -179,6 +182,47 @@ fn throughput(regime: Regime, n: usize) {
     );
 }
 
+fn warm_latency(regime: Regime, n: usize) {
+    let problems = regime.problems(n, SEED ^ 0x3A2E);
+    let mut rng = Rng::new(SEED ^ 0x5EED);
+    // The previous cycle's problem and its solution, outside the timing.
+    let hints: Vec<_> = problems
+        .iter()
+        .map(|p| {
+            let mut previous = *p;
+            previous.start_position -= p.start_velocity * 0.01;
+            previous.start_velocity += ball(&mut rng, 0.05);
+            steer(&previous).ok()
+        })
+        .collect();
+    let mut micros = Vec::with_capacity(n);
+    let (mut iterations, mut solved) = (0usize, 0usize);
+    for (p, hint) in problems.iter().zip(&hints) {
+        let Some(hint) = hint else { continue };
+        let start = Instant::now();
+        let result = steer_with_hint(black_box(p), black_box(hint));
+        micros.push(start.elapsed().as_secs_f64() * 1e6);
+        if let Ok(seg) = &result {
+            iterations += seg.iterations();
+            solved += 1;
+        }
+        black_box(result.ok());
+    }
+    let m = micros.len();
+    let mean = micros.iter().sum::<f64>() / m.max(1) as f64;
+    micros.sort_by(f64::total_cmp);
+    println!(
+        "warm latency {:<12} n = {m:>6}: median {:7.2} µs, p99 {:7.2} µs, mean {:6.2} µs; \
+         mean outer iterations {:.2}; {} errors",
+        regime.name(),
+        quantile(&micros, 0.5),
+        quantile(&micros, 0.99),
+        mean,
+        iterations as f64 / solved.max(1) as f64,
+        m - solved,
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let has = |flag: &str| args.iter().any(|a| a == flag);
@@ -195,6 +239,9 @@ fn main() {
     println!();
     for regime in REGIMES {
         latency(regime, n);
+    }
+    for regime in REGIMES {
+        warm_latency(regime, n);
     }
     for regime in REGIMES {
         throughput(regime, n);
