@@ -81,7 +81,8 @@ impl<const D: usize> Closest<D> {
     fn new(w0: &SVector<f64, D>, w1: &SVector<f64, D>, len: f64) -> Option<Self> {
         let a2 = w1.norm_squared();
         // An overflowing `A²` goes to the quadrature, as an infinite `A` would through
-        // the ellipse test.
+        // the ellipse test. (`w0·w1` may still overflow for huge lines; the solver only
+        // passes lines of order one, in scaled units.)
         if a2 == 0.0 || a2 == f64::INFINITY || len <= 0.0 {
             return None;
         }
@@ -574,6 +575,18 @@ mod tests {
                 exact,
                 max_relative = 1e-14
             );
+            // The same line run backwards starts on the origin (the other one-sided
+            // bracket): w(σ) = w0 σ/len, so ∫u = ŵ0 len, ∫σu = ŵ0 len²/2 and ∫‖w‖ as above.
+            let back = line_moments(&(w0 + w1 * len), &(-w1), len);
+            assert!(
+                (back.m0 - u * len).norm() <= 1e-14 * len,
+                "{w0:?}: {back:?}"
+            );
+            assert!(
+                (back.m1 - u * (0.5 * len * len)).norm() <= 1e-14 * len * len,
+                "{w0:?}: {back:?}"
+            );
+            assert_relative_eq!(back.norm, exact, max_relative = 1e-14);
         }
     }
 

@@ -19,7 +19,7 @@
 //! Every iterate is a proven lower bound, the sequence increases, and it
 //! cannot stop short of the first time at which the goal becomes reachable: it
 //! converges to the smallest root of the paper's equations, never a larger
-//! one. Near the end it converges quadratically, like Newton on `m(T) = 1`.
+//! one. Near the end it converges at least quadratically, like Newton on `m(T) = 1`.
 //! The final normal is the costate of the optimal trajectory. A cold solve's
 //! first normal is the bang-bang costate of the tightest 1D relaxation.
 
@@ -135,7 +135,9 @@ impl Scaled {
 /// 1-homogeneous), a direction that only rescales λ, so that part of the right-hand side is
 /// dropped and `∇²h + α x xᵀ` solved instead; across it is `[[tr Q₂, tr Q₁], [tr Q₁, tr Q₀]]`,
 /// which tilts λ to follow the plane of `Δ(T)`. This is the costate part of a joint Newton
-/// step on `(λ, T)`; the caller only uses it as a normal to certify with.
+/// step on `(λ, T)`; approximately so when the model is one gauge step behind the normal
+/// whose φ gave `next` (the gauge stopped at its step limit), which only costs accuracy of
+/// the prediction. The caller only uses it as a normal to certify with.
 fn follow(
     s: &Scaled,
     (e1, e2): (Vec3, Vec3),
@@ -470,9 +472,12 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
         let nrm = (a.norm_squared() + b.norm_squared()).sqrt();
         let (ua, ub) = (a / nrm, b / nrm);
         let mut next;
+        // The extrapolation below assumes successive steps of the gauge normals alone.
+        let mut drift = true;
         if let Some((n, fa, fb)) = followed {
             next = n;
             normal = Some((fa, fb));
+            drift = false;
         } else {
             next = s.first_root(&a, &b, t, Some(value))?;
             // While the iteration converges linearly the normals drift along a line: continue
@@ -491,7 +496,7 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
                 }
             }
         }
-        prev = Some((ua, ub, t));
+        prev = drift.then_some((ua, ub, t));
         if next > T_HORIZON {
             return Err(if s.g.norm() >= 1.0 {
                 Error::Infeasible(format!(
@@ -581,6 +586,53 @@ mod tests {
             }
         }
         best
+    }
+
+    #[test]
+    fn bang_bang_costate_reproduces_the_profile() {
+        // The navigation formula of `BangBang::costate` must thrust `first · e` before the
+        // switch and `−first · e` after it. Checked away from the switch (2 % of the time,
+        // where the 1e-3 offset across e tilts the thrust by at most ~1e-3/0.02 rad) on the
+        // brute-force cases above and a single-phase one (no switch).
+        let e = Vec3::x();
+        let across = Vec3::y();
+        for &(x, u0, uf, ge) in &[
+            (4.0, 0.0, 0.0, 0.0),
+            (3.0, 1.0, -0.5, 0.3),
+            (-2.0, 0.5, 0.5, -0.6),
+            (0.5, 2.0, 0.0, 0.0),
+            (1.0, -1.0, 1.5, 0.2),
+            (0.5, 0.0, 1.0, 0.0),
+        ] {
+            let bb = bang_bang_1d(
+                &e,
+                &Vec3::new(x, 0.0, 0.0),
+                &Vec3::new(u0, 0.0, 0.0),
+                &Vec3::new(uf, 0.0, 0.0),
+                &Vec3::new(ge, 0.0, 0.0),
+            )
+            .unwrap();
+            let t = bb.time;
+            let (a, b) = bb.costate(&e, &across, t);
+            for k in 0..=100 {
+                let elapsed = t * k as f64 / 100.0;
+                if (elapsed - bb.switch).abs() < 0.02 * t {
+                    continue;
+                }
+                // w(τ) = b + a τ with τ = t − elapsed.
+                let w = b + a * (t - elapsed);
+                let along = w.dot(&e) / w.norm();
+                let expected = if elapsed < bb.switch {
+                    bb.first
+                } else {
+                    -bb.first
+                };
+                assert!(
+                    along * expected > 0.99,
+                    "{x} {u0} {uf} {ge}: {bb:?} at {elapsed}: {along}"
+                );
+            }
+        }
     }
 
     #[test]
