@@ -8,7 +8,7 @@
 //!    the previous cycle of a 100 Hz planning loop (start state 10 ms earlier along the
 //!    start velocity, start velocity off by up to 0.05 m/s, same goal);
 //! 4. throughput: `steer_many` over all cores, in solves per second, against a
-//!    serial loop over the same problems.
+//!    serial loop over the same problems: median, worst and best of 7 passes.
 //!
 //! `cargo bench -p tofly-core --bench steer` runs everything; under
 //! `cargo test --benches` criterion runs each benchmark once and parts 2–4 use
@@ -158,27 +158,37 @@ fn latency(regime: Regime, n: usize) {
     );
 }
 
-fn throughput(regime: Regime, n: usize) {
+fn throughput(regime: Regime, n: usize, runs: usize) {
     let problems = regime.problems(n, SEED ^ 0x7409);
-    let start = Instant::now();
-    let serial: Vec<_> = problems.iter().map(steer).collect();
-    let serial_s = start.elapsed().as_secs_f64();
-    black_box(&serial);
-    let start = Instant::now();
-    let batch = steer_many(black_box(&problems));
-    let batch_s = start.elapsed().as_secs_f64();
-    let solved = batch.iter().filter(|r| r.is_ok()).count();
-    assert_eq!(batch, serial, "steer_many and steer disagree");
+    // Rates of `runs` passes of each, in solves per second. The first pass of either
+    // also pays the page faults of its fresh output; every pass is counted.
+    let rate = |solve: &dyn Fn() -> Vec<Result<tofly_core::Segment, tofly_core::Error>>| {
+        let mut rates = Vec::with_capacity(runs);
+        let mut last = Vec::new();
+        for _ in 0..runs {
+            let start = Instant::now();
+            last = solve();
+            rates.push(n as f64 / start.elapsed().as_secs_f64());
+        }
+        rates.sort_by(f64::total_cmp);
+        (rates, last)
+    };
+    let (serial, serial_out) = rate(&|| problems.iter().map(steer).collect());
+    let (batch, batch_out) = rate(&|| steer_many(black_box(&problems)));
+    let solved = batch_out.iter().filter(|r| r.is_ok()).count();
+    assert_eq!(batch_out, serial_out, "steer_many and steer disagree");
     println!(
-        "throughput {:<12} n = {n:>6}: steer_many on {} threads {:10.0} solves/s ({:.3} s); \
-         serial {:10.0} solves/s ({:.3} s); speed-up {:.2}; {solved} solved",
+        "throughput {:<12} n = {n:>6} × {runs} runs: steer_many on {} threads median {:9.0} \
+         solves/s (worst {:9.0}, best {:9.0}); serial median {:9.0} (worst {:9.0}); \
+         speed-up of the medians {:.2}; {solved} solved",
         regime.name(),
         rayon::current_num_threads(),
-        n as f64 / batch_s,
-        batch_s,
-        n as f64 / serial_s,
-        serial_s,
-        serial_s / batch_s,
+        quantile(&batch, 0.5),
+        batch[0],
+        batch[runs - 1],
+        quantile(&serial, 0.5),
+        serial[0],
+        quantile(&batch, 0.5) / quantile(&serial, 0.5),
     );
 }
 
@@ -244,6 +254,6 @@ fn main() {
         warm_latency(regime, n);
     }
     for regime in REGIMES {
-        throughput(regime, n);
+        throughput(regime, n, if bench_mode { 7 } else { 1 });
     }
 }
