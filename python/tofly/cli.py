@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import json
+import re
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from . import plan, steer
-from .errors import ToflyError
-from .formats import write_trajectory_csv
+from .errors import InvalidInputError, ToflyError
+from .formats import _check_not_inputs, _read_text, _staged_output, write_trajectory_csv
+from .survey.camera import _show
 
 #: The demo case: the paper's drone (10.5 m/s² of thrust on 1 kg, g = 9.8) from a hover
 #: to a point 30 m east, 20 m north and 5 m up, arriving at 4 m/s eastward.
@@ -27,6 +30,9 @@ DEMO = {
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from .report import _require_matplotlib
+
+    _require_matplotlib("tofly demo")  # before anything is computed or written
     case = dict(DEMO)
     seg = steer(
         case["start_position"],
@@ -39,9 +45,9 @@ def _demo(args: argparse.Namespace) -> int:
     t = np.linspace(0.0, seg.duration, 400)
     s = seg.sample(t)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     png = out / "demo.png"
-    _plot_demo(t, s, seg.duration, png)
+    with _staged_output(out) as tmp:
+        _plot_demo(t, s, seg.duration, tmp / png.name)
     summary = {
         "case": case,
         "duration_s": seg.duration,
@@ -65,12 +71,9 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _plot_demo(t: np.ndarray, s: object, duration: float, png: Path) -> None:
-    import matplotlib
+    from .report import _figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(11, 4.2), layout="constrained")
+    fig = _figure((11, 4.2))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     speed = np.linalg.norm(s.velocity, axis=1)
     sc = ax.scatter(*s.position.T, c=speed, s=4, cmap="viridis")
@@ -89,7 +92,53 @@ def _plot_demo(t: np.ndarray, s: object, duration: float, png: Path) -> None:
     ax2.legend(loc="best", fontsize=8)
     ax2.grid(alpha=0.3)
     fig.savefig(png, dpi=120)
-    plt.close(fig)
+
+
+#: A column name in a header row: a letter or underscore first (so ``1O``, a typo of 10, is not one),
+#: then letters, digits and ``_.-``, optionally a unit in brackets: ``x``, ``east_m``, ``z (m)``.
+_COLUMN_NAME = re.compile(r"[^\W\d][\w.\-]*(?:\s*[\[(][^\]()\[]*[\])])?")
+
+
+def _fields(line: str) -> list[str]:
+    """The fields of a row: comma-separated (as the csv module reads them) if it has a comma, else by
+    whitespace; an empty field stays empty (and is then not a number)."""
+    if "," in line:
+        return [f.strip() for f in next(csv.reader([line]))]
+    return line.split()
+
+
+def _read_rows(path: str, columns: tuple[str, ...]) -> list[list[float]]:
+    """Rows of ``len(columns)`` numbers from a CSV or whitespace-separated text file.
+
+    Blank lines and lines starting with ``#`` are skipped, and so is the first row if it is a header:
+    as many fields as columns, each a column name (``x,y,z``; see :data:`_COLUMN_NAME`). Any other
+    row must hold exactly ``len(columns)`` numbers, else InvalidInputError naming its line; so a first
+    row with a typo (``1O,0,10``) is an error, not a header. A UTF-8 byte-order mark is dropped.
+    """
+    text = _read_text(path, "waypoint" if len(columns) == 3 else "region")
+    n = len(columns)
+    rows: list[list[float]] = []
+    first = True
+    for k, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        fields = _fields(line)
+        header = first and len(fields) == n and all(_COLUMN_NAME.fullmatch(f) for f in fields)
+        first = False
+        if header:
+            continue
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            values = []
+        if len(values) != n or len(fields) != n:
+            raise InvalidInputError(
+                f"{path}, line {k}: expected {n} numbers ({', '.join(columns)}), got {_show(line)}"
+            )
+        rows.append(values)
+    if not rows:
+        raise InvalidInputError(f"{path}: no rows of {', '.join(columns)} (m)")
+    return rows
 
 
 def _read_waypoints(path: str) -> np.ndarray:
@@ -97,38 +146,16 @@ def _read_waypoints(path: str) -> np.ndarray:
 
     From a QGC ``.plan`` or ``QGC WPL 110`` (``.waypoints``) mission, in ENU about its home (as
     written by ``tofly survey``), or else from a CSV or whitespace-separated file of x, y, z rows
-    (a header is allowed).
+    (a header of column names is allowed; see :func:`_read_rows`).
     """
     from . import formats
-    from .errors import InvalidInputError
 
     suffix = Path(path).suffix.lower()
     if suffix == ".plan":
         return formats.read_qgc_plan(path)[0]
     if suffix in (".waypoints", ".wpl"):
         return formats.read_wpl(path)[0]
-
-    try:
-        text = Path(path).read_text(encoding="utf-8").strip().splitlines()
-    except UnicodeDecodeError as e:
-        raise InvalidInputError(f"{path}: not a text file ({e})") from None
-    rows = []
-    for k, line in enumerate(text):
-        parts = line.replace(",", " ").split()
-        if not parts:
-            continue
-        try:
-            rows.append([float(x) for x in parts])
-        except ValueError:
-            if k == 0:
-                continue  # header
-            raise InvalidInputError(f"{path}, line {k + 1}: not three numbers: {line!r}") from None
-    if not rows or any(len(r) != 3 for r in rows):
-        raise InvalidInputError(f"{path}: expected rows of x, y, z (m)")
-    arr = np.array(rows, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InvalidInputError(f"{path}: expected rows of x, y, z (m)")
-    return arr
+    return np.array(_read_rows(path, ("x", "y", "z")), dtype=float)
 
 
 def _ipopt_progress(iteration: int, objective: float, inf_pr: float) -> None:
@@ -138,10 +165,10 @@ def _ipopt_progress(iteration: int, objective: float, inf_pr: float) -> None:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from .errors import InvalidInputError
-
     if not (np.isfinite(args.dt) and args.dt > 0):
-        raise InvalidInputError(f"--dt must be a positive number of seconds, got {args.dt}")
+        raise InvalidInputError(f"--dt must be a positive number of seconds, got {_show(args.dt)}")
+    if args.csv:
+        _check_not_inputs([args.csv], [args.waypoints])
     wp = _read_waypoints(args.waypoints)
     uses_nlp = args.method != "optimal" or args.init == "nlp"
     progress = None if args.quiet or not uses_nlp else _ipopt_progress
@@ -172,7 +199,9 @@ def _plan(args: argparse.Namespace) -> int:
         summary["optimizer"] = dataclasses.asdict(traj.optimizer)
     if args.csv:
         if traj.duration / args.dt > 1e7:
-            raise InvalidInputError(f"--dt {args.dt} s gives more than 1e7 rows over {traj.duration:.3f} s")
+            raise InvalidInputError(
+                f"--dt {_show(args.dt)} s gives more than 1e7 rows over {_show(traj.duration)} s"
+            )
         t = np.append(np.arange(0.0, traj.duration, args.dt), traj.duration)
         write_trajectory_csv(args.csv, traj.sample(t))
         summary["csv"] = args.csv
@@ -225,7 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except (ToflyError, OSError) as e:
-        print(f"tofly: error: {e}", file=sys.stderr)
+        message = " ".join(str(e).splitlines())  # one line, whatever the message holds
+        print(f"tofly: error: {message}", file=sys.stderr)
         return 2
 
 

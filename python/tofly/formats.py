@@ -15,32 +15,44 @@ alt_amsl)``, which is written as the QGC ``plannedHomePosition`` (or the WPL hom
 Near the origin ``z`` equals the ENU up coordinate; they differ by the Earth's curvature drop
 ``d² / 2R`` (about 8 cm at ``d = 1`` km). With this convention a flat survey at ``z = 50`` is written
 at a constant ``Altitude`` of 50, and the survey polygon, which lies at the origin's altitude, reads back
-with :meth:`tofly.survey.Region.from_qgc_plan` to the same ``x, y``. Writing then reading gives the
-same coordinates to well below a micrometre.
+with :meth:`tofly.survey.Region.from_qgc_plan` to the same ``x, y``.
+
+Reading applies ``pymap3d.geodetic2enu`` (closed form); writing solves it exactly for the latitude and
+longitude, with Newton's method on ``pymap3d.enu2geodetic``, and checks the result by reading it back:
+writing then reading gives the same coordinates to well below a micrometre at any distance. The east
+and north coordinates pin a point down only within :data:`tofly.survey.regions.MAX_ARC_DEG` (60°) of
+arc of the origin; a waypoint farther away (or with east/north beyond the Earth's radius, which no
+point at its altitude has) is refused with InvalidInputError, by the writers and the readers alike.
 
 QGC ``.plan`` stores ``[lat, lon]`` pairs (not GeoJSON's ``lon, lat``).
 
 Every writer validates its input and builds the whole text first, then writes it to a temporary file
 in the target directory and renames it over the target (``os.replace``), so a failed write never
-leaves a partial or stray file behind.
+leaves a partial or stray file behind. Files are created with mode ``0o666`` less the umask, as by
+any other tool, and errors name the target, not the temporary file.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
+import math
 import os
-import tempfile
-from collections.abc import Sequence
+import secrets
+import shutil
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import pymap3d
 
 from ._validate import finite_float, positive_float
-from .errors import InvalidInputError
-from .survey.camera import Camera
+from .errors import InvalidInputError, SolverError
+from .survey.camera import Camera, _number, _show
+from .survey.regions import MAX_ARC_DEG, _arc_cosine, _check_near_origin, _parse_json
 
 __all__ = [
     "SurveySpec",
@@ -63,6 +75,15 @@ _FRAME_RELATIVE = 3
 _FIRMWARE_PX4 = 12
 _VEHICLE_QUADROTOR = 2
 _WPL_HEADER = "QGC WPL 110"
+#: Height residual at which the east/north -> latitude/longitude solve stops, m. pymap3d's
+#: ecef2geodetic, which gives the height, is accurate to about 3e-9 m (measured on 1e5 random points,
+#: heights -500 m to 20 km), so 1e-8 m is reached and is not lost in its noise.
+_HEIGHT_TOL = 1e-8
+#: Newton steps of that solve: it converges quadratically, in 3 to 6 steps on the whole 60° domain.
+_NEWTON_STEPS = 50
+#: Largest horizontal error of a written position, read back with geodetic2enu, m: the module's
+#: "well below a micrometre" (the solve gives about 1e-8 m; 64-bit rounding at 6e6 m is 1e-9 m).
+_ROUND_TRIP_TOL = 1e-7
 
 
 # --------------------------------------------------------------------------------------------------
@@ -74,6 +95,8 @@ def _array(name: str, value: Any, shape: tuple[int | None, ...], min_rows: int =
     """``value`` as a finite float array of ``shape`` (None = any length, at least ``min_rows``)."""
     try:
         arr = np.array(value, dtype=float)
+    except OverflowError:
+        raise InvalidInputError(f"{name} has a number beyond the float range (±1.8e308)") from None
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name} must be a numeric array, got {type(value).__name__}") from exc
     if arr.ndim != len(shape) or any(s not in (None, n) for s, n in zip(shape, arr.shape, strict=True)):
@@ -90,9 +113,10 @@ def _check_latlon(lat: np.ndarray, lon: np.ndarray, what: str) -> None:
     if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
         raise InvalidInputError(f"{what}: latitude and longitude must be finite")
     if np.any(np.abs(lat) > 90.0):
-        raise InvalidInputError(f"{what}: latitude outside [-90, 90]: {lat[np.abs(lat) > 90.0][0]!r}")
+        raise InvalidInputError(f"{what}: latitude outside [-90, 90]: {_show(lat[np.abs(lat) > 90.0][0])}")
     if np.any(np.abs(lon) > 180.0):
-        raise InvalidInputError(f"{what}: longitude outside [-180, 180]: {lon[np.abs(lon) > 180.0][0]!r}")
+        bad = _show(lon[np.abs(lon) > 180.0][0])
+        raise InvalidInputError(f"{what}: longitude outside [-180, 180]: {bad}")
 
 
 def _origin(origin: Any) -> tuple[float, float, float]:
@@ -102,24 +126,55 @@ def _origin(origin: Any) -> tuple[float, float, float]:
 
 
 def _latlon_at_height(
-    x: np.ndarray, y: np.ndarray, h: np.ndarray, origin: tuple[float, float, float]
+    x: np.ndarray, y: np.ndarray, h: np.ndarray, origin: tuple[float, float, float], what: str = "waypoint"
 ) -> tuple[np.ndarray, np.ndarray]:
     """Latitude and longitude of the points at ellipsoid height ``h`` whose ENU east/north are ``x, y``.
 
-    The exact inverse of ``geodetic2enu(lat, lon, h, *origin)[:2]``, found by fixed-point iteration
-    (the correction shrinks by a factor of about ``d / R`` per step).
+    The inverse of ``geodetic2enu(lat, lon, h, *origin)[:2]``. The point lies on the line
+    ``(x, y, u)`` (ENU) along the origin's vertical, at the ``u`` where its height is ``h``: Newton's
+    method on ``u`` with pymap3d's exact ``enu2geodetic``, whose slope ``dh/du`` is the cosine between
+    the verticals at the point and at the origin. The height is convex along the line and the start
+    ``u = h - h0`` (the tangent plane lifted to ``h``, outside the convex surface of height ``h``)
+    lies above the root, so the iterates fall monotonically to it and their arc from the origin only
+    grows towards the root's: one beyond :data:`MAX_ARC_DEG` means the root is too (or does not exist).
+
+    Raises
+    ------
+    InvalidInputError
+        A point lies beyond MAX_ARC_DEG of arc or has no position at its height.
+    SolverError
+        The solve or its check by ``geodetic2enu`` failed (not seen; it would be a bug).
     """
-    xi, yi = x.astype(float), y.astype(float)
-    lat = lon = np.zeros_like(xi)
-    for _ in range(8):
-        lat, lon, _h = pymap3d.enu2geodetic(xi, yi, h - origin[2], *origin)
-        lat, lon = np.atleast_1d(lat), np.atleast_1d(lon)
-        e, n, _u = pymap3d.geodetic2enu(lat, lon, h, *origin)
-        rx, ry = x - np.atleast_1d(e), y - np.atleast_1d(n)
-        if np.max(np.abs(rx), initial=0.0) < 1e-9 and np.max(np.abs(ry), initial=0.0) < 1e-9:
-            break
-        xi, yi = xi + rx, yi + ry
-    _check_latlon(lat, lon, "converted waypoints")
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    h = np.asarray(h, dtype=float)
+    cos_max = math.cos(math.radians(MAX_ARC_DEG))
+    u = h - origin[2]
+    with np.errstate(all="ignore"):  # far points may overflow; they are refused below
+        for _ in range(_NEWTON_STEPS):
+            lat, lon, alt = (np.atleast_1d(v) for v in pymap3d.enu2geodetic(x, y, u, *origin))
+            cos = np.atleast_1d(_arc_cosine(lat, lon, origin))
+            far = np.flatnonzero(~(cos >= cos_max))
+            if far.size:
+                k = int(far[0])
+                raise InvalidInputError(
+                    f"{what} {k} (east {_show(x[k])} m, north {_show(y[k])} m, height {_show(h[k])} m) is "
+                    f"too far from the origin: a point at that height with these east/north coordinates lies "
+                    f"more than {MAX_ARC_DEG:g}° of arc away, or does not exist (east/north beyond the "
+                    "Earth's radius); choose an origin nearer to the points"
+                )
+            res = alt - h
+            if np.max(np.abs(res), initial=0.0) <= _HEIGHT_TOL:
+                break
+            u = u - res / cos
+        else:
+            raise SolverError(f"{what}s: the east/north -> latitude/longitude solve did not converge")
+    e, n, _u = pymap3d.geodetic2enu(lat, lon, h, *origin)
+    miss = float(np.max(np.hypot(np.atleast_1d(e) - x, np.atleast_1d(n) - y), initial=0.0))
+    if not miss <= _ROUND_TRIP_TOL:
+        raise SolverError(
+            f"{what}s: latitude/longitude read back {miss:.3g} m off (tolerance {_ROUND_TRIP_TOL:g} m)"
+        )
+    _check_latlon(lat, lon, f"converted {what}s")
     return lat, lon
 
 
@@ -133,6 +188,7 @@ def _latlon_to_enu(
 ) -> np.ndarray:
     """Latitude, longitude and altitude relative to home -> ``(N, 3)`` local points."""
     _check_latlon(lat, lon, "waypoints")
+    _check_near_origin(lat, lon, origin, "waypoint")
     e, n, _u = pymap3d.geodetic2enu(lat, lon, origin[2] + z_rel, *origin)
     return np.column_stack([np.atleast_1d(e), np.atleast_1d(n), z_rel])
 
@@ -142,29 +198,151 @@ def _latlon_to_enu(
 # --------------------------------------------------------------------------------------------------
 
 
+_T = TypeVar("_T")
+
+
+def _user_oserror(exc: OSError, path: PathLike) -> OSError:
+    """``exc`` (same errno and OSError subclass) naming the user's ``path``, not a temporary file."""
+    if exc.errno is None:
+        return OSError(f"{os.fspath(path)}: {exc}")
+    return OSError(exc.errno, exc.strerror, os.fspath(path))
+
+
+def _fresh(parent: Path, name: str, create: Callable[[Path], _T]) -> tuple[_T, Path]:
+    """``create(p)`` on a new hidden path ``parent/.name.XXXXXXXX.tmp``; ``create`` fails if ``p`` exists.
+
+    Not tempfile.mkstemp/mkdtemp: they create mode 0600/0700 whatever the umask, and the file or
+    directory made here becomes the output.
+    """
+    for _ in range(100):
+        path = parent / f".{name}.{secrets.token_hex(4)}.tmp"
+        try:
+            return create(path), path
+        except FileExistsError:
+            continue
+    raise FileExistsError(errno.EEXIST, "no free temporary name", os.fspath(parent / name))
+
+
+def _create_file(path: Path) -> int:
+    # 0o666 less the umask, as for any file a tool creates.
+    return os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
+
+
+def _create_dir(path: Path) -> None:
+    os.mkdir(path, 0o777)  # 0o777 less the umask
+
+
 def _write_atomic(path: PathLike, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
     target = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        fd, tmp = _fresh(target.parent, target.name, _create_file)
+    except OSError as exc:
+        raise _user_oserror(exc, target) from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
-    except BaseException:
-        try:
+    except BaseException as exc:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        if isinstance(exc, OSError):
+            raise _user_oserror(exc, target) from None
         raise
 
 
-def _read_text(source: PathLike, what: str) -> str:
+def _same_file(a: PathLike, b: PathLike) -> bool:
+    """Whether ``a`` and ``b`` are the same existing file (through links, ``..`` and all)."""
     try:
-        return Path(source).read_text(encoding="utf-8")
+        return os.path.samefile(a, b)
+    except OSError:
+        return False  # one does not exist
+
+
+def _check_not_inputs(outputs: Iterable[PathLike], inputs: Iterable[PathLike]) -> None:
+    """InvalidInputError if one of ``outputs`` is one of ``inputs``: tofly never overwrites its input."""
+    ins = [i for i in inputs if i is not None]
+    for out in outputs:
+        for i in ins:
+            if _same_file(out, i):
+                raise InvalidInputError(
+                    f"the output {os.fspath(out)} is the input {os.fspath(i)}: tofly does not overwrite its "
+                    "input; choose another output"
+                )
+
+
+def _existing_ancestor(path: Path) -> Path:
+    path = path.absolute()
+    while not path.exists():
+        path = path.parent
+    return path
+
+
+@contextlib.contextmanager
+def _staged_output(out: PathLike, inputs: Iterable[PathLike] = ()) -> Iterator[Path]:
+    """A fresh directory in which to build the output directory ``out``, moved into place on success.
+
+    Nothing is written to ``out`` unless the body completes. Then every staged path is checked first
+    (no directory where a file goes or the reverse, no input overwritten); if ``out`` does not exist,
+    the staged directory is renamed to it (atomic), else each staged file replaces its namesake in
+    ``out`` and other files are left alone. The staging directory is removed in any case. Files and
+    directories get the modes that the umask gives.
+    """
+    out = Path(out)
+    inputs = list(inputs)
+    if out.exists() and not out.is_dir():
+        raise InvalidInputError(f"the output directory {out} exists and is not a directory")
+    # Staged on the same file system as the result, so that the moves are renames.
+    base = out if out.is_dir() else _existing_ancestor(out.parent)
+    try:
+        _, tmp = _fresh(base, out.name or "out", _create_dir)
+    except OSError as exc:
+        raise _user_oserror(exc, out) from None
+    try:
+        yield tmp
+        staged = sorted(tmp.rglob("*"))  # a directory before its contents
+        for src in staged:
+            dst = out / src.relative_to(tmp)
+            if src.is_dir() and dst.exists() and not dst.is_dir():
+                raise InvalidInputError(f"{dst} exists and is not a directory: a directory goes there")
+            if not src.is_dir() and dst.is_dir():
+                raise InvalidInputError(f"{dst} is a directory: a file goes there")
+        _check_not_inputs([out / s.relative_to(tmp) for s in staged if not s.is_dir()], inputs)
+        if not out.exists():
+            try:
+                out.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(tmp, out)
+            except OSError as exc:
+                raise _user_oserror(exc, out) from None
+            return
+        for src in staged:
+            dst = out / src.relative_to(tmp)
+            try:
+                if src.is_dir():
+                    dst.mkdir(exist_ok=True)
+                else:
+                    os.replace(src, dst)
+            except OSError as exc:
+                raise _user_oserror(exc, dst) from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _read_text(source: PathLike, what: str) -> str:
+    """The UTF-8 text of a file (a byte-order mark dropped)."""
+    try:
+        return Path(source).read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise InvalidInputError(f"cannot read {what} file {os.fspath(source)!r}: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f"{what} file {os.fspath(source)!r} is not UTF-8 text: {exc}") from None
+
+
+def _finite(name: str, value: Any) -> float:
+    """:func:`finite_float`, an integer beyond the float range included."""
+    return finite_float(name, _number(name, value))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -259,7 +437,8 @@ def _survey_item(
 ) -> dict[str, Any]:
     poly = np.asarray(spec.polygon_enu, dtype=float)
     # The polygon lies at the origin's altitude, as Region.from_qgc_plan reads it.
-    plat, plon = _latlon_at_height(poly[:, 0], poly[:, 1], np.full(len(poly), origin[2]), origin)
+    plat, plon = _latlon_at_height(poly[:, 0], poly[:, 1], np.full(len(poly), origin[2]), origin,
+                                   "survey polygon vertex")
     cam = spec.camera
     d = spec.distance_to_surface
     side, frontal = cam.footprint(d)
@@ -392,10 +571,7 @@ def _load_plan(source: Any) -> dict[str, Any]:
             raise InvalidInputError(
                 f"expected a QGC plan dict, JSON text or path, got {type(source).__name__}"
             )
-        try:
-            obj = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InvalidInputError(f"cannot parse QGC plan JSON: {exc}") from exc
+        obj = _parse_json(text, "QGC plan")
     if not isinstance(obj, dict) or obj.get("fileType") != "Plan":
         raise InvalidInputError('not a QGC plan: top level needs "fileType": "Plan"')
     return obj
@@ -407,16 +583,18 @@ def _item_point(item: dict[str, Any], home_alt: float) -> tuple[float, float, fl
         return None
     params = item.get("params")
     if not isinstance(params, list) or len(params) != 7:
-        raise InvalidInputError(f"SimpleItem params must be a list of 7 values, got {params!r}")
-    lat = finite_float("waypoint latitude", params[4])
-    lon = finite_float("waypoint longitude", params[5])
-    alt = finite_float("waypoint altitude", params[6])
+        raise InvalidInputError(f"SimpleItem params must be a list of 7 values, got {_show(params)}")
+    lat = _finite("waypoint latitude", params[4])
+    lon = _finite("waypoint longitude", params[5])
+    alt = _finite("waypoint altitude", params[6])
     frame = item.get("frame")
     if frame == _FRAME_RELATIVE:
         return lat, lon, alt
     if frame == _FRAME_GLOBAL:
         return lat, lon, alt - home_alt
-    raise InvalidInputError(f"unsupported waypoint frame {frame!r} (supported: 0 AMSL, 3 relative to home)")
+    raise InvalidInputError(
+        f"unsupported waypoint frame {_show(frame)} (supported: 0 AMSL, 3 relative to home)"
+    )
 
 
 def read_qgc_plan(source: Any) -> tuple[np.ndarray, tuple[float, float, float]]:
@@ -457,7 +635,7 @@ def read_qgc_plan(source: Any) -> tuple[np.ndarray, tuple[float, float, float]]:
 
     def visit(item: Any) -> None:
         if not isinstance(item, dict):
-            raise InvalidInputError(f"mission item must be an object, got {item!r}")
+            raise InvalidInputError(f"mission item must be an object, got {_show(item)}")
         kind = item.get("type")
         if kind == "SimpleItem":
             row = _item_point(item, o[2])
@@ -468,11 +646,11 @@ def read_qgc_plan(source: Any) -> tuple[np.ndarray, tuple[float, float, float]]:
             sub = transect.get("Items") if isinstance(transect, dict) else None
             if not isinstance(sub, list):
                 name = item.get("complexItemType")
-                raise InvalidInputError(f"complex item {name!r} has no TransectStyleComplexItem.Items")
+                raise InvalidInputError(f"complex item {_show(name)} has no TransectStyleComplexItem.Items")
             for s in sub:
                 visit(s)
         else:
-            raise InvalidInputError(f"unknown mission item type {kind!r}")
+            raise InvalidInputError(f"unknown mission item type {_show(kind)}")
 
     for item in items:
         visit(item)
@@ -562,19 +740,21 @@ def read_wpl(source: PathLike) -> tuple[np.ndarray, tuple[float, float, float]]:
         text = _read_text(source, "WPL")
     else:
         raise InvalidInputError(f"expected WPL text or a path, got {type(source).__name__}")
-    lines = [ln for ln in text.splitlines() if ln.strip()]
-    if not lines or lines[0].strip() != _WPL_HEADER:
+    lines = [(k, ln) for k, ln in enumerate(text.splitlines(), start=1) if ln.strip()]
+    if not lines or lines[0][1].strip() != _WPL_HEADER:
         raise InvalidInputError(f"not a WPL file: the first line must be {_WPL_HEADER!r}")
     parsed = []
-    for ln in lines[1:]:
+    for k, ln in lines[1:]:
         fields = ln.split()
         if len(fields) != 12:
-            raise InvalidInputError(f"WPL line needs 12 fields, got {len(fields)}: {ln!r}")
+            raise InvalidInputError(f"WPL line {k} needs 12 fields, got {len(fields)}: {_show(ln)}")
         try:
             ints = [int(fields[i]) for i in (0, 1, 2, 3)]
             lat, lon, alt = (float(fields[i]) for i in (8, 9, 10))
-        except ValueError as exc:
-            raise InvalidInputError(f"malformed WPL line {ln!r}: {exc}") from exc
+        except ValueError:
+            raise InvalidInputError(
+                f"WPL line {k}: fields 1-4 must be integers and 9-11 numbers: {_show(ln)}"
+            ) from None
         parsed.append((ints, lat, lon, alt))
     if not parsed or parsed[0][0][0] != 0:
         raise InvalidInputError("WPL file has no home item (seq 0)")
@@ -584,7 +764,7 @@ def read_wpl(source: PathLike) -> tuple[np.ndarray, tuple[float, float, float]]:
     for (_seq, _cur, frame, command), lat, lon, alt in parsed[1:]:
         if command != _CMD_WAYPOINT:
             continue
-        finite_float("waypoint altitude", alt)
+        _finite("waypoint altitude", alt)
         if frame == _FRAME_RELATIVE:
             rows.append((lat, lon, alt))
         elif frame == _FRAME_GLOBAL:

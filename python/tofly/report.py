@@ -20,9 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -35,6 +33,7 @@ from numpy.typing import ArrayLike
 from . import plan
 from ._validate import waypoint_problem
 from .errors import ToflyError
+from .formats import _check_not_inputs, _staged_output
 from .minsnap import MinSnapTrajectory, min_snap_plan
 from .plan import Trajectory
 
@@ -284,13 +283,24 @@ def _summary(p: ReportPlans) -> dict[str, Any]:
 # Figures
 
 
+def _require_matplotlib(what: str = "the report") -> None:
+    """PlotUnavailableError (a ToflyError: the CLI exits 2) unless matplotlib can be imported.
+
+    ``tofly report``, ``survey`` and ``demo`` call it before any work, so that nothing is written.
+    """
+    try:
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+    except ImportError:  # depends on the environment; tests block the import in a subprocess
+        raise PlotUnavailableError(f"{what} needs matplotlib: pip install 'tofly[plot]'") from None
+
+
 def _figure(figsize: tuple[float, float]) -> Any:
     """A matplotlib Figure on its own Agg canvas (no pyplot state, no global backend switch)."""
-    try:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-    except ImportError:  # pragma: no cover - depends on the environment
-        raise PlotUnavailableError("the report needs matplotlib: pip install 'tofly[plot]'") from None
+    _require_matplotlib()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
@@ -605,38 +615,19 @@ def _fmt(x: float | None) -> str:
 # Writing
 
 
-def _move_into_place(tmp: Path, out: Path) -> None:
-    """Move the finished report from ``tmp`` to ``out``: a rename if ``out`` is new, else file by file."""
-    if not out.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            os.replace(tmp, out)  # atomic on one file system
-            return
-        except OSError:
-            pass
-    out.mkdir(parents=True, exist_ok=True)
-    for f in tmp.iterdir():
-        shutil.move(str(f), out / f.name)
-
-
 def write_report(plans: ReportPlans, out: str | os.PathLike[str] = "report", *, default: bool = False
                  ) -> dict[str, Any]:
     """Write ``report.md``, ``summary.json`` and the figures of ``plans`` into ``out``; return the summary.
 
     ``default`` says that the waypoints are the built-in survey (for the report's wording). Nothing is
-    written to ``out`` unless every file has been made.
+    written to ``out`` unless every file has been made; then the report's files replace their
+    namesakes in ``out`` and other files are left alone (``formats._staged_output``).
     """
-    out = Path(out)
     summary = _summary(plans)
-    parent = out.parent if out.parent.exists() else None
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
-    try:
+    with _staged_output(out) as tmp:
         _figures(plans, tmp)
         (tmp / "report.md").write_text(_markdown(plans, summary, default), encoding="utf-8")
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False), encoding="utf-8")
-        _move_into_place(tmp, out)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return summary
 
 
@@ -702,6 +693,9 @@ def run(args: argparse.Namespace) -> int:
     """``tofly report``: build the report and print a short summary."""
     from .cli import _read_waypoints
 
+    if args.waypoints is not None:
+        names = ("report.md", "summary.json", *FIGURES)
+        _check_not_inputs([Path(args.out) / name for name in names], [args.waypoints])
     wp = None if args.waypoints is None else _read_waypoints(args.waypoints)
     summary = build_report(wp, accel_max=args.accel_max, gravity=tuple(args.gravity),
                            speed_cap=args.speed_cap, out=args.out)

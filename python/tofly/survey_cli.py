@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -14,12 +12,17 @@ import numpy as np
 from . import formats, plan
 from .errors import InvalidInputError
 from .survey import Camera, Region, blur_speed_cap, facade, lawnmower, layers, orbit, spiral
+from .survey.camera import _show
 from .survey.quality import survey_quality
 
 #: Cameras known by name (QGC's figures for the same models).
 CAMERAS = {
     "sony-ilce-qx1": Camera(23.2, 15.4, 5456, 3632, 16.0, name="Sony ILCE-QX1"),
 }
+
+#: The files that ``tofly survey`` writes into ``--out`` (and ``report/`` with ``--report``).
+OUTPUTS = ("survey.plan", "survey.waypoints", "trajectory.csv", "trajectory.json", "survey.png",
+           "summary.json")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -72,43 +75,37 @@ def _camera(spec: str) -> Camera:
     try:
         sw, sh, iw, ih, f = (float(x) for x in parts)
     except ValueError:
-        raise InvalidInputError(f"camera {spec!r}: five numbers expected") from None
-    if iw != int(iw) or ih != int(ih):
-        raise InvalidInputError(f"camera {spec!r}: image sizes are whole pixels")
-    return Camera(sw, sh, int(iw), int(ih), f, name="custom")
+        raise InvalidInputError(f"camera {_show(spec)}: five numbers expected") from None
+    # Camera checks them all: sizes positive and finite, image sizes whole pixels.
+    return Camera(sw, sh, iw, ih, f, name="custom")  # type: ignore[arg-type]
 
 
 def _read_region(path: str, origin: tuple[float, float, float] | None) -> Region:
-    src = Path(path)
-    try:
-        text = src.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise InvalidInputError(f"{path}: not a text file ({e})") from None
-    suffix = src.suffix.lower()
-    if suffix in (".geojson", ".json"):
-        return Region.from_geojson(text, origin=origin)
-    if suffix == ".kml":
-        return Region.from_kml(text, origin=origin)
-    if suffix == ".plan":
-        return Region.from_qgc_plan(text, origin=origin)
+    from .cli import _read_rows
+
+    suffix = Path(path).suffix.lower()
     if suffix in (".csv", ".txt"):
-        pts = []
-        for k, line in enumerate(text.splitlines()):
-            parts = line.replace(",", " ").split()
-            if not parts:
-                continue
-            try:
-                pts.append((float(parts[0]), float(parts[1])))
-            except (ValueError, IndexError):
-                if k == 0 and not pts:
-                    continue  # a header
-                raise InvalidInputError(f"{path}, line {k + 1}: expected x, y in metres: {line!r}") from None
-        return Region.from_enu(pts)
-    raise InvalidInputError(f"{path}: unknown region format {suffix!r} (use .geojson, .kml, .plan or .csv)")
+        return Region.from_enu(_read_rows(path, ("x", "y")))
+    readers = {".geojson": Region.from_geojson, ".json": Region.from_geojson, ".kml": Region.from_kml,
+               ".plan": Region.from_qgc_plan}
+    if suffix not in readers:
+        raise InvalidInputError(
+            f"{path}: unknown region format {_show(suffix)} (use .geojson, .kml, .plan or .csv)"
+        )
+    return readers[suffix](formats._read_text(path, "region"), origin=origin)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Plan the survey, write the exports into ``--out`` and print a summary."""
+    """Plan the survey, write the exports into ``--out`` and print a summary.
+
+    Everything is checked and computed before anything is written; the files are built in a staging
+    directory and moved into ``--out`` only when all of them are made (``formats._staged_output``).
+    """
+    from .report import _require_matplotlib
+
+    _require_matplotlib("tofly survey")  # its plot; checked before any work
+    out = Path(args.out)
+    formats._check_not_inputs([out / name for name in OUTPUTS], [args.region])
     camera = _camera(args.camera)
     origin = tuple(args.origin) if args.origin else None
     region = _read_region(args.region, origin)
@@ -119,11 +116,16 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
     distance = args.altitude if args.altitude is not None else camera.distance_for_gsd(args.gsd)
     if not (np.isfinite(distance) and distance > 0):
-        raise InvalidInputError(f"the altitude must be positive, got {distance}")
+        raise InvalidInputError(f"the altitude must be positive, got {_show(distance)}")
     gsd = camera.gsd_cm_per_px(distance)
     front, side = args.overlap
     lane = camera.lane_spacing(distance, side)
     trigger = camera.trigger_distance(distance, front)
+    if not lane * trigger > 0.0:  # underflow, e.g. --altitude 1e-300
+        raise InvalidInputError(
+            f"lane spacing {_show(lane)} m and trigger distance {_show(trigger)} m are too small (altitude "
+            f"{_show(distance)} m)"
+        )
     points = _pattern(args, region, lane, trigger, distance)
     cap = camera.trigger_speed_cap(trigger)
     if args.exposure is not None:
@@ -147,10 +149,8 @@ def run(args: argparse.Namespace) -> int:
     )
     t = np.append(np.arange(0.0, traj.duration, 0.02), traj.duration)
     sample = traj.sample(t)
-    out = Path(args.out)
-    # Everything is written into a temporary directory first, and moved only when complete.
-    with tempfile.TemporaryDirectory(dir=out.parent if out.parent.exists() else None) as tmp:
-        d = Path(tmp)
+    # Everything is written into a staging directory first, and moved only when complete.
+    with formats._staged_output(out, inputs=[args.region]) as d:
         # Only a lawnmower is what QGC's Survey item describes; other patterns go as plain waypoints.
         formats.write_qgc_plan(d / "survey.plan", points, geo_origin, cruise_speed=args.cruise_speed,
                                survey=spec if args.pattern == "lawnmower" else None)
@@ -178,9 +178,6 @@ def run(args: argparse.Namespace) -> int:
             "caps_respected": q.caps_respected,
         }
         (d / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
-        out.mkdir(parents=True, exist_ok=True)
-        for f in d.iterdir():
-            shutil.move(str(f), out / f.name)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -228,12 +225,9 @@ def _exterior(region: Region) -> list[tuple[float, float]]:
 
 
 def _plot(region: Region, points: np.ndarray, sample: object, png: Path) -> None:
-    import matplotlib
+    from .report import _figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(12, 5), layout="constrained")
+    fig = _figure((12, 5))
     ax = fig.add_subplot(1, 2, 1)
     geoms = region.geometry.geoms if hasattr(region.geometry, "geoms") else [region.geometry]
     for g in geoms:
@@ -263,4 +257,3 @@ def _plot(region: Region, points: np.ndarray, sample: object, png: Path) -> None
     ax3.set_zlim(zmid - 0.25 * span, zmid + 0.25 * span)
     fig.colorbar(sc, ax=ax3, label="speed (m/s)", shrink=0.7, pad=0.12)
     fig.savefig(png, dpi=110)
-    plt.close(fig)

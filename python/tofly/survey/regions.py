@@ -6,11 +6,18 @@ vertex taken at the origin's altitude (a region is 2-D; its altitude datum is th
 
 Coordinate orders differ between formats: GeoJSON and KML store ``lon, lat``; QGC ``.plan`` stores
 ``[lat, lon]``.
+
+The east and north coordinates of a point determine it only on the side of the Earth facing the
+origin, and ever less precisely towards 90° of arc (where two points share them); every geodetic
+point must therefore lie within :data:`MAX_ARC_DEG` of arc from the origin (the angle between the
+verticals at the two points), else InvalidInputError.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -23,25 +30,62 @@ from shapely.geometry import MultiPolygon, Polygon
 from shapely.validation import explain_validity
 
 from ..errors import InvalidInputError
+from .camera import _show
 
-__all__ = ["Region"]
+__all__ = ["MAX_ARC_DEG", "Region"]
 
 #: A ring given as (x, y) or (lat, lon) pairs.
 Ring = Sequence[Sequence[float]]
+
+#: Largest arc between a geodetic point and the origin (the angle between their verticals), degrees.
+#: The east/north coordinates of a point at a given height pin it down with a sensitivity of 1/cos of
+#: this angle, and not at all at 90°, where the near and the far point share them; 60° (about
+#: 6,700 km of arc, east/north up to about 5,500 km) keeps that factor at 2 or less and covers any
+#: drone flight with a wide margin.
+MAX_ARC_DEG = 60.0
 
 
 def _check_geodetic(lat: np.ndarray, lon: np.ndarray) -> None:
     if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
         raise InvalidInputError("latitude and longitude must be finite")
     if np.any(np.abs(lat) > 90.0):
-        raise InvalidInputError(f"latitude outside [-90, 90]: {lat[np.abs(lat) > 90.0][0]!r}")
+        raise InvalidInputError(f"latitude outside [-90, 90]: {_show(lat[np.abs(lat) > 90.0][0])}")
     if np.any(np.abs(lon) > 180.0):
-        raise InvalidInputError(f"longitude outside [-180, 180]: {lon[np.abs(lon) > 180.0][0]!r}")
+        raise InvalidInputError(f"longitude outside [-180, 180]: {_show(lon[np.abs(lon) > 180.0][0])}")
+
+
+def _vertical(lat: Any, lon: Any) -> np.ndarray:
+    """Unit ellipsoid normals (ECEF) at geodetic ``lat, lon`` (degrees), shape ``(..., 3)``."""
+    la, lo = np.radians(lat), np.radians(lon)
+    return np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1)
+
+
+def _arc_cosine(lat: Any, lon: Any, origin: Sequence[float]) -> np.ndarray:
+    """Cosine of the angle between the verticals at the points and at the origin."""
+    return _vertical(lat, lon) @ _vertical(origin[0], origin[1])
+
+
+def _check_near_origin(lat: np.ndarray, lon: np.ndarray, origin: Sequence[float], what: str) -> None:
+    """InvalidInputError unless every point is within :data:`MAX_ARC_DEG` of arc of the origin."""
+    lat, lon = np.atleast_1d(lat), np.atleast_1d(lon)
+    cos = np.atleast_1d(_arc_cosine(lat, lon, origin))
+    bad = np.flatnonzero(~(cos >= math.cos(math.radians(MAX_ARC_DEG))))
+    if bad.size:
+        k = int(bad[0])
+        arc = math.degrees(math.acos(min(1.0, max(-1.0, float(cos[k])))))
+        raise InvalidInputError(
+            f"{what} {k} (lat {_show(lat[k])}, lon {_show(lon[k])}) is {arc:.4g}° of arc from the "
+            f"origin (lat {_show(origin[0])}, lon {_show(origin[1])}); the local east-north frame covers "
+            f"at most {MAX_ARC_DEG:g}° (farther away, east and north no longer pin a point down): choose "
+            "an origin nearer to the points"
+        )
 
 
 def _as_ring(points: Any, what: str) -> np.ndarray:
     try:
         arr = np.asarray(points, dtype=float)
+    except OverflowError:
+        raise InvalidInputError(f"{what}: a coordinate is beyond the float range (±1.8e308)") from None
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{what}: coordinates must be numbers") from exc
     if arr.ndim != 2 or arr.shape[1] < 2:
@@ -66,35 +110,61 @@ def _resolve_origin(origin: Sequence[float] | None, first_latlon: np.ndarray) ->
         return float(first_latlon[0]), float(first_latlon[1]), 0.0
     try:
         o = np.asarray(origin, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"origin must be numbers (lat, lon[, alt]), got {origin!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidInputError(f"origin must be numbers (lat, lon[, alt]), got {_show(origin)}") from None
     if o.shape not in ((2,), (3,)):
-        raise InvalidInputError(f"origin must be (lat, lon) or (lat, lon, alt), got {origin!r}")
+        raise InvalidInputError(f"origin must be (lat, lon) or (lat, lon, alt), got {_show(origin)}")
     if not np.all(np.isfinite(o)):
-        raise InvalidInputError(f"origin must be finite, got {origin!r}")
+        raise InvalidInputError(f"origin must be finite, got {_show(origin)}")
     _check_geodetic(o[:1], o[1:2])
     return float(o[0]), float(o[1]), float(o[2]) if o.size == 3 else 0.0
+
+
+def _check_disjoint(polygons: Sequence[Polygon], what: str) -> None:
+    """InvalidInputError naming the first two of ``polygons`` that overlap or share an edge.
+
+    Shapely calls such a MultiPolygon a "Self-intersection", which misleads when each polygon is fine.
+    """
+    tree = shapely.STRtree(polygons)
+    for i, j in sorted(zip(*tree.query(polygons, predicate="intersects"), strict=True)):
+        if i >= j:
+            continue
+        common = polygons[i].intersection(polygons[j])
+        if common.area > 0.0:
+            how = "overlap"
+        elif common.length > 0.0:
+            how = "share an edge"
+        else:
+            continue  # touching at points is allowed in a MultiPolygon
+        raise InvalidInputError(
+            f"{what}: polygons {i + 1} and {j + 1} (in file order) {how}; a region's polygons must be "
+            "disjoint: merge them into one polygon"
+        )
 
 
 def _geodetic_polygons(
     polygons: Sequence[tuple[np.ndarray, Sequence[np.ndarray]]],
     origin: Sequence[float] | None,
+    what: str = "region",
 ) -> tuple[Polygon | MultiPolygon, tuple[float, float, float]]:
     """Rings given as (lat, lon) arrays -> ENU shapely geometry about the origin."""
     if not polygons:
-        raise InvalidInputError("no polygon found")
+        raise InvalidInputError(f"{what}: no polygon found")
     for shell, holes in polygons:
         for ring in (shell, *holes):
             _check_geodetic(ring[:, 0], ring[:, 1])
     o = _resolve_origin(origin, polygons[0][0][0])
 
     def enu(ring: np.ndarray) -> np.ndarray:
+        _check_near_origin(ring[:, 0], ring[:, 1], o, f"{what} vertex")
         e, n, _ = pymap3d.geodetic2enu(ring[:, 0], ring[:, 1], np.full(len(ring), o[2]), *o)
         return np.column_stack([e, n])
 
     built = [_polygon(enu(shell), [enu(h) for h in holes]) for shell, holes in polygons]
-    geom: Polygon | MultiPolygon = built[0] if len(built) == 1 else MultiPolygon(built)
-    return geom, o
+    if len(built) == 1:
+        return built[0], o
+    _check_disjoint(built, what)
+    return MultiPolygon(built), o
 
 
 @dataclass(frozen=True)
@@ -129,7 +199,10 @@ class Region:
         if not np.all(np.isfinite(shapely.get_coordinates(g))):
             raise InvalidInputError("the region has non-finite coordinates")
         if not g.is_valid:
-            raise InvalidInputError(f"invalid region polygon: {explain_validity(g)}")
+            # shapely's reason carries the ENU location with 15-17 digits: 6 are plenty for metres.
+            why = re.sub(r"-?\d+\.\d+(?:[eE][-+]?\d+)?", lambda m: f"{float(m.group()):.6g}",
+                         explain_validity(g))
+            raise InvalidInputError(f"invalid region polygon: {why} (ENU m)")
         if not g.area > 0.0:
             raise InvalidInputError("the region has zero area")
 
@@ -209,42 +282,55 @@ class Region:
             add_geometry(obj.get("geometry"))
         else:
             add_geometry(obj)
-        geom, o = _geodetic_polygons(polygons, origin)
+        geom, o = _geodetic_polygons(polygons, origin, "GeoJSON")
         return cls(geom, o)
 
     @classmethod
-    def from_kml(cls, text: str, origin: Sequence[float] | None = None) -> Region:
+    def from_kml(cls, text: str | bytes, origin: Sequence[float] | None = None) -> Region:
         """A region from KML text: every ``<Polygon>`` (``outerBoundaryIs``/``innerBoundaryIs``).
 
-        Coordinates are ``lon,lat[,alt]`` tuples separated by whitespace; altitudes are ignored.
+        Each boundary must hold its ring as ``LinearRing/coordinates``, the path QGC's KML loader
+        reads (``Polygon/outerBoundaryIs/LinearRing/coordinates``). Coordinates are ``lon,lat[,alt]``
+        tuples separated by whitespace; altitudes are ignored.
 
         Parameters
         ----------
-        text : str
+        text : str or bytes
             The KML document.
         origin : (lat, lon) or (lat, lon, alt), optional
             ENU origin; default the first vertex of the first exterior ring, altitude 0.
         """
+        if not isinstance(text, (str, bytes)):
+            raise InvalidInputError(f"KML must be given as text (str or bytes), got {type(text).__name__}")
         try:
             root = ET.fromstring(text)
         except ET.ParseError as exc:
             raise InvalidInputError(f"cannot parse KML: {exc}") from exc
 
-        def local(tag: str) -> str:
-            return tag.rsplit("}", 1)[-1]
+        def local(tag: object) -> str:
+            return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""  # comments have no str tag
+
+        def only_child(parent: ET.Element, name: str, path: str) -> ET.Element:
+            found = [c for c in parent if local(c.tag) == name]
+            if len(found) != 1:
+                raise InvalidInputError(
+                    f"KML {path} needs exactly one <{name}>, found {len(found)} (QGC reads "
+                    "Polygon/outerBoundaryIs/LinearRing/coordinates)"
+                )
+            return found[0]
 
         def ring_of(boundary: ET.Element) -> np.ndarray:
-            for el in boundary.iter():
-                if local(el.tag) == "coordinates":
-                    tuples = (el.text or "").split()
-                    try:
-                        pts = [[float(v) for v in t.split(",")[:2]] for t in tuples]
-                    except ValueError as exc:
-                        raise InvalidInputError(f"bad KML coordinates: {exc}") from exc
-                    if any(len(p) != 2 for p in pts):
-                        raise InvalidInputError("KML coordinates need lon,lat[,alt] tuples")
-                    return _as_ring(pts, "KML ring")[:, ::-1].copy()
-            raise InvalidInputError("KML boundary without <coordinates>")
+            path = f"Polygon/{local(boundary.tag)}"
+            ring = only_child(boundary, "LinearRing", path)
+            coords = only_child(ring, "coordinates", f"{path}/LinearRing")
+            tuples = (coords.text or "").split()
+            try:
+                pts = [[float(v) for v in t.split(",")[:2]] for t in tuples]
+            except ValueError as exc:
+                raise InvalidInputError(f"bad KML coordinates: {exc}") from exc
+            if any(len(p) != 2 for p in pts):
+                raise InvalidInputError("KML coordinates need lon,lat[,alt] tuples")
+            return _as_ring(pts, "KML ring")[:, ::-1].copy()
 
         polygons: list[tuple[np.ndarray, list[np.ndarray]]] = []
         for poly in root.iter():
@@ -257,7 +343,7 @@ class Region:
             polygons.append((ring_of(outer[0]), inner))
         if not polygons:
             raise InvalidInputError("no <Polygon> in the KML")
-        geom, o = _geodetic_polygons(polygons, origin)
+        geom, o = _geodetic_polygons(polygons, origin, "KML")
         return cls(geom, o)
 
     @classmethod
@@ -283,17 +369,38 @@ class Region:
                 home = obj["mission"].get("plannedHomePosition")
                 if origin is None and isinstance(home, list) and len(home) == 3:
                     origin = home  # keep the plan's own home as the ENU origin
-                geom, o = _geodetic_polygons([(ring, [])], origin)
+                geom, o = _geodetic_polygons([(ring, [])], origin, "QGC survey polygon")
                 return cls(geom, o)
         raise InvalidInputError('QGC plan has no item with complexItemType "survey"')
 
 
+def _parse_json(text: str, what: str) -> Any:
+    """``json.loads(text)``, with every way it fails as InvalidInputError naming ``what``.
+
+    Integers beyond the float range (``10**400``; ``int`` refuses more than 4300 digits) and nesting
+    deeper than the recursion limit would otherwise escape as ValueError, OverflowError or
+    RecursionError.
+    """
+
+    def integer(s: str) -> int:
+        digits = len(s.lstrip("-"))
+        if digits <= 308:  # below 1e308: float() of it is finite
+            return int(s)
+        raise InvalidInputError(
+            f"{what} JSON has an integer of {digits} digits ({s[:8]}...), beyond the float range (±1.8e308)"
+        )
+
+    try:
+        return json.loads(text, parse_int=integer)
+    except json.JSONDecodeError as exc:
+        raise InvalidInputError(f"cannot parse {what} JSON: {exc}") from exc
+    except RecursionError:
+        raise InvalidInputError(f"cannot parse {what} JSON: nested too deeply") from None
+
+
 def _load_json(data: dict | str, what: str) -> dict:
     if isinstance(data, str):
-        try:
-            data = json.loads(data)
-        except json.JSONDecodeError as exc:
-            raise InvalidInputError(f"cannot parse {what} JSON: {exc}") from exc
+        data = _parse_json(data, what)
     if not isinstance(data, dict):
         raise InvalidInputError(f"{what} must be a JSON object")
     return data
