@@ -273,6 +273,23 @@ def _check_not_inputs(outputs: Iterable[PathLike], inputs: Iterable[PathLike]) -
                 )
 
 
+def _check_out_dir(out: PathLike, files: Iterable[str] = (), dirs: Iterable[str] = ()) -> None:
+    """InvalidInputError if ``out`` is not a directory (when it exists), or if a directory is in the
+    way of one of ``files`` or a non-directory in the way of one of ``dirs`` (names in ``out``).
+
+    :func:`_staged_output` checks this on what it finally moves; calling it first fails fast.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InvalidInputError(f"the output directory {out} exists and is not a directory")
+    for name in files:
+        if (out / name).is_dir():
+            raise InvalidInputError(f"{out / name} is a directory: a file goes there")
+    for name in dirs:
+        if (out / name).exists() and not (out / name).is_dir():
+            raise InvalidInputError(f"{out / name} exists and is not a directory: a directory goes there")
+
+
 def _existing_ancestor(path: Path) -> Path:
     path = path.absolute()
     while not path.exists():
@@ -292,8 +309,7 @@ def _staged_output(out: PathLike, inputs: Iterable[PathLike] = ()) -> Iterator[P
     """
     out = Path(out)
     inputs = list(inputs)
-    if out.exists() and not out.is_dir():
-        raise InvalidInputError(f"the output directory {out} exists and is not a directory")
+    _check_out_dir(out)
     # Staged on the same file system as the result, so that the moves are renames.
     base = out if out.is_dir() else _existing_ancestor(out.parent)
     try:
@@ -304,11 +320,9 @@ def _staged_output(out: PathLike, inputs: Iterable[PathLike] = ()) -> Iterator[P
         yield tmp
         staged = sorted(tmp.rglob("*"))  # a directory before its contents
         for src in staged:
-            dst = out / src.relative_to(tmp)
-            if src.is_dir() and dst.exists() and not dst.is_dir():
-                raise InvalidInputError(f"{dst} exists and is not a directory: a directory goes there")
-            if not src.is_dir() and dst.is_dir():
-                raise InvalidInputError(f"{dst} is a directory: a file goes there")
+            rel = src.relative_to(tmp)
+            _check_out_dir(out / rel.parent, dirs=[rel.name] if src.is_dir() else [],
+                           files=[] if src.is_dir() else [rel.name])
         _check_not_inputs([out / s.relative_to(tmp) for s in staged if not s.is_dir()], inputs)
         if not out.exists():
             try:

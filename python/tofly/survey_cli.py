@@ -105,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
 
     _require_matplotlib("tofly survey")  # its plot; checked before any work
     out = Path(args.out)
+    # Fail fast on what the staged write would refuse at the end: a clash or an input overwritten.
+    formats._check_out_dir(out, files=OUTPUTS, dirs=["report"] if args.report else [])
     formats._check_not_inputs([out / name for name in OUTPUTS], [args.region])
     camera = _camera(args.camera)
     origin = tuple(args.origin) if args.origin else None

@@ -382,20 +382,22 @@ def _parse_json(text: str, what: str) -> Any:
     RecursionError.
     """
 
+    label = what if "JSON" in what else f"{what} JSON"  # not "GeoJSON JSON"
+
     def integer(s: str) -> int:
         digits = len(s.lstrip("-"))
         if digits <= 308:  # below 1e308: float() of it is finite
             return int(s)
         raise InvalidInputError(
-            f"{what} JSON has an integer of {digits} digits ({s[:8]}...), beyond the float range (±1.8e308)"
+            f"{label} has an integer of {digits} digits ({s[:8]}...), beyond the float range (±1.8e308)"
         )
 
     try:
         return json.loads(text, parse_int=integer)
     except json.JSONDecodeError as exc:
-        raise InvalidInputError(f"cannot parse {what} JSON: {exc}") from exc
+        raise InvalidInputError(f"cannot parse {label}: {exc}") from exc
     except RecursionError:
-        raise InvalidInputError(f"cannot parse {what} JSON: nested too deeply") from None
+        raise InvalidInputError(f"cannot parse {label}: nested too deeply") from None
 
 
 def _load_json(data: dict | str, what: str) -> dict:
