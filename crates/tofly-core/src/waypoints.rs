@@ -11,16 +11,45 @@
 //! The solver is Newton's method with the exact block-tridiagonal Hessian, a projection onto
 //! the speed caps `‖v_i‖ ≤ c_i` and backtracking on the projected path. Every evaluation solves each segment from scratch with the certified
 //! solver ([`fn@crate::steer`]), so a segment can never sit on a slower extremal.
+//!
+//! Bounded work. A problem has at most [`MAX_WAYPOINTS`] waypoints and a run at most
+//! [`MAX_ITERATIONS`] Newton iterations; each iteration evaluates the total time (every
+//! segment solved) at most [`MAX_TRIALS`] times and the Hessian once. A run therefore solves
+//! at most `(1 + MAX_TRIALS · max_iterations) · (N − 1)` segments, and
+//! [`optimize_velocities_from_cheap_starts`] runs two. The `_cancellable` variants stop
+//! within one segment solve of a request and return no partial plan.
 
 use crate::batch::MIN_PER_TASK;
 use crate::{steer, steer_with_hint, Error, Problem, Segment, Vec3, VelocityHessian};
 use nalgebra::Matrix3;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Largest number of waypoints of a [`WaypointProblem`].
+///
+/// One Newton iteration on 10,000 waypoints takes about 0.1 s on two cores (an evaluation
+/// solves every segment, ~2 µs each, and a line search may need several), and a plan tens of
+/// seconds; a single flight rarely has more than a few thousand waypoints (a 30-minute
+/// survey at 10 m/s with shots 30 m apart has 600). Split longer missions.
+pub const MAX_WAYPOINTS: usize = 10_000;
+
+/// Largest [`OptimizerSettings::max_iterations`]: 50 times the default. The plans of the
+/// benchmarks converge in 8 to 160 iterations.
+pub const MAX_ITERATIONS: usize = 10_000;
+
+/// Trial steps of one line search at most (each halves the previous one): the number of
+/// evaluations of the total time per Newton iteration.
+pub const MAX_TRIALS: usize = 40;
+
+/// Whether a caller asked the run to stop; polled before every segment solve.
+fn cancelled(cancel: &AtomicBool) -> bool {
+    cancel.load(Ordering::Relaxed)
+}
 
 /// The waypoint problem.
 #[derive(Debug, Clone)]
 pub struct WaypointProblem {
-    /// Waypoints (m), at least two, no two consecutive equal.
+    /// Waypoints (m), at least two and at most [`MAX_WAYPOINTS`], no two consecutive equal.
     pub waypoints: Vec<Vec3>,
     /// Velocity at the first waypoint (m/s).
     pub start_velocity: Vec3,
@@ -37,7 +66,7 @@ pub struct WaypointProblem {
 /// Settings of [`optimize_velocities`], each with its default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OptimizerSettings {
-    /// Largest number of Newton iterations (default 200).
+    /// Largest number of Newton iterations (default 200, at most [`MAX_ITERATIONS`]).
     pub max_iterations: usize,
     /// Stop when `accel_max · ‖projected gradient‖∞` is below this (default 1e-8): the
     /// normalised costate jump of math.md at every free waypoint.
@@ -91,6 +120,12 @@ impl WaypointProblem {
         if n < 2 {
             return Err(Error::InvalidInput(format!(
                 "need at least 2 waypoints, got {n}"
+            )));
+        }
+        if n > MAX_WAYPOINTS {
+            return Err(Error::InvalidInput(format!(
+                "{n} waypoints, more than the limit of {MAX_WAYPOINTS}: split the path into \
+                 plans of at most {MAX_WAYPOINTS} waypoints"
             )));
         }
         if self.speed_caps.len() != n {
@@ -150,8 +185,17 @@ impl WaypointProblem {
 
     /// Segments and total time for the full velocity list, each segment warm-started from
     /// the matching segment of `near` if given ([`steer_with_hint`]: still certified).
-    fn evaluate(&self, v: &[Vec3], near: Option<&[Segment]>) -> Result<(f64, Vec<Segment>), Error> {
+    /// Once `cancel` is set the remaining segments fail unsolved (the caller checks `cancel`).
+    fn evaluate(
+        &self,
+        v: &[Vec3],
+        near: Option<&[Segment]>,
+        cancel: &AtomicBool,
+    ) -> Result<(f64, Vec<Segment>), Error> {
         let solve = |i: usize| {
+            if cancelled(cancel) {
+                return Err(Error::Solver("cancelled".into()));
+            }
             let problem = Problem {
                 start_position: self.waypoints[i],
                 start_velocity: v[i],
@@ -301,7 +345,9 @@ struct Model {
 /// racing-line start on a zig-zag survey stalled on those (steps of 1e-19 m/s).
 const HESSIAN_BOUND: f64 = 1e12;
 
-fn model(segs: &[Segment]) -> Model {
+/// The model at `segs`; once `cancel` is set the remaining Hessians are skipped (zero), and
+/// the caller, which checks `cancel`, discards the model.
+fn model(segs: &[Segment], cancel: &AtomicBool) -> Model {
     let n = segs.len() + 1;
     let hessians: Vec<VelocityHessian> = segs
         .par_iter()
@@ -310,6 +356,9 @@ fn model(segs: &[Segment]) -> Model {
         // the Levenberg–Marquardt shift then supplies the curvature.
         // So does one from a numerically singular system, which comes out finite but absurd.
         .map(|s| {
+            if cancelled(cancel) {
+                return VelocityHessian::zeros();
+            }
             s.velocity_hessian()
                 .filter(|h| {
                     let a = s.problem().accel_max;
@@ -392,14 +441,14 @@ struct Newton {
 }
 
 impl Newton {
-    fn start(p: &WaypointProblem, init: &[Vec3]) -> Result<Self, Error> {
+    fn start(p: &WaypointProblem, init: &[Vec3], cancel: &AtomicBool) -> Result<Self, Error> {
         let n = p.waypoints.len();
         let mut v = init.to_vec();
         v[0] = p.start_velocity;
         v[n - 1] = p.end_velocity;
         p.project(&mut v);
-        let (f, segs) = p.evaluate(&v, None)?;
-        let m = model(&segs);
+        let (f, segs) = p.evaluate(&v, None, cancel)?;
+        let m = model(&segs, cancel);
         let pg = p.projected_gradient(&v, &m.grad);
         Ok(Self {
             v,
@@ -415,8 +464,9 @@ impl Newton {
         })
     }
 
-    /// One Newton iteration; sets `stop` when the run is over.
-    fn step(&mut self, p: &WaypointProblem, settings: &OptimizerSettings) {
+    /// One Newton iteration; sets `stop` when the run is over. Returns early, with the
+    /// iterate unchanged, once `cancel` is set.
+    fn step(&mut self, p: &WaypointProblem, settings: &OptimizerSettings, cancel: &AtomicBool) {
         let n = p.waypoints.len();
         if self.pg <= settings.tolerance || n <= 2 {
             self.stop = Some(StopReason::Converged);
@@ -489,7 +539,10 @@ impl Newton {
         let mut step = self.first_step;
         let mut accepted = None;
         let mut halvings = 0;
-        for _ in 0..40 {
+        for _ in 0..MAX_TRIALS {
+            if cancelled(cancel) {
+                return;
+            }
             let mut trial = v.clone();
             for (k, d) in dir.iter().enumerate() {
                 trial[k + 1] += d * step;
@@ -498,7 +551,7 @@ impl Newton {
             let decrease: f64 = (1..n - 1).map(|i| m.grad[i].dot(&(trial[i] - v[i]))).sum();
             if decrease < 0.0 {
                 self.evaluations += 1;
-                if let Ok((ft, st)) = p.evaluate(&trial, Some(&self.segs)) {
+                if let Ok((ft, st)) = p.evaluate(&trial, Some(&self.segs), cancel) {
                     // Near the optimum the decrease is below the noise of the total: each
                     // segment's time is certified to a gauge of 1 ± 1e-13, and cold and warm
                     // solves differ by that much. There a step that does not raise the total
@@ -532,7 +585,7 @@ impl Newton {
         };
         self.first_step = (2.0 * step).min(1.0);
         (self.v, self.f, self.segs) = (trial, ft, st);
-        self.m = model(&self.segs);
+        self.m = model(&self.segs, cancel);
         self.pg = p.projected_gradient(&self.v, &self.m.grad);
     }
 
@@ -553,6 +606,12 @@ fn check_settings(settings: &OptimizerSettings) -> Result<(), Error> {
         return Err(Error::InvalidInput(format!(
             "tolerance must be a finite positive number, got {}",
             settings.tolerance
+        )));
+    }
+    if settings.max_iterations > MAX_ITERATIONS {
+        return Err(Error::InvalidInput(format!(
+            "max_iterations must be at most {MAX_ITERATIONS}, got {}",
+            settings.max_iterations
         )));
     }
     Ok(())
@@ -586,19 +645,46 @@ fn check_init(p: &WaypointProblem, init: &[Vec3]) -> Result<(), Error> {
 /// Every evaluation solves each segment with the certified solver, which returns the
 /// smallest reachable time for its boundary data and never a slower extremal; a trial
 /// point whose segments cannot be solved is rejected like one that does not descend.
+///
+/// Work: at most `(1 + MAX_TRIALS · max_iterations) · (N − 1)` segment solves (module
+/// documentation); more than [`MAX_WAYPOINTS`] waypoints or [`MAX_ITERATIONS`] iterations
+/// are refused with [`Error::InvalidInput`].
 pub fn optimize_velocities(
     p: &WaypointProblem,
     init: &[Vec3],
     settings: &OptimizerSettings,
 ) -> Result<OptimizedPlan, Error> {
-    p.validate()?;
-    check_settings(settings)?;
-    check_init(p, init)?;
-    let mut run = Newton::start(p, init)?;
-    while run.stop.is_none() {
-        run.step(p, settings);
+    optimize_velocities_cancellable(p, init, settings, &AtomicBool::new(false))
+        .unwrap_or_else(|| Err(Error::Solver("cancelled".into())))
+}
+
+/// [`optimize_velocities`] that stops when `cancel` is set (from another thread).
+///
+/// `cancel` is polled before every segment solve, so the call returns within about one
+/// solve (microseconds) of the request. Returns `None` if it was set before the run ended:
+/// no partial plan, even if one was nearly done.
+pub fn optimize_velocities_cancellable(
+    p: &WaypointProblem,
+    init: &[Vec3],
+    settings: &OptimizerSettings,
+    cancel: &AtomicBool,
+) -> Option<Result<OptimizedPlan, Error>> {
+    if let Err(e) = p
+        .validate()
+        .and_then(|()| check_settings(settings))
+        .and_then(|()| check_init(p, init))
+    {
+        return Some(Err(e));
     }
-    Ok(run.finish())
+    let result = Newton::start(p, init, cancel).map(|mut run| {
+        while run.stop.is_none() && !cancelled(cancel) {
+            run.step(p, settings, cancel);
+        }
+        run.finish()
+    });
+    // The flag only ever goes from false to true: set now means it was set during the run,
+    // and whatever the run returned may be cut short.
+    (!cancelled(cancel)).then_some(result)
 }
 
 /// [`optimize_velocities`] from the two cheap starts at once, with no initial guess needed.
@@ -611,15 +697,40 @@ pub fn optimize_velocities(
 /// converges: the cautious run if both do in the same round. If neither converges, the
 /// one with the smaller total is returned. The choice depends only on iteration counts,
 /// so the result is deterministic.
+///
+/// Work: twice that of [`optimize_velocities`], with the same limits.
 pub fn optimize_velocities_from_cheap_starts(
     p: &WaypointProblem,
     settings: &OptimizerSettings,
 ) -> Result<OptimizedPlan, Error> {
-    p.validate()?;
-    check_settings(settings)?;
+    optimize_velocities_from_cheap_starts_cancellable(p, settings, &AtomicBool::new(false))
+        .unwrap_or_else(|| Err(Error::Solver("cancelled".into())))
+}
+
+/// [`optimize_velocities_from_cheap_starts`] that stops when `cancel` is set, as
+/// [`optimize_velocities_cancellable`] does: `None` if it was set before the run ended.
+pub fn optimize_velocities_from_cheap_starts_cancellable(
+    p: &WaypointProblem,
+    settings: &OptimizerSettings,
+    cancel: &AtomicBool,
+) -> Option<Result<OptimizedPlan, Error>> {
+    if let Err(e) = p.validate().and_then(|()| check_settings(settings)) {
+        return Some(Err(e));
+    }
+    let result = from_cheap_starts(p, settings, cancel);
+    (!cancelled(cancel)).then_some(result)
+}
+
+/// The lockstep runs of [`optimize_velocities_from_cheap_starts`] on a validated problem;
+/// returns early, with a result to be discarded, once `cancel` is set.
+fn from_cheap_starts(
+    p: &WaypointProblem,
+    settings: &OptimizerSettings,
+    cancel: &AtomicBool,
+) -> Result<OptimizedPlan, Error> {
     let (a, b) = rayon::join(
-        || Newton::start(p, &cautious_start(p)),
-        || Newton::start(p, &racing_line_start(p)),
+        || Newton::start(p, &cautious_start(p), cancel),
+        || Newton::start(p, &racing_line_start(p), cancel),
     );
     // Waking a second thread costs more than a round of a small plan: below this many
     // segments the two runs take turns on one thread.
@@ -628,8 +739,8 @@ pub fn optimize_velocities_from_cheap_starts(
         (Ok(a), Ok(b)) => (a, b),
         (Ok(run), Err(_)) | (Err(_), Ok(run)) => {
             let mut run = run;
-            while run.stop.is_none() {
-                run.step(p, settings);
+            while run.stop.is_none() && !cancelled(cancel) {
+                run.step(p, settings, cancel);
             }
             return Ok(run.finish());
         }
@@ -640,11 +751,12 @@ pub fn optimize_velocities_from_cheap_starts(
             (Some(StopReason::Converged), _) => return Ok(a.finish()),
             (_, Some(StopReason::Converged)) => return Ok(b.finish()),
             (Some(_), Some(_)) => return Ok(if b.f < a.f { b.finish() } else { a.finish() }),
+            _ if cancelled(cancel) => return Ok(a.finish()),
             _ => {}
         }
         let advance = |run: &mut Newton| {
             if run.stop.is_none() {
-                run.step(p, settings)
+                run.step(p, settings, cancel)
             }
         };
         if parallel {
@@ -659,6 +771,10 @@ pub fn optimize_velocities_from_cheap_starts(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn never() -> AtomicBool {
+        AtomicBool::new(false)
+    }
 
     fn zigzag() -> WaypointProblem {
         let mut w = Vec::new();
@@ -683,7 +799,7 @@ mod tests {
     fn gradient_matches_finite_differences_of_the_total_time() {
         let p = zigzag();
         let v = cautious_start(&p);
-        let (_, segs) = p.evaluate(&v, None).unwrap();
+        let (_, segs) = p.evaluate(&v, None, &never()).unwrap();
         let h = 1e-6;
         for i in [1, 4, 7] {
             let g =
@@ -692,7 +808,8 @@ mod tests {
                 let (mut vp, mut vm) = (v.clone(), v.clone());
                 vp[i][k] += h;
                 vm[i][k] -= h;
-                let fd = (p.evaluate(&vp, None).unwrap().0 - p.evaluate(&vm, None).unwrap().0)
+                let fd = (p.evaluate(&vp, None, &never()).unwrap().0
+                    - p.evaluate(&vm, None, &never()).unwrap().0)
                     / (2.0 * h);
                 // T to ~1e-13 s over h = 1e-6: ~1e-7 of rounding; h² truncation is smaller.
                 assert!(
@@ -708,7 +825,7 @@ mod tests {
     fn the_optimiser_only_descends_and_respects_caps() {
         let mut p = zigzag();
         let v0 = cautious_start(&p);
-        let (t0, _) = p.evaluate(&v0, None).unwrap();
+        let (t0, _) = p.evaluate(&v0, None, &never()).unwrap();
         let plan = optimize_velocities(&p, &v0, &OptimizerSettings::default()).unwrap();
         let t1: f64 = plan.segments.iter().map(|s| s.duration()).sum();
         assert!(t1 <= t0, "{t1} > {t0}");
@@ -752,6 +869,95 @@ mod tests {
         assert!(matches!(
             optimize_velocities_from_cheap_starts(&bad, &OptimizerSettings::default()),
             Err(Error::InvalidInput(m)) if m.contains("speed_caps")
+        ));
+    }
+
+    /// A long zig-zag survey: `lanes` lines of 20 waypoints, 10 m apart along and 8 m across.
+    fn long_zigzag(lanes: usize) -> WaypointProblem {
+        let mut p = zigzag();
+        p.waypoints = (0..lanes)
+            .flat_map(|j| {
+                (0..20).map(move |k| {
+                    let x = if j % 2 == 0 { k } else { 19 - k } as f64 * 10.0;
+                    Vec3::new(x, j as f64 * 8.0, 10.0)
+                })
+            })
+            .collect();
+        p.speed_caps = vec![f64::INFINITY; p.waypoints.len()];
+        p
+    }
+
+    #[test]
+    fn a_cancelled_run_returns_no_plan() {
+        let p = zigzag();
+        let settings = OptimizerSettings::default();
+        let set = AtomicBool::new(true);
+        assert!(optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &set).is_none());
+        assert!(
+            optimize_velocities_cancellable(&p, &cautious_start(&p), &settings, &set).is_none()
+        );
+        // Invalid input is still reported as such, before any work.
+        let mut bad = zigzag();
+        bad.accel_max = -1.0;
+        assert!(matches!(
+            optimize_velocities_from_cheap_starts_cancellable(&bad, &settings, &set),
+            Some(Err(Error::InvalidInput(_)))
+        ));
+        // Never set: the same plan as the plain call.
+        let plain = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
+        let run = optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &never());
+        assert_eq!(run.unwrap().unwrap().velocities, plain.velocities);
+    }
+
+    #[test]
+    fn a_run_stops_soon_after_cancel_is_set_from_another_thread() {
+        use std::time::{Duration, Instant};
+        // 2,000 waypoints of a weak drone: the plan takes ~2 s (200 iterations, 363
+        // evaluations of 1,999 segments), 40 times the 50 ms before the request.
+        let p = long_zigzag(100);
+        let cancel = AtomicBool::new(false);
+        let (result, stopped_after) = std::thread::scope(|s| {
+            let setter = s.spawn(|| {
+                std::thread::sleep(Duration::from_millis(50));
+                cancel.store(true, Ordering::Relaxed);
+                Instant::now()
+            });
+            let r = optimize_velocities_from_cheap_starts_cancellable(
+                &p,
+                &OptimizerSettings::default(),
+                &cancel,
+            );
+            let done = Instant::now();
+            let set_at = setter.join().expect("the setter thread does not panic");
+            (r, done.saturating_duration_since(set_at))
+        });
+        assert!(result.is_none(), "a cancelled run returned a result");
+        // Polled before every segment solve and Hessian (~2 µs each): 0.5 s is a quarter of
+        // the whole plan, and leaves room for a loaded test machine.
+        assert!(
+            stopped_after < Duration::from_millis(500),
+            "stopped {stopped_after:?} after the request"
+        );
+    }
+
+    #[test]
+    fn work_beyond_the_bounds_is_refused() {
+        let mut p = zigzag();
+        p.waypoints = (0..=MAX_WAYPOINTS)
+            .map(|i| Vec3::new(i as f64, 0.0, 0.0))
+            .collect();
+        p.speed_caps = vec![f64::INFINITY; p.waypoints.len()];
+        assert!(matches!(
+            optimize_velocities_from_cheap_starts(&p, &OptimizerSettings::default()),
+            Err(Error::InvalidInput(m)) if m.contains("10000")
+        ));
+        let settings = OptimizerSettings {
+            max_iterations: MAX_ITERATIONS + 1,
+            ..OptimizerSettings::default()
+        };
+        assert!(matches!(
+            optimize_velocities_from_cheap_starts(&zigzag(), &settings),
+            Err(Error::InvalidInput(m)) if m.contains("max_iterations")
         ));
     }
 }

@@ -1,25 +1,68 @@
 //! `steer_many`: a batch of independent problems, solved in parallel.
+//!
+//! Bounded work and Ctrl-C: at most [`MAX_ROWS`] problems, solved in chunks of
+//! [`SIGNAL_CHUNK`] with the GIL released, and Python's signal handlers run between chunks
+//! (tens of milliseconds apart), so Ctrl-C raises KeyboardInterrupt promptly and no
+//! partial result is returned.
 
 use crate::convert::InvalidInputError;
 use crate::segment::Segment;
+use numpy::ndarray::ArrayView2;
 use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use tofly_core::{BatchStatus, Problem, Vec3};
 
 /// Problems per chunk between progress callbacks.
 const CHUNK: usize = 1 << 16;
+
+/// Problems per solve between two checks for signals: 16,384 solves of ~3 µs on one core
+/// take ~50 ms (less on more cores), the latency of Ctrl-C. A multiple divides [`CHUNK`].
+const SIGNAL_CHUNK: usize = 1 << 14;
+
+/// Largest batch: 10^7 problems. The results take ~225 bytes a problem (a segment, its
+/// status, duration and message slot), 2.3 GB at the bound, on top of the 1.0 GB of the
+/// inputs, and ~15 s on two cores. Larger sweeps go in several calls.
+pub const MAX_ROWS: usize = 10_000_000;
 
 /// The results of `steer_many`.
 #[pyclass(frozen, module = "tofly._core")]
 pub struct BatchResult {
     segments: Vec<Option<tofly_core::Segment>>,
     messages: Vec<Option<String>>,
-    /// (B,) durations (s), NaN where not solved.
+    /// (B,) durations (s), NaN where not solved; read-only.
     #[pyo3(get)]
     duration: Py<PyArray1<f64>>,
-    /// (B,) status codes: 0 solved, 1 infeasible, 2 invalid input, 3 solver failure.
+    /// (B,) status codes: 0 solved, 1 infeasible, 2 invalid input, 3 solver failure;
+    /// read-only.
     #[pyo3(get)]
     status: Py<PyArray1<u8>>,
+}
+
+impl BatchResult {
+    /// `i` as an index into the batch; the error names the method and `i`.
+    fn index(&self, method: &str, i: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let n = self.segments.len();
+        let repr = || {
+            i.repr()
+                .map(|r| r.to_string())
+                .unwrap_or_else(|_| "?".into())
+        };
+        // Any integer, numpy's included (what `__index__` accepts); a float is no index.
+        let int = i.call_method0("__index__").map_err(|_| {
+            InvalidInputError::new_err(format!("{method}(i): i must be an integer, got {}", repr()))
+        })?;
+        int.extract::<usize>()
+            .ok()
+            .filter(|&k| k < n)
+            .ok_or_else(|| {
+                InvalidInputError::new_err(format!(
+                    "{method}(i): i = {} is out of range for a batch of {n} problems (0 to {})",
+                    repr(),
+                    n as i128 - 1
+                ))
+            })
+    }
 }
 
 #[pymethods]
@@ -29,21 +72,15 @@ impl BatchResult {
     }
 
     /// The segment of problem `i`, or None if it was not solved.
-    fn segment(&self, i: isize) -> PyResult<Option<Segment>> {
-        usize::try_from(i)
-            .ok()
-            .and_then(|i| self.segments.get(i))
-            .map(|s| s.map(|inner| Segment { inner }))
-            .ok_or_else(|| InvalidInputError::new_err(format!("index {i} out of range")))
+    fn segment(&self, i: &Bound<'_, PyAny>) -> PyResult<Option<Segment>> {
+        let k = self.index("segment", i)?;
+        Ok(self.segments[k].map(|inner| Segment { inner }))
     }
 
     /// Why problem `i` was not solved, or None if it was.
-    fn message(&self, i: isize) -> PyResult<Option<String>> {
-        usize::try_from(i)
-            .ok()
-            .and_then(|i| self.messages.get(i))
-            .cloned()
-            .ok_or_else(|| InvalidInputError::new_err(format!("index {i} out of range")))
+    fn message(&self, i: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
+        let k = self.index("message", i)?;
+        Ok(self.messages[k].clone())
     }
 }
 
@@ -57,25 +94,34 @@ fn array2<'py>(
     })
 }
 
-fn rows3<'py>(
-    a: &PyArrayLike2<'py, f64, AllowTypeChange>,
-    name: &str,
-    b: usize,
-) -> PyResult<Vec<Vec3>> {
+/// Checks that `a` has shape (b, 3).
+fn check_rows3(a: &PyArrayLike2<'_, f64, AllowTypeChange>, name: &str, b: usize) -> PyResult<()> {
     let shape = a.shape();
     if shape != [b, 3] {
         return Err(InvalidInputError::new_err(format!(
             "{name} must have shape ({b}, 3), got {shape:?}"
         )));
     }
-    let v = a.as_array();
-    Ok(v.rows()
-        .into_iter()
-        .map(|r| Vec3::new(r[0], r[1], r[2]))
-        .collect())
+    Ok(())
+}
+
+fn row(a: &ArrayView2<'_, f64>, i: usize) -> Vec3 {
+    Vec3::new(a[[i, 0]], a[[i, 1]], a[[i, 2]])
+}
+
+/// A numpy array that refuses writes (ValueError), so that it cannot drift from the segments.
+fn read_only<'py, T: numpy::Element>(py: Python<'py>, values: Vec<T>) -> PyResult<Py<PyArray1<T>>> {
+    let a = PyArray1::from_vec(py, values);
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("write", false)?;
+    a.call_method("setflags", (), Some(&kwargs))?;
+    Ok(a.unbind())
 }
 
 /// Solves B problems given as (B, 3) arrays; see `tofly.steer_many`.
+///
+/// At most [`MAX_ROWS`] problems; Ctrl-C raises KeyboardInterrupt within one chunk of
+/// [`SIGNAL_CHUNK`] solves.
 #[pyfunction]
 #[pyo3(signature = (start_positions, start_velocities, end_positions, end_velocities, *, accel_max,
                     gravity = None, progress = None))]
@@ -90,20 +136,21 @@ pub fn steer_many(
     gravity: Option<&Bound<'_, PyAny>>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<BatchResult> {
-    let start_positions = array2(start_positions, "start_positions")?;
-    let b = start_positions.shape()[0];
-    let r0 = rows3(&start_positions, "start_positions", b)?;
-    let v0 = rows3(
-        &array2(start_velocities, "start_velocities")?,
-        "start_velocities",
-        b,
-    )?;
-    let rf = rows3(&array2(end_positions, "end_positions")?, "end_positions", b)?;
-    let vf = rows3(
-        &array2(end_velocities, "end_velocities")?,
-        "end_velocities",
-        b,
-    )?;
+    let r0 = array2(start_positions, "start_positions")?;
+    let b = r0.shape()[0];
+    check_rows3(&r0, "start_positions", b)?;
+    let v0 = array2(start_velocities, "start_velocities")?;
+    check_rows3(&v0, "start_velocities", b)?;
+    let rf = array2(end_positions, "end_positions")?;
+    check_rows3(&rf, "end_positions", b)?;
+    let vf = array2(end_velocities, "end_velocities")?;
+    check_rows3(&vf, "end_velocities", b)?;
+    if b > MAX_ROWS {
+        return Err(InvalidInputError::new_err(format!(
+            "{b} problems, more than the limit of {MAX_ROWS} per call: split the batch into \
+             calls of at most {MAX_ROWS} rows"
+        )));
+    }
     let am: Vec<f64> = if let Ok(x) = accel_max.extract::<f64>() {
         vec![x; b]
     } else {
@@ -122,37 +169,44 @@ pub fn steer_many(
         Some(g) => crate::convert::vec3(g, "gravity")?,
         None => Vec3::new(0.0, 0.0, -9.81),
     };
-    let problems: Vec<Problem> = (0..b)
-        .map(|i| Problem {
-            start_position: r0[i],
-            start_velocity: v0[i],
-            end_position: rf[i],
-            end_velocity: vf[i],
-            accel_max: am[i],
-            gravity: g,
-        })
-        .collect();
-    let mut results = Vec::with_capacity(b);
-    for chunk in problems.chunks(CHUNK) {
-        results.extend(py.detach(|| tofly_core::steer_many(chunk)));
+    let (r0, v0, rf, vf) = (r0.as_array(), v0.as_array(), rf.as_array(), vf.as_array());
+    let mut segments = Vec::with_capacity(b);
+    let mut messages = Vec::with_capacity(b);
+    let mut status = Vec::with_capacity(b);
+    let mut duration = Vec::with_capacity(b);
+    let mut start = 0;
+    while start < b {
+        let end = (start + SIGNAL_CHUNK).min(b);
+        let problems: Vec<Problem> = (start..end)
+            .map(|i| Problem {
+                start_position: row(&r0, i),
+                start_velocity: row(&v0, i),
+                end_position: row(&rf, i),
+                end_velocity: row(&vf, i),
+                accel_max: am[i],
+                gravity: g,
+            })
+            .collect();
+        let results = py.detach(|| tofly_core::steer_many(&problems));
+        for r in results {
+            status.push(BatchStatus::of(&r) as u8);
+            duration.push(r.as_ref().map_or(f64::NAN, |s| s.duration()));
+            messages.push(r.as_ref().err().map(|e| e.to_string()));
+            segments.push(r.ok());
+        }
+        start = end;
+        // KeyboardInterrupt (or any exception a signal handler raises) drops everything.
+        py.check_signals()?;
         if let Some(cb) = progress {
-            cb.call1((results.len(), b))?;
+            if start % CHUNK == 0 || start == b {
+                cb.call1((start, b))?;
+            }
         }
     }
-    let status: Vec<u8> = results.iter().map(|r| BatchStatus::of(r) as u8).collect();
-    let duration: Vec<f64> = results
-        .iter()
-        .map(|r| r.as_ref().map_or(f64::NAN, |s| s.duration()))
-        .collect();
-    let messages = results
-        .iter()
-        .map(|r| r.as_ref().err().map(|e| e.to_string()))
-        .collect();
-    let segments = results.into_iter().map(|r| r.ok()).collect();
     Ok(BatchResult {
         segments,
         messages,
-        duration: PyArray1::from_vec(py, duration).unbind(),
-        status: PyArray1::from_vec(py, status).unbind(),
+        duration: read_only(py, duration)?,
+        status: read_only(py, status)?,
     })
 }

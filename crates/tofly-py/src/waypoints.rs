@@ -1,10 +1,70 @@
 //! `optimize_velocities`: the costate-continuous waypoint-velocity optimiser.
+//!
+//! The optimiser runs on a thread of its own while the calling thread, without the GIL,
+//! wakes every [`SIGNAL_POLL`] to let Python handle signals: Ctrl-C (or any handler that
+//! raises) sets the core's cancellation flag, the run stops within a segment solve, and
+//! the exception propagates with no result.
 
 use crate::convert::{rows, to_py_err, vec3, InvalidInputError};
 use crate::segment::Segment;
 use numpy::{AllowTypeChange, PyArray2, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
+use tofly_core::waypoints::{
+    optimize_velocities_cancellable, optimize_velocities_from_cheap_starts_cancellable,
+};
 use tofly_core::{OptimizerSettings, StopReason, Vec3, WaypointProblem};
+
+/// How often the calling thread checks for signals while the optimiser works: the latency
+/// of Ctrl-C, with the core's own (one segment solve, microseconds).
+const SIGNAL_POLL: Duration = Duration::from_millis(10);
+
+/// Runs `work` on a scoped thread and polls Python's signal handlers every [`SIGNAL_POLL`]
+/// until it ends. If a handler raises (KeyboardInterrupt for Ctrl-C), the flag passed to
+/// `work` is set, `work` is waited for, and its result is dropped: the exception is
+/// returned instead.
+fn interruptible<R: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&AtomicBool) -> R + Send,
+) -> PyResult<R> {
+    let cancel = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        // The worker drops its sender when it ends, normally or by a panic: that
+        // disconnection is the "done" signal.
+        let (done, finished) = mpsc::channel::<()>();
+        let cancel = &cancel;
+        let worker = scope.spawn(move || {
+            let _done = done;
+            work(cancel)
+        });
+        let mut finished = finished;
+        loop {
+            let (rx, ended) = py.detach(move || {
+                let ended = matches!(
+                    finished.recv_timeout(SIGNAL_POLL),
+                    Err(mpsc::RecvTimeoutError::Disconnected)
+                );
+                (finished, ended)
+            });
+            finished = rx;
+            if ended {
+                break;
+            }
+            if let Err(e) = py.check_signals() {
+                cancel.store(true, Ordering::Relaxed);
+                // Ignore the (discarded) outcome, a panic included: the signal wins.
+                let _ = py.detach(move || worker.join());
+                return Err(e);
+            }
+        }
+        match py.detach(move || worker.join()) {
+            Ok(r) => Ok(r),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
+}
 
 fn rows_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
     let a: PyArrayLike2<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
@@ -29,6 +89,9 @@ fn rows_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
 }
 
 /// Minimise the total flight time over the interior waypoint velocities; see `tofly.plan`.
+///
+/// Ctrl-C stops it within [`SIGNAL_POLL`] and raises KeyboardInterrupt; at most
+/// `tofly_core::waypoints::MAX_WAYPOINTS` waypoints and `MAX_ITERATIONS` iterations.
 ///
 /// Returns (velocities (N, 3), segments, iterations, evaluations, projected_gradient, stop) with
 /// `stop` one of "converged", "no_descent", "max_iterations".
@@ -71,12 +134,17 @@ pub fn optimize_velocities<'py>(
         max_iterations,
         tolerance,
     };
-    let plan = py
-        .detach(|| match &start {
-            Some(v) => tofly_core::optimize_velocities(&problem, v, &settings),
-            None => tofly_core::optimize_velocities_from_cheap_starts(&problem, &settings),
-        })
-        .map_err(to_py_err)?;
+    let run = interruptible(py, |cancel| match &start {
+        Some(v) => optimize_velocities_cancellable(&problem, v, &settings, cancel),
+        None => optimize_velocities_from_cheap_starts_cancellable(&problem, &settings, cancel),
+    })?;
+    // The flag is only set together with an exception, returned above.
+    let Some(result) = run else {
+        return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+            "the waypoint optimiser was cancelled",
+        ));
+    };
+    let plan = result.map_err(to_py_err)?;
     Ok((
         rows(py, plan.velocities.iter().copied()),
         plan.segments
