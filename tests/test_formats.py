@@ -388,3 +388,50 @@ def test_trajectory_writers_reject_bad_samples(tmp_path, fake, writer):
             write_trajectory_json(path, fake)
     assert not path.exists()
     assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------------------- issue 13 regressions
+def test_read_wpl_names_the_line():
+    text = write_wpl(None, WAYPOINTS[:2], ORIGIN).replace("\t3\t16\t", "\tx\t16\t", 1)
+    with pytest.raises(InvalidInputError, match="WPL line 3"):
+        read_wpl(text)
+    with pytest.raises(InvalidInputError, match="WPL line 2 needs 12 fields"):
+        read_wpl("QGC WPL 110\n0\t1\t0\n")
+
+
+def test_files_with_a_bom_read(tmp_path):
+    plan, wpl = tmp_path / "m.plan", tmp_path / "m.waypoints"
+    text = json.dumps(write_qgc_plan(None, WAYPOINTS, ORIGIN, cruise_speed=5.0))
+    plan.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    wpl.write_bytes(b"\xef\xbb\xbf" + write_wpl(None, WAYPOINTS, ORIGIN).encode())
+    for read, path in ((read_qgc_plan, plan), (read_wpl, wpl)):
+        enu, _ = read(path)
+        np.testing.assert_allclose(enu, WAYPOINTS, rtol=0, atol=1e-6)
+    plan.write_bytes(b"\xff\xfe{}")  # not UTF-8
+    with pytest.raises(InvalidInputError, match="not UTF-8"):
+        read_qgc_plan(plan)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"waypoints_enu": [[10**400, 0.0, 0.0]]},
+        {"origin": (47.0, 10**400, 0.0)},
+        {"cruise_speed": 10**400},
+        {"hover_speed": -(10**400)},
+    ],
+)
+def test_writers_take_huge_integers_as_invalid_input(tmp_path, kwargs):
+    args = {"waypoints_enu": WAYPOINTS, "origin": ORIGIN, "cruise_speed": 5.0, **kwargs}
+    with pytest.raises(InvalidInputError) as info:
+        write_qgc_plan(tmp_path / "m.plan", **args)
+    assert len(str(info.value)) < 300
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_survey_spec_takes_huge_integers_as_invalid_input():
+    for key in ("distance_to_surface", "angle_deg", "turnaround_distance", "front_overlap"):
+        args = {"polygon_enu": POLYGON, "camera": QX1, "distance_to_surface": 100.0, "front_overlap": 70.0,
+                "side_overlap": 70.0, "angle_deg": 0.0, "entry_location": 0, key: 10**400}
+        with pytest.raises(InvalidInputError, match=key.split("_")[0]):
+            SurveySpec(**args)

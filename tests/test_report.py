@@ -140,3 +140,24 @@ def test_default_report(tmp_path):
     # a whole ten; the exact figure is what the report states.
     assert 15.0 <= summary["minsnap_penalty_percent"] < 25.0
     assert summary["optimal"]["converged"]
+
+
+def test_write_report_checks_its_target_and_leaves_no_temporary(tmp_path):
+    from tofly.errors import InvalidInputError
+
+    plans = plan_methods(SMALL, **PAPER, switching_points=(1, 4))
+    blocked = tmp_path / "blocked"
+    blocked.write_text("mine")
+    with pytest.raises(InvalidInputError, match="not a directory"):
+        write_report(plans, blocked)
+    assert blocked.read_text() == "mine"
+    (tmp_path / "clash").mkdir()
+    (tmp_path / "clash" / "paths.png").mkdir()  # a directory where a figure goes
+    with pytest.raises(InvalidInputError, match="paths.png"):
+        write_report(plans, tmp_path / "clash")
+    assert [p.name for p in (tmp_path / "clash").iterdir()] == ["paths.png"]
+    # A new nested directory: made whole, with nothing else left next to it.
+    summary = write_report(plans, tmp_path / "a" / "b" / "rep")
+    assert _check_outputs(tmp_path / "a" / "b" / "rep") == summary
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "blocked", "clash"]
+    assert [p.name for p in (tmp_path / "a" / "b").iterdir()] == ["rep"]

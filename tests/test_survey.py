@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -270,6 +271,109 @@ def test_malformed_files():
         Region.from_kml("<kml><Polygon>")
     with pytest.raises(InvalidInputError):
         Region.from_kml(_kml().replace("8.5456,47.3977,0", "8.5456;47.3977"))
+
+
+def _inner_kml(body: str) -> str:
+    return f"<kml><Placemark><Polygon>{body}</Polygon></Placemark></kml>"
+
+
+RING = "8.5456,47.3977 8.5500,47.3977 8.5500,47.4010 8.5456,47.3977"
+
+
+@pytest.mark.parametrize(
+    ("body", "missing"),
+    [
+        # The coordinates straight under the boundary, with no LinearRing: QGC refuses this.
+        (f"<outerBoundaryIs><coordinates>{RING}</coordinates></outerBoundaryIs>", "LinearRing"),
+        # Nested somewhere else inside the boundary (the old reader searched every descendant).
+        (f"<outerBoundaryIs><LinearRing><x><coordinates>{RING}</coordinates></x></LinearRing>"
+         "</outerBoundaryIs>", "coordinates"),
+        ("<outerBoundaryIs><LinearRing/></outerBoundaryIs>", "coordinates"),
+        (f"<outerBoundaryIs><LinearRing><coordinates>{RING}</coordinates></LinearRing><LinearRing>"
+         f"<coordinates>{RING}</coordinates></LinearRing></outerBoundaryIs>", "LinearRing"),
+        (f"<outerBoundaryIs><LinearRing><coordinates>{RING}</coordinates></LinearRing></outerBoundaryIs>"
+         f"<innerBoundaryIs><coordinates>{RING}</coordinates></innerBoundaryIs>", "LinearRing"),
+        (f"<LinearRing><coordinates>{RING}</coordinates></LinearRing>", "outerBoundaryIs"),
+    ],
+)
+def test_kml_needs_the_path_qgc_reads(body, missing):
+    with pytest.raises(InvalidInputError, match=missing):
+        Region.from_kml(_inner_kml(body))
+
+
+def test_kml_accepts_text_and_bytes_only():
+    ok = _inner_kml(f"<outerBoundaryIs><LinearRing><coordinates>{RING}</coordinates></LinearRing>"
+                    "</outerBoundaryIs>")
+    assert Region.from_kml(ok).area == pytest.approx(Region.from_kml(ok.encode()).area, rel=0)
+    for bad in (None, 12, ["<kml/>"]):
+        with pytest.raises(InvalidInputError, match="KML"):
+            Region.from_kml(bad)  # type: ignore[arg-type]
+
+
+def _square(lat: float, lon: float, d: float = 0.002) -> list[list[float]]:
+    return [[lon, lat], [lon + d, lat], [lon + d, lat + d], [lon, lat + d], [lon, lat]]
+
+
+def _features(*rings: list[list[float]]) -> dict:
+    return {"type": "FeatureCollection", "features": [
+        {"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [r]}} for r in rings]}
+
+
+def test_overlapping_features_are_called_overlapping():
+    with pytest.raises(InvalidInputError, match="polygons 1 and 2 .* overlap") as info:
+        Region.from_geojson(_features(_square(47.0, 8.0), _square(47.001, 8.001)))
+    assert "Self-intersection" not in str(info.value)
+    with pytest.raises(InvalidInputError, match="polygons 2 and 3 .* share an edge"):
+        Region.from_geojson(_features(_square(47.0, 8.0), _square(47.01, 8.0), _square(47.01, 8.002)))
+    with pytest.raises(InvalidInputError, match="overlap"):  # one inside the other
+        Region.from_geojson(_features(_square(47.0, 8.0), _square(47.0005, 8.0005, 0.0005)))
+    # Touching at a corner is a valid MultiPolygon.
+    r = Region.from_geojson(_features(_square(47.0, 8.0), _square(47.002, 8.002)))
+    assert r.geometry.geom_type == "MultiPolygon"
+    kml = "<kml>" + "".join(_inner_kml(
+        "<outerBoundaryIs><LinearRing><coordinates>" + " ".join(f"{a},{b}" for a, b in sq)
+        + "</coordinates></LinearRing></outerBoundaryIs>")[5:-6] for sq in (_square(47.0, 8.0),
+                                                                          _square(47.001, 8.001))) + "</kml>"
+    with pytest.raises(InvalidInputError, match="KML: polygons 1 and 2 .* overlap"):
+        Region.from_kml(kml)
+
+
+def test_invalid_polygon_message_has_short_numbers():
+    with pytest.raises(InvalidInputError, match="Self-intersection") as info:
+        Region.from_enu([(0.123456789, 0), (1.7777777777, 1.33333333), (1, 0), (0, 1)])
+    # shapely says e.g. "Self-intersection[0.60881542290848 0.39118457709152]"; six digits are shown.
+    numbers = re.findall(r"\d+\.\d+", str(info.value))
+    assert numbers and all(len(n.replace(".", "").lstrip("0")) <= 6 for n in numbers)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "[" * 100_000 + "]" * 100_000,  # RecursionError in json.loads
+        json.dumps(_geojson()).replace("8.5456", "1" + "0" * 400, 1),  # 10**400: OverflowError in float()
+        json.dumps(_geojson()).replace("8.5456", "7" * 5000, 1),  # beyond int()'s 4300 digits: ValueError
+    ],
+)
+def test_hostile_json_is_invalid_input(text):
+    with pytest.raises(InvalidInputError) as info:
+        Region.from_geojson(text)
+    assert len(str(info.value)) < 300
+    with pytest.raises(InvalidInputError):
+        Region.from_qgc_plan(text)
+
+
+def test_huge_integers_from_python_are_invalid_input():
+    geo = _geojson()
+    geo["coordinates"][0][1][0] = 10**400
+    with pytest.raises(InvalidInputError, match="float range"):
+        Region.from_geojson(geo)
+    plan = _plan()
+    plan["mission"]["items"][1]["polygon"][0][0] = -(10**400)
+    with pytest.raises(InvalidInputError, match="float range"):
+        Region.from_qgc_plan(plan)
+    with pytest.raises(InvalidInputError, match="origin") as info:
+        Region.from_geojson(_geojson(), origin=(10**400, 8.0, 0.0))
+    assert not re.search(r"\d{18}", str(info.value))  # not printed digit by digit
 
 
 # ---------------------------------------------------------------------------------------- patterns

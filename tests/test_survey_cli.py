@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from tofly import formats
 from tofly.cli import main
+from tofly.survey import Region
 
 FIELD = {
     "type": "Polygon",
@@ -116,3 +118,27 @@ def test_survey_with_report_writes_the_comparison(tmp_path, capsys):
     # computation, so the totals agree to rounding (1e-9 s).
     assert abs(tot["optimal"] - survey["flight_time_s"]) <= 1e-9
     assert tot["optimal"] <= tot["pmp"] <= tot["nlp"]
+
+
+def test_enu_csv_region_first_row_is_a_header_only_if_it_looks_like_one(tmp_path, capsys):
+    region = tmp_path / "field.csv"
+    out = tmp_path / "o"
+    square = "0,0\n60,0\n60,40\n0,40\n"
+    # A BOM is dropped: the first row is data, and the region keeps its 4 corners (2400 m²).
+    for text in ("\ufeff" + square, "x,y\n" + square, "\ufeffeast (m), north (m)\n" + square):
+        region.write_text(text, encoding="utf-8")
+        assert main(["survey", str(region), "--altitude", "40", "--out", str(out), "--quiet", "--json",
+                     "--origin", "30.28", "-97.74", "0"]) == 0
+        capsys.readouterr()
+        # The survey polygon of the .plan: the four corners, not three (the old reader took a first row
+        # with a BOM for a header). Its vertices round-trip to 1e-7 m, so the area to 1e-8 relative.
+        plan = json.loads((out / "survey.plan").read_text())
+        area = Region.from_qgc_plan(plan, origin=(30.28, -97.74, 0.0)).area
+        assert area == pytest.approx(2400.0, rel=1e-8)
+    for text, line in (("6O,0\n60,0\n60,40\n0,40\n", 1), ("x,y,z\n" + square, 1), ("0,0\n60,0,5\n", 2)):
+        region.write_text(text)
+        bad = tmp_path / "bad"
+        assert main(["survey", str(region), "--altitude", "40", "--out", str(bad), "--quiet"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("tofly: error:") and f"line {line}:" in err and "\n" not in err
+        assert not bad.exists()

@@ -49,9 +49,9 @@ from typing import Any, TypeVar
 import numpy as np
 import pymap3d
 
-from ._validate import finite_float, positive_float
+from ._validate import finite_float
 from .errors import InvalidInputError, SolverError
-from .survey.camera import Camera, _number, _show
+from .survey.camera import Camera, _number, _positive, _show
 from .survey.regions import MAX_ARC_DEG, _arc_cosine, _check_near_origin, _parse_json
 
 __all__ = [
@@ -406,21 +406,21 @@ class SurveySpec:
         object.__setattr__(self, "polygon_enu", tuple((float(x), float(y)) for x, y in poly))
         if not isinstance(self.camera, Camera):
             raise InvalidInputError(f"camera must be a tofly.survey.Camera, got {type(self.camera).__name__}")
-        d = positive_float("distance_to_surface", self.distance_to_surface)
+        d = _positive("distance_to_surface", self.distance_to_surface)
         object.__setattr__(self, "distance_to_surface", d)
         # Camera validates the overlaps (percent in [0, 100)).
         self.camera.lane_spacing(d, self.side_overlap)
         self.camera.trigger_distance(d, self.front_overlap)
         object.__setattr__(self, "front_overlap", float(self.front_overlap))
         object.__setattr__(self, "side_overlap", float(self.side_overlap))
-        object.__setattr__(self, "angle_deg", finite_float("angle_deg", self.angle_deg))
+        object.__setattr__(self, "angle_deg", _finite("angle_deg", self.angle_deg))
         entry = self.entry_location
         if isinstance(entry, bool) or not isinstance(entry, (int, np.integer)) or entry < 0:
-            raise InvalidInputError(f"entry_location must be a non-negative integer, got {entry!r}")
+            raise InvalidInputError(f"entry_location must be a non-negative integer, got {_show(entry)}")
         object.__setattr__(self, "entry_location", int(entry))
-        turn = finite_float("turnaround_distance", self.turnaround_distance)
+        turn = _finite("turnaround_distance", self.turnaround_distance)
         if turn < 0.0:
-            raise InvalidInputError(f"turnaround_distance must be >= 0, got {turn!r}")
+            raise InvalidInputError(f"turnaround_distance must be >= 0, got {_show(turn)}")
         object.__setattr__(self, "turnaround_distance", turn)
 
 
@@ -541,8 +541,8 @@ def write_qgc_plan(
     """
     points = _array("waypoints_enu", waypoints_enu, (None, 3))
     o = _origin(origin)
-    cruise = positive_float("cruise_speed", cruise_speed)
-    hover = cruise if hover_speed is None else positive_float("hover_speed", hover_speed)
+    cruise = _positive("cruise_speed", cruise_speed)
+    hover = cruise if hover_speed is None else _positive("hover_speed", hover_speed)
     if survey is not None and not isinstance(survey, SurveySpec):
         raise InvalidInputError(f"survey must be a SurveySpec, got {type(survey).__name__}")
     lat, lon = _enu_to_latlon(points, o)

@@ -43,9 +43,15 @@ def _show(value: object) -> str:
         if abs(v) < 10**15:
             return str(v)
         digits = int(abs(v).bit_length() * math.log10(2)) + 1
-        return f"{'-' if v < 0 else ''}an integer of about {digits} digits"
+        return f"a{' negative' if v < 0 else 'n'} integer of about {digits} digits"
     if isinstance(value, (float, np.floating)):
         return f"{float(value):.6g}"
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+        return _show(value.tolist()) if value.size <= 6 else f"an array of shape {value.shape}"
+    if isinstance(value, (list, tuple)):
+        items = [_show(v) for v in value[:6]] + (["..."] if len(value) > 6 else [])
+        inner = ", ".join(items) + ("," if isinstance(value, tuple) and len(value) == 1 else "")
+        return f"({inner})" if isinstance(value, tuple) else f"[{inner}]"
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
