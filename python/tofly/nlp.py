@@ -31,10 +31,20 @@ kilometres.
 
 The initial guess matters: a hover guess with one piece per segment makes IPOPT fail. See
 :func:`_initial_guess`.
+
+Bounded work
+------------
+``K`` is at most :data:`MAX_SWITCHING_POINTS`, the NLP has at most :data:`MAX_PIECES` constant-thrust
+pieces ``(N - 1)(K + 1)`` and IPOPT runs at most :data:`MAX_IPOPT_ITERATIONS` iterations per attempt
+(five attempts at most, see :func:`solve_waypoint_nlp`). Ctrl-C stops IPOPT at its next iteration and
+raises KeyboardInterrupt; the CasADi build of a new NLP structure (before IPOPT starts, up to about a
+second at the bound) cannot be interrupted, so the interrupt is raised when it ends.
 """
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -48,7 +58,17 @@ from numpy.typing import ArrayLike
 from ._validate import is_real, waypoint_problem
 from .errors import InvalidInputError
 
-__all__ = ["NlpSettings", "NlpResult", "ProgressCallback", "solve_waypoint_nlp"]
+__all__ = [
+    "MAX_IPOPT_ITERATIONS",
+    "MAX_PIECES",
+    "MAX_SWITCHING_POINTS",
+    "NlpResult",
+    "NlpSettings",
+    "ProgressCallback",
+    "check_nlp_size",
+    "nlp_pieces",
+    "solve_waypoint_nlp",
+]
 
 #: ``progress(iteration, objective, inf_pr)``: see :func:`solve_waypoint_nlp`.
 ProgressCallback = Callable[[int, float, float], Any]
@@ -71,6 +91,19 @@ _ATTEMPTS = ((1.0, False), (1.0, True), (0.5, False), (0.5, True), (0.0, True))
 _IPOPT_OPTIONS: dict[str, Any] = {}
 _CAUTIOUS_OPTIONS: dict[str, Any] = {"theta_max_fact": 1.0}
 
+# Bounds on the work of one call, each refused with InvalidInputError beyond it.
+#: Largest ``K``: ten times the paper's one (the plans of the tests and the report use at most 5; the
+#: gain from K = 4 to 5 is below 1e-3 of the flight time).
+MAX_SWITCHING_POINTS = 10
+#: Largest number of constant-thrust pieces ``(N - 1)(K + 1)``: about 1,000 waypoints at K = 1 or 200
+#: at K = 9. CasADi's build of the NLP, which no signal interrupts, takes ~1 s there on one core (and
+#: grows with the pieces and faster with K), and each IPOPT iteration ~0.07 s; memory stays below
+#: 0.2 GB. Longer paths are for ``tofly.plan``'s default ``method="optimal"``.
+MAX_PIECES = 2_000
+#: Largest ``max_iter`` of one IPOPT run: the default is 3,000, and converged runs of the tests take at
+#: most a few hundred.
+MAX_IPOPT_ITERATIONS = 10_000
+
 
 @dataclass(frozen=True)
 class NlpSettings:
@@ -80,11 +113,12 @@ class NlpSettings:
     ----------
     switching_points : int, default 1
         ``K``, the number of thrust switches per segment: each segment is flown with ``K + 1`` pieces of
-        constant thrust. The paper uses ``K = 1``. Must be at least 1.
+        constant thrust. The paper uses ``K = 1``. From 1 to :data:`MAX_SWITCHING_POINTS`; with ``N``
+        waypoints, ``(N - 1)(K + 1)`` is at most :data:`MAX_PIECES`.
     tol : float, default 1e-9
         IPOPT's ``tol``: the convergence tolerance on the scaled KKT error. Must be positive.
     max_iter : int, default 3000
-        IPOPT's ``max_iter``: the iteration limit of one IPOPT run. Must be at least 1.
+        IPOPT's ``max_iter``: the iteration limit of one IPOPT run, 1 to :data:`MAX_IPOPT_ITERATIONS`.
     print_level : int, default 0
         IPOPT's ``print_level``, from 0 (silent) to 12.
     """
@@ -95,14 +129,17 @@ class NlpSettings:
     print_level: int = 0
 
     def __post_init__(self) -> None:
-        if not _is_int(self.switching_points) or self.switching_points < 1:
+        k = self.switching_points
+        if not _is_int(k) or not 1 <= k <= MAX_SWITCHING_POINTS:
             raise InvalidInputError(
-                f"switching_points (K) must be an integer >= 1, got {self.switching_points!r}"
+                f"switching_points (K) must be an integer from 1 to {MAX_SWITCHING_POINTS}, got {k!r}"
             )
         if not is_real(self.tol) or not np.isfinite(self.tol) or self.tol <= 0:
             raise InvalidInputError(f"tol must be a positive finite number, got {self.tol!r}")
-        if not _is_int(self.max_iter) or self.max_iter < 1:
-            raise InvalidInputError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
+        if not _is_int(self.max_iter) or not 1 <= self.max_iter <= MAX_IPOPT_ITERATIONS:
+            raise InvalidInputError(
+                f"max_iter must be an integer from 1 to {MAX_IPOPT_ITERATIONS}, got {self.max_iter!r}"
+            )
         if not _is_int(self.print_level) or not 0 <= self.print_level <= 12:
             raise InvalidInputError(f"print_level must be an integer in 0..12, got {self.print_level!r}")
 
@@ -161,6 +198,22 @@ def _is_int(x: object) -> bool:
     return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
+def nlp_pieces(n_waypoints: int, switching_points: int) -> int:
+    """The number of constant-thrust pieces ``(N - 1)(K + 1)`` of the NLP, bounded by :data:`MAX_PIECES`."""
+    return (n_waypoints - 1) * (switching_points + 1)
+
+
+def check_nlp_size(n_waypoints: int, switching_points: int) -> None:
+    """Raise InvalidInputError if ``N`` waypoints and ``K`` switching points exceed :data:`MAX_PIECES`."""
+    pieces = nlp_pieces(n_waypoints, switching_points)
+    if pieces > MAX_PIECES:
+        raise InvalidInputError(
+            f"{n_waypoints} waypoints with K = {switching_points} switching points make an NLP of {pieces} "
+            f"constant-thrust pieces, more than the limit of {MAX_PIECES} = (N - 1)(K + 1): use fewer "
+            "waypoints or switching points, or tofly.plan's method='optimal', which takes longer paths"
+        )
+
+
 def _validate(
     waypoints: ArrayLike,
     accel_max: float,
@@ -176,6 +229,7 @@ def _validate(
         raise InvalidInputError(f"settings must be an NlpSettings, got {type(settings).__name__}")
     if progress is not None and not callable(progress):
         raise InvalidInputError("progress must be callable or None")
+    check_nlp_size(out[0].shape[0], settings.switching_points)
     return out
 
 
@@ -271,11 +325,53 @@ def _symbolic(n: int, p: int, caps: bool) -> tuple[_Layout, dict[str, ca.SX]]:
     return lay, {"x": x, "p": par, "f": ca.sum1(x[:k]), "g": ca.vertcat(*parts)}
 
 
-class _Progress(ca.Callback):
-    """IPOPT's per-iteration hook (casadi's ``iteration_callback``), forwarding to the user's callable.
+class _SigintDuringSolve:
+    """Holds SIGINT (Ctrl-C) during one IPOPT run, so that CasADi cannot swallow it.
 
-    One instance lives with each cached solver; :meth:`arm` points it at a call's callable and data, and
-    :meth:`disarm` detaches it again and hands back any exception the callable raised.
+    With Python's default handler, the KeyboardInterrupt raised inside IPOPT is caught by CasADi and
+    becomes a failed attempt: the next attempt starts and the call may return as if nothing happened.
+    While a run is on, this handler only records the signal; the iteration callback (:class:`_Progress`)
+    sees the record and asks IPOPT to stop at its next iteration, and :meth:`reraise`, after the run,
+    hands the signal to the handler it was held from (Python's default raises KeyboardInterrupt).
+
+    It is installed only in the main thread, the only one where Python runs signal handlers, and only
+    over a Python-level handler: SIG_IGN and SIG_DFL are left alone.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Callable[[int, Any], Any] | None = None
+        self._frame: Any = None
+
+    def __enter__(self) -> _SigintDuringSolve:
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.getsignal(signal.SIGINT)
+            if callable(previous):
+                signal.signal(signal.SIGINT, self._record)
+                self._previous = previous
+        return self
+
+    def _record(self, signum: int, frame: Any) -> None:
+        self.requested = True
+        self._frame = frame
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def reraise(self) -> None:
+        """Call the held handler for a recorded SIGINT: by default it raises KeyboardInterrupt."""
+        if self.requested and self._previous is not None:
+            self.requested = False
+            self._previous(signal.SIGINT, self._frame)
+
+
+class _Progress(ca.Callback):
+    """IPOPT's per-iteration hook (casadi's ``iteration_callback``): Ctrl-C and the user's callable.
+
+    One instance lives with each cached solver; :meth:`arm` points it at a call's callable, data and
+    SIGINT record, and :meth:`disarm` detaches it again and hands back any exception the callable raised.
+    A recorded SIGINT asks IPOPT to stop.
     """
 
     def __init__(self, nx: int, ng: int, npar: int) -> None:
@@ -284,19 +380,26 @@ class _Progress(ca.Callback):
         self._names = list(ca.nlpsol_out())
         self._user: ProgressCallback | None = None
         self._error: BaseException | None = None
+        self._sigint: _SigintDuringSolve | None = None
         self._counter = [0]
         self._lbg = self._ubg = np.zeros(ng)
         self._time_scale = 1.0
         self.construct("tofly_nlp_progress", {})
 
     def arm(
-        self, user: ProgressCallback, counter: list[int], lbg: np.ndarray, ubg: np.ndarray, time_scale: float
+        self,
+        user: ProgressCallback | None,
+        counter: list[int],
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+        time_scale: float,
+        sigint: _SigintDuringSolve,
     ) -> None:
-        self._user, self._error, self._counter = user, None, counter
+        self._user, self._error, self._counter, self._sigint = user, None, counter, sigint
         self._lbg, self._ubg, self._time_scale = lbg, ubg, time_scale
 
     def disarm(self) -> BaseException | None:
-        error, self._user, self._error = self._error, None, None
+        error, self._user, self._error, self._sigint = self._error, None, None, None
         return error
 
     def get_n_in(self) -> int:
@@ -315,6 +418,8 @@ class _Progress(ca.Callback):
         return ca.Sparsity.dense(self._sizes[self._names[i]], 1)
 
     def eval(self, arg: list) -> list:
+        if self._sigint is not None and self._sigint.requested:
+            return [1]  # non-zero asks IPOPT to stop
         if self._user is None or self._error is not None:
             return [0]
         gv = np.asarray(arg[self._names.index("g")]).ravel()
@@ -339,9 +444,8 @@ def _solver(
     tol: float,
     max_iter: int,
     print_level: int,
-    with_progress: bool,
     cautious: bool,
-) -> tuple[_Layout, ca.Function, _Progress | None]:
+) -> tuple[_Layout, ca.Function, _Progress]:
     lay, nlp = _symbolic(n, p, caps)
     opts: dict[str, Any] = {
         "print_time": False,
@@ -359,10 +463,9 @@ def _solver(
             **(_CAUTIOUS_OPTIONS if cautious else {}),
         },
     }
-    cb = None
-    if with_progress:
-        cb = _Progress(lay.nx, lay.ng, nlp["p"].numel())
-        opts["iteration_callback"] = cb
+    # Always there: it is how Ctrl-C stops IPOPT (see _SigintDuringSolve).
+    cb = _Progress(lay.nx, lay.ng, nlp["p"].numel())
+    opts["iteration_callback"] = cb
     return lay, ca.nlpsol("tofly_waypoint_nlp", "ipopt", nlp, opts), cb
 
 
@@ -543,6 +646,11 @@ def solve_waypoint_nlp(
         ``inf_pr`` the largest violation of the scaled constraints. Its return value is ignored; an
         exception it raises stops IPOPT and is re-raised here.
 
+    Work is bounded: ``K <= MAX_SWITCHING_POINTS``, ``(N - 1)(K + 1) <= MAX_PIECES`` and at most five
+    IPOPT runs of ``settings.max_iter <= MAX_IPOPT_ITERATIONS`` iterations. Ctrl-C (SIGINT, in the main
+    thread) stops IPOPT at its next iteration and raises KeyboardInterrupt, with no result; while CasADi
+    builds a new NLP structure (about a second at the bound) it takes effect when the build ends.
+
     Returns
     -------
     NlpResult
@@ -553,7 +661,9 @@ def solve_waypoint_nlp(
     ------
     InvalidInputError
         For NaN or inf, wrong shapes, ``N < 2``, ``accel_max <= 0``, negative caps, a start or end
-        velocity above its cap, or consecutive duplicate waypoints.
+        velocity above its cap, consecutive duplicate waypoints, or more than :data:`MAX_PIECES` pieces.
+    KeyboardInterrupt
+        On Ctrl-C, within an IPOPT iteration.
 
     Notes
     -----
@@ -562,8 +672,8 @@ def solve_waypoint_nlp(
     result fails the re-integration check), it is retried with IPOPT's filter held close to feasibility
     (``theta_max_fact = 1``), then from a slower guess (half the speeds) both ways, then from a stop at
     every waypoint. The symbolic NLP and the IPOPT instances are cached per ``(N, K, caps present,
-    IPOPT options, progress given)``, so repeated solves of the same size skip the build (about 0.1 s
-    for 100 waypoints).
+    IPOPT options)``, so repeated solves of the same size skip the build (about 0.1 s for 100
+    waypoints).
 
     IPOPT runs with ``honor_original_bounds = no`` and durations bounded below by ``1e-8`` (scaled),
     which its bound relaxation turns into 0: projecting a relaxed duration back onto its bound would
@@ -626,18 +736,23 @@ def solve_waypoint_nlp(
             float(settings.tol),
             int(settings.max_iter),
             int(settings.print_level),
-            progress is not None,
             cautious,
         )
         dt0, u0, v0 = _initial_guess(ws, gs, v_start / vel_scale, v_end / vel_scale, caps_s, p, factor)
-        if cb is not None:
-            cb.arm(progress, counter, lbg, ubg, tau)
-        try:
-            sol = solver(x0=lay.join_x(dt0, u0, v0), p=params, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        finally:
-            error = cb.disarm() if cb is not None else None
-        if error is not None:
-            raise error
+        while True:
+            with _SigintDuringSolve() as sigint:
+                cb.arm(progress, counter, lbg, ubg, tau, sigint)
+                try:
+                    sol = solver(x0=lay.join_x(dt0, u0, v0), p=params, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+                finally:
+                    error = cb.disarm()
+            if error is not None:
+                raise error
+            if not sigint.requested:
+                break
+            # Ctrl-C during the run: the default handler raises KeyboardInterrupt here, and no result
+            # is returned. A handler that returns did not ask for an interruption: run the attempt again.
+            sigint.reraise()
         stats = solver.stats()
         iterations += int(stats.get("iter_count", 0))
         status = str(stats.get("return_status", "unknown"))

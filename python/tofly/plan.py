@@ -18,6 +18,12 @@ Every returned :class:`Trajectory` has been verified: it passes each waypoint to
 norm is at most ``accel_max (1 + 1e-9)``, its velocity is continuous and its waypoint speeds respect
 the caps. A failure raises :class:`~tofly.SolverError`; an IPOPT failure is reported with IPOPT's
 message, never returned as a plan.
+
+Bounded work: at most :data:`MAX_WAYPOINTS` waypoints and :data:`MAX_NEWTON_ITERATIONS` Newton
+iterations; the NLP's own bounds (:data:`tofly.nlp.MAX_PIECES`, :data:`tofly.nlp.MAX_SWITCHING_POINTS`)
+apply wherever it runs; :meth:`Trajectory.sample` takes at most :data:`MAX_SAMPLES` times. Ctrl-C
+raises KeyboardInterrupt within a few milliseconds in the Rust optimiser and within an IPOPT iteration
+in the NLP, and nothing is returned.
 """
 
 from __future__ import annotations
@@ -31,13 +37,35 @@ from numpy.typing import ArrayLike
 from . import _core
 from ._validate import positive_float, waypoint_problem
 from .errors import InvalidInputError, SolverError
-from .nlp import NlpResult, NlpSettings, ProgressCallback, solve_waypoint_nlp
+from .nlp import (
+    MAX_PIECES,
+    NlpResult,
+    NlpSettings,
+    ProgressCallback,
+    check_nlp_size,
+    nlp_pieces,
+    solve_waypoint_nlp,
+)
 
-__all__ = ["OptimizerReport", "Trajectory", "plan"]
+__all__ = ["MAX_NEWTON_ITERATIONS", "MAX_SAMPLES", "MAX_WAYPOINTS", "OptimizerReport", "Trajectory", "plan"]
 
 #: Default stopping tolerance of the optimal method: the largest normalised costate jump
 #: ``accel_max ‖Δq‖`` at a waypoint whose cap is not active (dimensionless).
 OPTIMAL_TOL = 1e-8
+
+# Bounds on the work of one call, each refused with InvalidInputError beyond it.
+#: Largest number of waypoints of :func:`plan` (the Rust optimiser's ``MAX_WAYPOINTS``, which refuses
+#: more too). A single flight rarely has more than a few thousand (a 30-minute survey at 10 m/s with
+#: shots 30 m apart has 600). At the bound the optimal method takes 19–28 s on two cores for a random
+#: 3D path (160–200 Newton iterations; a zig-zag survey converges in a few) and ~25 MB; the NLP takes
+#: at most ~1,000 waypoints (:data:`tofly.nlp.MAX_PIECES`).
+MAX_WAYPOINTS = 10_000
+#: Largest ``max_iterations`` of the optimal method (the Rust optimiser's ``MAX_ITERATIONS``): 50 times
+#: the default; the benchmarks' plans converge in 8 to 160.
+MAX_NEWTON_ITERATIONS = 10_000
+#: Largest number of times :meth:`Trajectory.sample` takes at once: its result holds 13 float64 a time,
+#: 1.04 GB at the bound (10^7 samples are 28 hours at 100 Hz). Sample longer flights in slices.
+MAX_SAMPLES = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -172,11 +200,27 @@ class Trajectory:
     def sample(self, times: ArrayLike) -> _core.Sample:
         """Position, velocity, acceleration and thrust at times in ``[0, duration]``.
 
-        Returns the same :class:`~tofly.Sample` as :meth:`Segment.sample`; (N, 3) arrays.
+        Returns the same :class:`~tofly.Sample` as :meth:`Segment.sample`; (N, 3) arrays. At most
+        :data:`MAX_SAMPLES` times per call: sample a longer series in slices.
+
+        Raises
+        ------
+        InvalidInputError
+            If ``times`` is not a number or a 1-D array of finite numbers in ``[0, duration]``, or has
+            more than :data:`MAX_SAMPLES` entries.
         """
-        t = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        try:
+            t = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        except (TypeError, ValueError) as exc:
+            shown = repr(times)[:80]
+            raise InvalidInputError(f"times must be a number or a 1-D array of numbers, got {shown}") from exc
         if t.ndim != 1 or not np.all(np.isfinite(t)):
             raise InvalidInputError("times must be a number or a 1-D array of finite numbers")
+        if t.size > MAX_SAMPLES:
+            raise InvalidInputError(
+                f"{t.size} sample times, more than the limit of {MAX_SAMPLES} per call: sample in slices "
+                "of at most that many (or use a coarser time step)"
+            )
         total = self.duration
         slack = 1e-12 * max(total, 1e-300)
         if np.any((t < -slack) | (t > total + slack)):
@@ -349,7 +393,8 @@ def plan(
     Parameters
     ----------
     waypoints : array_like, shape (N, 3)
-        N ≥ 2 waypoints, m. Consecutive duplicates raise :class:`~tofly.InvalidInputError`.
+        2 ≤ N ≤ :data:`MAX_WAYPOINTS` waypoints, m. Consecutive duplicates raise
+        :class:`~tofly.InvalidInputError`.
     accel_max : float
         Bound on the specific thrust, m/s².
     gravity : array_like, shape (3,)
@@ -362,23 +407,33 @@ def plan(
         ``"pmp"``: exact segments with the NLP's waypoint velocities; ``"nlp"``: the NLP's
         piecewise-constant thrust.
     init : {"heuristic", "nlp"}
-        Start of the ``"optimal"`` method: Rust's cheap guess (real time) or the NLP's velocities.
+        Start of the ``"optimal"`` method: Rust's cheap guess (real time) or the NLP's velocities. If
+        the cheap start does not converge, the NLP's velocities are tried too, when the NLP fits its
+        bound (``(N - 1)(K + 1) ≤`` :data:`tofly.nlp.MAX_PIECES`); otherwise the plan from the cheap
+        start is returned, and its :attr:`Trajectory.optimizer` says how it stopped.
     switching_points : int
-        K switching points per segment in the NLP (K + 1 constant-thrust pieces); the paper uses 1.
+        K switching points per segment in the NLP (K + 1 constant-thrust pieces); the paper uses 1. At
+        most :data:`tofly.nlp.MAX_SWITCHING_POINTS`, and ``(N - 1)(K + 1) ≤`` :data:`tofly.nlp.MAX_PIECES`
+        for the methods that run the NLP (``"nlp"``, ``"pmp"``, ``init="nlp"``).
     tolerance : float
         ``"optimal"`` stops when the largest normalised costate jump ``accel_max ‖Δq‖`` (net of active
         caps) is below this.
     max_iterations : int
-        Newton iterations of ``"optimal"`` at most.
+        Newton iterations of ``"optimal"`` at most, 0 to :data:`MAX_NEWTON_ITERATIONS`. Each solves every
+        segment at most 41 times (a line search of up to 40 trials, and the Hessian), for each of the
+        two cheap starts.
     progress : callable, optional
         ``progress(iteration, objective, inf_pr)`` per IPOPT iteration.
 
     Raises
     ------
     InvalidInputError
-        Malformed input.
+        Malformed input, or work beyond the bounds above.
     SolverError
         IPOPT failed (its message is included) or the result failed verification.
+    KeyboardInterrupt
+        On Ctrl-C (SIGINT), within milliseconds in the Rust optimiser and within an IPOPT iteration in
+        the NLP (after CasADi's build of a new NLP, up to about a second at the NLP's bound).
     """
     if method not in ("optimal", "pmp", "nlp"):
         raise InvalidInputError(f"method must be 'optimal', 'pmp' or 'nlp', got {method!r}")
@@ -386,8 +441,10 @@ def plan(
         raise InvalidInputError(f"init must be 'heuristic' or 'nlp', got {init!r}")
     tol = positive_float("tolerance", tolerance)
     is_int = isinstance(max_iterations, (int, np.integer)) and not isinstance(max_iterations, bool)
-    if not is_int or not 0 <= max_iterations <= 1_000_000:
-        raise InvalidInputError(f"max_iterations must be an integer in 0..1000000, got {max_iterations!r}")
+    if not is_int or not 0 <= max_iterations <= MAX_NEWTON_ITERATIONS:
+        raise InvalidInputError(
+            f"max_iterations must be an integer in 0..{MAX_NEWTON_ITERATIONS}, got {max_iterations!r}"
+        )
     NlpSettings(switching_points=switching_points)  # checks K even when no NLP runs
     if progress is not None and not callable(progress):
         raise InvalidInputError("progress must be callable or None")
@@ -395,6 +452,13 @@ def plan(
         waypoints, accel_max, gravity, start_velocity, end_velocity, speed_cap
     )
     n = len(wp)
+    if n > MAX_WAYPOINTS:
+        raise InvalidInputError(
+            f"{n} waypoints, more than the limit of {MAX_WAYPOINTS} of tofly.plan: split the path into plans "
+            f"of at most {MAX_WAYPOINTS} waypoints (for a survey, fewer capture points or several flights)"
+        )
+    if method != "optimal" or init == "nlp":
+        check_nlp_size(n, switching_points)
     if method == "optimal":
 
         def optimise(start: NlpResult | None, label: str) -> Trajectory:
@@ -411,12 +475,14 @@ def plan(
             traj = optimise(_nlp(wp, amax, g, v0, vf, caps, switching_points, progress), "nlp")
         else:
             traj = optimise(None, "heuristic")
-            if traj.optimizer is not None and not traj.optimizer.converged:
+            fits = nlp_pieces(n, switching_points) <= MAX_PIECES
+            if fits and traj.optimizer is not None and not traj.optimizer.converged:
                 # The cheap starts can lead Newton into a corner of Σ T (a segment whose end
                 # velocity is the fastest it can reach has a one-sided, unbounded gradient) that is
                 # not the optimum, as on collinear waypoints across gravity. Retry from the NLP's
-                # velocities; if IPOPT fails, the plan from the cheap start stands (it is verified
-                # below like any other).
+                # velocities; if IPOPT fails, or the NLP would exceed its bound, the plan from the
+                # cheap start stands (it is verified below like any other; its report says how it
+                # stopped).
                 try:
                     start = _nlp(wp, amax, g, v0, vf, caps, switching_points, progress)
                 except SolverError:
