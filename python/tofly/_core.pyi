@@ -62,11 +62,13 @@ class Segment:
         """H = 1 + p·v + q·(u + g) at the times; zero along the optimal arc."""
 
 class BatchResult:
-    duration: F64  # (B,), NaN where unsolved
-    status: npt.NDArray[np.uint8]  # (B,), SteerStatus codes
+    duration: F64  # (B,), NaN where unsolved; read-only
+    status: npt.NDArray[np.uint8]  # (B,), SteerStatus codes; read-only
     def __len__(self) -> int: ...
-    def segment(self, i: int) -> Segment | None: ...
-    def message(self, i: int) -> str | None: ...
+    def segment(self, i: int) -> Segment | None:
+        """InvalidInputError unless ``i`` is an integer in 0..B-1."""
+    def message(self, i: int) -> str | None:
+        """InvalidInputError unless ``i`` is an integer in 0..B-1."""
 
 def steer(
     start_position: Vec3Like,
@@ -87,7 +89,9 @@ def steer_many(
     accel_max: float | npt.ArrayLike,
     gravity: Vec3Like | None = ...,
     progress: Callable[[int, int], None] | None = ...,
-) -> BatchResult: ...
+) -> BatchResult:
+    """At most 10^7 rows (InvalidInputError beyond); Ctrl-C raises KeyboardInterrupt between chunks
+    of 16,384 solves. Used by ``tofly.steer_many``."""
 def sample_segments(segments: list[Segment], index: npt.NDArray[np.int64], local: F64) -> Sample:
     """Segment ``index[j]`` sampled at its own time ``local[j]`` (clipped to the segment); ``time``
     of the result is ``local``. Used by ``Trajectory.sample``."""
@@ -106,4 +110,7 @@ def optimize_velocities(
     """Newton's method on the interior waypoint velocities, minimising the sum of exact two-point
     times (gradient = costate jumps, exact block-tridiagonal Hessian). `init=None` starts from the
     cheap Rust guess. Returns (velocities, segments, iterations, evaluations, projected_gradient,
-    stop) with stop "converged", "no_descent" or "max_iterations". Used by `tofly.plan`."""
+    stop) with stop "converged", "no_descent" or "max_iterations". At most 10,000 waypoints and
+    10,000 iterations (InvalidInputError beyond). Runs on a thread of its own while the caller
+    checks for signals every 10 ms: Ctrl-C raises KeyboardInterrupt within milliseconds and returns
+    nothing. Used by `tofly.plan`."""

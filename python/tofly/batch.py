@@ -12,7 +12,11 @@ import numpy as np
 from . import _core
 from .errors import InvalidInputError
 
-__all__ = ["SteerStatus", "steer_many"]
+__all__ = ["MAX_ROWS", "SteerStatus", "steer_many"]
+
+#: Largest batch of :func:`steer_many` (enforced by the Rust binding): the results take ~225 bytes a
+#: problem, 2.3 GB at the bound on top of the 1.0 GB of inputs, and ~15 s on two cores.
+MAX_ROWS = 10_000_000
 
 
 class SteerStatus(enum.IntEnum):
@@ -47,7 +51,7 @@ def steer_many(
     Parameters
     ----------
     start_positions, start_velocities, end_positions, end_velocities
-        (B, 3) arrays.
+        (B, 3) arrays, B at most :data:`MAX_ROWS` (split larger sweeps into several calls).
     accel_max
         A scalar or a (B,) array (m/s²).
     gravity
@@ -60,9 +64,17 @@ def steer_many(
     -------
     BatchResult
         ``duration`` (B,) with NaN where unsolved, ``status`` (B,) of :class:`SteerStatus`
-        codes, ``segment(i)`` and ``message(i)``. One bad row never spoils the others;
-        only a malformed array (wrong shape) raises :class:`~tofly.InvalidInputError`.
-        The GIL is released while Rust works.
+        codes, both read-only arrays (writing raises ValueError: they describe the segments),
+        ``segment(i)`` and ``message(i)`` (an ``i`` that is not an integer in ``0..B-1`` raises
+        :class:`~tofly.InvalidInputError`). One bad row never spoils the others; only a
+        malformed array (wrong shape) or more than :data:`MAX_ROWS` rows raise
+        :class:`~tofly.InvalidInputError`. The GIL is released while Rust works.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C: the batch is solved in chunks of 16,384 problems (tens of milliseconds) with
+        Python's signal handlers run between them, and nothing is returned.
     """
     if not (isinstance(progress, bool) or callable(progress)):
         raise InvalidInputError(f"progress must be True, False or a callable (done, total), got {progress!r}")
