@@ -209,7 +209,7 @@ def check_nlp_size(n_waypoints: int, switching_points: int) -> None:
     if pieces > MAX_PIECES:
         raise InvalidInputError(
             f"{n_waypoints} waypoints with K = {switching_points} switching points make an NLP of {pieces} "
-            f"constant-thrust pieces, more than the limit of {MAX_PIECES} = (N - 1)(K + 1): use fewer "
+            f"constant-thrust pieces, more than the limit of {MAX_PIECES:,} on (N - 1)(K + 1): use fewer "
             "waypoints or switching points, or tofly.plan's method='optimal', which takes longer paths"
         )
 

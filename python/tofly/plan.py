@@ -218,7 +218,7 @@ class Trajectory:
             raise InvalidInputError("times must be a number or a 1-D array of finite numbers")
         if t.size > MAX_SAMPLES:
             raise InvalidInputError(
-                f"{t.size} sample times, more than the limit of {MAX_SAMPLES} per call: sample in slices "
+                f"{t.size} sample times, more than the limit of {MAX_SAMPLES:,} per call: sample in slices "
                 "of at most that many (or use a coarser time step)"
             )
         total = self.duration
@@ -454,8 +454,9 @@ def plan(
     n = len(wp)
     if n > MAX_WAYPOINTS:
         raise InvalidInputError(
-            f"{n} waypoints, more than the limit of {MAX_WAYPOINTS} of tofly.plan: split the path into plans "
-            f"of at most {MAX_WAYPOINTS} waypoints (for a survey, fewer capture points or several flights)"
+            f"{n:,} waypoints, more than the limit of {MAX_WAYPOINTS:,} of tofly.plan: split the path into "
+            f"plans of at most {MAX_WAYPOINTS:,} waypoints (for a survey, fewer capture points or several "
+            "flights)"
         )
     if method != "optimal" or init == "nlp":
         check_nlp_size(n, switching_points)

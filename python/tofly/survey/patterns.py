@@ -33,12 +33,41 @@ from shapely.geometry import Polygon, box
 
 from .._validate import positive_float
 from ..errors import InvalidInputError
+from ..plan import MAX_WAYPOINTS
 from .regions import Region
 
 __all__ = ["lawnmower", "spiral", "orbit", "layers", "facade", "MAX_CAPTURE_POINTS"]
 
-#: Upper bound on the number of capture points (guards against a tiny spacing on a large region).
-MAX_CAPTURE_POINTS = 1_000_000
+#: Largest number of capture points of a pattern: what :func:`tofly.plan` takes
+#: (:data:`tofly.plan.MAX_WAYPOINTS`). That is ~300 km of flight at 30 m between shots, far beyond one
+#: flight; the capture points of a larger pattern could not be planned (45,000 points over 3 km × 3 km
+#: ran for minutes and took gigabytes before this bound), so it is refused before it is built.
+MAX_CAPTURE_POINTS = MAX_WAYPOINTS
+
+#: What to change when a pattern has too many capture points.
+_FEWER = (
+    "increase lane_spacing or trigger_distance (fly higher, or lower the overlaps), or split the region "
+    "into several flights"
+)
+
+
+def _too_many(count: str, what: str = _FEWER) -> InvalidInputError:
+    return InvalidInputError(
+        f"{count} capture points asked, more than the limit of {MAX_CAPTURE_POINTS:,} "
+        f"(tofly.survey.MAX_CAPTURE_POINTS, what tofly.plan takes): {what}"
+    )
+
+
+def _estimate(region: Region, spacing: float, step: float) -> None:
+    """Refuse a region whose area alone needs more than the limit: one shot per ``spacing × step``.
+
+    Every lane piece has at least its length over ``step`` shots and covers at most ``spacing`` times
+    that length of the region, so this is a lower bound on the count: it never refuses a pattern
+    within the limit, and it stops a huge one before any geometry is computed.
+    """
+    about = region.area / (spacing * step)
+    if about > MAX_CAPTURE_POINTS:
+        raise _too_many(f"about {about:,.0f}")
 
 
 def lawnmower(
@@ -81,7 +110,8 @@ def lawnmower(
     InvalidInputError
         If ``region`` is not a :class:`Region`, a spacing or the altitude is not positive and
         finite, the angle is not finite, ``entry`` is not in 0..3, or more than
-        :data:`MAX_CAPTURE_POINTS` points would be produced.
+        :data:`MAX_CAPTURE_POINTS` points would be produced (the message gives the count). The
+        count is known before any point is made.
     """
     if not isinstance(region, Region):
         raise InvalidInputError(f"region must be a Region, got {type(region).__name__}")
@@ -97,11 +127,7 @@ def lawnmower(
     if isinstance(entry, bool) or not isinstance(entry, (int, np.integer)) or not 0 <= entry <= 3:
         raise InvalidInputError(f"entry must be an integer in 0..3, got {entry!r}")
 
-    if region.area / (spacing * step) > MAX_CAPTURE_POINTS:
-        raise InvalidInputError(
-            f"about {region.area / (spacing * step):.3g} capture points (more than {MAX_CAPTURE_POINTS}): "
-            "lane_spacing or trigger_distance is too small for the region"
-        )
+    _estimate(region, spacing, step)
     th = math.radians(angle)
     c, s = math.cos(th), math.sin(th)
     # Rotated frame: u along the sweep s = (c, -s), v along the transects d = (s, c).
@@ -110,7 +136,9 @@ def lawnmower(
     width = umax - umin
     n_lanes = max(1, math.ceil(width / spacing - 1e-9))
     if n_lanes > MAX_CAPTURE_POINTS:
-        raise InvalidInputError(f"{n_lanes} lanes: lane_spacing {spacing} m is too small for the region")
+        # Every lane that meets the region has at least one shot.
+        raise _too_many(f"{n_lanes:,} lanes of at least one point each, so at least {n_lanes:,}",
+                        f"increase lane_spacing ({spacing} m), or split the region")
     u_first = 0.5 * (umin + umax) - 0.5 * (n_lanes - 1) * spacing
     lanes = u_first + spacing * np.arange(n_lanes)
     if entry & 2:
@@ -118,8 +146,9 @@ def lawnmower(
     forward = not entry & 1
 
     pad = 1.0 + 1e-9 * max(abs(vmin), abs(vmax), width)
-    out: list[np.ndarray] = []
-    total = 0
+    # First the pieces of every lane and their shot counts, so that the total is known (and refused
+    # if too large) before any point is made.
+    runs: list[tuple[float, float, float, int]] = []  # (u, start, end, segments)
     for u in lanes:
         strip = box(u - 0.5 * spacing, vmin - pad, u + 0.5 * spacing, vmax + pad)
         clipped = rotated.intersection(strip)
@@ -131,14 +160,15 @@ def lawnmower(
             ranges = [(hi, lo) for lo, hi in reversed(ranges)]
         for a, b in ranges:
             n_seg = max(1, math.ceil(abs(b - a) / step - 1e-9)) if b != a else 0
-            total += n_seg + 1
-            if total > MAX_CAPTURE_POINTS:
-                raise InvalidInputError(
-                    f"more than {MAX_CAPTURE_POINTS} capture points: trigger_distance {step} m is too small"
-                )
-            v = np.linspace(a, b, n_seg + 1)
-            out.append(np.column_stack([np.full_like(v, u), v]))
+            runs.append((float(u), a, b, n_seg))
         forward = not forward
+    total = sum(n_seg + 1 for *_, n_seg in runs)
+    if total > MAX_CAPTURE_POINTS:
+        raise _too_many(f"{total:,}")
+    out: list[np.ndarray] = []
+    for u, a, b, n_seg in runs:
+        v = np.linspace(a, b, n_seg + 1)
+        out.append(np.column_stack([np.full_like(v, u), v]))
     uv = np.concatenate(out)
     # Back to ENU: x = u c + v s, y = -u s + v c.
     x = uv[:, 0] * c + uv[:, 1] * s
@@ -168,8 +198,9 @@ def _xy(name: str, value: object) -> np.ndarray:
 
 
 def _count(n: int, what: str) -> int:
+    """``n``, or the error that says it exceeds :data:`MAX_CAPTURE_POINTS` and what to change."""
     if n > MAX_CAPTURE_POINTS:
-        raise InvalidInputError(f"more than {MAX_CAPTURE_POINTS} capture points: {what} is too small")
+        raise _too_many(f"{n:,}", what)
     return n
 
 
@@ -311,18 +342,16 @@ def spiral(region: Region, lane_spacing: float, trigger_distance: float, altitud
     ------
     InvalidInputError
         If ``region`` is not a :class:`Region`, a spacing or the altitude is not positive and finite,
-        or more than :data:`MAX_CAPTURE_POINTS` points would be produced.
+        or more than :data:`MAX_CAPTURE_POINTS` points would be produced (the message gives the count).
     """
     if not isinstance(region, Region):
         raise InvalidInputError(f"region must be a Region, got {type(region).__name__}")
     spacing = positive_float("lane_spacing", lane_spacing)
     step = positive_float("trigger_distance", trigger_distance)
     z = positive_float("altitude", altitude)
-    if region.area / (spacing * step) > MAX_CAPTURE_POINTS:
-        raise InvalidInputError(
-            f"about {region.area / (spacing * step):.3g} capture points (more than {MAX_CAPTURE_POINTS}): "
-            "lane_spacing or trigger_distance is too small for the region"
-        )
+    # The laps are lane_spacing apart with shots at most trigger_distance apart, so the area bounds
+    # their number and length: past this check the laps are computed in full and counted at the end.
+    _estimate(region, spacing, step)
     half = 0.5 * spacing
     out: list[np.ndarray] = []
     total = 0
@@ -343,7 +372,7 @@ def spiral(region: Region, lane_spacing: float, trigger_distance: float, altitud
                 here = h[-1]
             laps.append(h)
         for lap in laps:
-            total = _count(total + len(lap), "lane_spacing or trigger_distance")
+            total += len(lap)
             out.append(lap)
 
     def inner(poly: Polygon) -> list[Polygon]:
@@ -388,6 +417,7 @@ def spiral(region: Region, lane_spacing: float, trigger_distance: float, altitud
         fly(poly)
         if is_piece:
             tasks.extend(("survey", p, False) for p in reversed(_nearest_first(inner(poly), _exterior, here)))
+    _count(total, _FEWER)
     return _with_z(np.concatenate(out), z)
 
 
@@ -433,7 +463,8 @@ def orbit(
     InvalidInputError
         If the centre is not a finite pair, the radius or altitude is not positive and finite, not
         exactly one of ``n_points`` and ``trigger_distance`` is given, ``n_points`` is not an integer
-        >= 3, ``trigger_distance`` is not positive and finite, or the angle is not finite.
+        >= 3, ``trigger_distance`` is not positive and finite, the angle is not finite, or there would
+        be more than :data:`MAX_CAPTURE_POINTS` points.
     """
     c = _xy("center_xy", center_xy)
     r = positive_float("radius", radius)
@@ -448,7 +479,8 @@ def orbit(
     else:
         step = positive_float("trigger_distance", trigger_distance)  # type: ignore[arg-type]
         n = max(3, math.ceil(2.0 * math.pi * r / step - 1e-9))
-    _count(n, "trigger_distance")
+    _count(n, "fewer n_points or a longer trigger_distance" if n_points is not None else
+           f"increase trigger_distance (the orbit is {2.0 * math.pi * r:.6g} m long)")
     sign = 1.0 if clockwise else -1.0
     bearing = math.radians(start) + sign * 2.0 * math.pi * np.arange(n) / n
     xy = np.column_stack([c[0] + r * np.sin(bearing), c[1] + r * np.cos(bearing)])
@@ -488,8 +520,8 @@ def layers(
     Raises
     ------
     InvalidInputError
-        If ``altitudes`` is empty or holds a non-positive or non-finite value, or for any reason
-        :func:`lawnmower` raises.
+        If ``altitudes`` is empty or holds a non-positive or non-finite value, the layers have more than
+        :data:`MAX_CAPTURE_POINTS` points together, or for any reason :func:`lawnmower` raises.
     """
     try:
         zs = np.asarray(altitudes, dtype=float).ravel()
@@ -501,7 +533,7 @@ def layers(
         positive_float(f"altitudes[{i}]", a)
     base = lawnmower(region, lane_spacing, trigger_distance, float(zs[0]), angle_deg=angle_deg)
     xy = base[:, :2]
-    _count(len(xy) * zs.size, "lane_spacing or trigger_distance")
+    _count(len(xy) * zs.size, f"{len(xy)} points per layer times {zs.size} layers: fewer layers, or {_FEWER}")
     out = [_with_z(xy if i % 2 == 0 else xy[::-1], float(a)) for i, a in enumerate(zs)]
     return np.concatenate(out)
 
@@ -566,7 +598,7 @@ def facade(
     normal = np.array([-u[1], u[0]])
     n_pass = max(1, math.ceil((h1 - h0) / spacing - 1e-9)) + 1 if h1 > h0 else 1
     n_seg = max(1, math.ceil(length / step - 1e-9))
-    _count(n_pass * (n_seg + 1), "lane_spacing or trigger_distance")
+    _count(n_pass * (n_seg + 1), "increase lane_spacing or trigger_distance, or split the wall")
     heights = np.linspace(h0, h1, n_pass)
     along = np.linspace(0.0, length, n_seg + 1)
     line = a + off * normal + along[:, None] * u
