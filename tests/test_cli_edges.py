@@ -377,3 +377,20 @@ def test_every_cli_error_is_a_tofly_error_or_os_error(tmp_path, capsys):
     assert issubclass(InvalidInputError, ToflyError)
     assert main(["plan", str(tmp_path / "missing.csv"), "--quiet"]) == 2
     assert "missing.csv" in _error_line(capsys.readouterr().err)
+
+
+def test_a_failure_while_staging_names_the_output_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import tofly.survey_cli as survey_cli
+
+    def full_disk(region: object, points: object, sample: object, png: Path) -> None:
+        png.write_bytes(b"\x89PNG half")  # a partial file in the staging directory
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(png))
+
+    monkeypatch.setattr(survey_cli, "_plot", full_disk)
+    out = tmp_path / "out"
+    assert _survey(tmp_path, out) == 2
+    line = _error_line(capsys.readouterr().err)
+    assert str(out / "survey.png") in line and ".tmp" not in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sq.geojson"]

@@ -317,7 +317,13 @@ def _staged_output(out: PathLike, inputs: Iterable[PathLike] = ()) -> Iterator[P
     except OSError as exc:
         raise _user_oserror(exc, out) from None
     try:
-        yield tmp
+        try:
+            yield tmp
+        except OSError as exc:  # say where the file was going, not where it was being built
+            inside = exc.filename is not None and Path(os.fsdecode(exc.filename)).is_relative_to(tmp)
+            if not inside:
+                raise
+            raise _user_oserror(exc, out / Path(os.fsdecode(exc.filename)).relative_to(tmp)) from None
         staged = sorted(tmp.rglob("*"))  # a directory before its contents
         for src in staged:
             rel = src.relative_to(tmp)
@@ -346,12 +352,13 @@ def _staged_output(out: PathLike, inputs: Iterable[PathLike] = ()) -> Iterator[P
 
 def _read_text(source: PathLike, what: str) -> str:
     """The UTF-8 text of a file (a byte-order mark dropped)."""
+    name = _show(os.fspath(source))  # a long string taken for a path is cut short
     try:
         return Path(source).read_text(encoding="utf-8-sig")
     except OSError as exc:
-        raise InvalidInputError(f"cannot read {what} file {os.fspath(source)!r}: {exc}") from exc
+        raise InvalidInputError(f"cannot read {what} file {name}: {exc.strerror or exc}") from exc
     except UnicodeDecodeError as exc:
-        raise InvalidInputError(f"{what} file {os.fspath(source)!r} is not UTF-8 text: {exc}") from None
+        raise InvalidInputError(f"{what} file {name} is not UTF-8 text: {exc}") from None
 
 
 def _finite(name: str, value: Any) -> float:
@@ -577,7 +584,7 @@ def _load_plan(source: Any) -> dict[str, Any]:
     if isinstance(source, dict):
         obj: Any = source
     else:
-        if isinstance(source, str) and source.lstrip().startswith("{"):
+        if isinstance(source, str) and source.lstrip("\ufeff \t\r\n").startswith("{"):
             text = source
         elif isinstance(source, (str, os.PathLike)):
             text = _read_text(source, "QGC plan")

@@ -663,7 +663,7 @@ def build_report(
     PlotUnavailableError
         matplotlib is not installed.
     """
-    _figure((1, 1))  # fail before planning if matplotlib is missing
+    _require_matplotlib()  # fail before planning if matplotlib is missing
     plans = plan_methods(waypoints, accel_max=accel_max, gravity=gravity, speed_cap=speed_cap)
     return write_report(plans, out, default=waypoints is None)
 
