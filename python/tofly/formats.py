@@ -352,7 +352,9 @@ def _staged_output(out: PathLike, inputs: Iterable[PathLike] = ()) -> Iterator[P
 
 def _read_text(source: PathLike, what: str) -> str:
     """The UTF-8 text of a file (a byte-order mark dropped)."""
-    name = _show(os.fspath(source))  # a long string taken for a path is cut short
+    name = repr(os.fspath(source))
+    if len(name) > 4096:  # longer than any path (PATH_MAX): text taken for a path; cut it short
+        name = name[:60] + "..."
     try:
         return Path(source).read_text(encoding="utf-8-sig")
     except OSError as exc:
