@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ToflyError", "InvalidInputError", "InfeasibleError", "SolverError"]
+__all__ = ["ToflyError", "InvalidInputError", "InfeasibleError", "SolverError", "PrecisionError"]
 
 
 class ToflyError(Exception):
@@ -21,4 +21,14 @@ class SolverError(ToflyError):
     """A numerical method failed to converge or its result failed verification.
 
     tofly never returns an unverified trajectory; it raises this instead.
+    """
+
+
+class PrecisionError(SolverError):
+    """The problem is too ill-conditioned to solve in float64.
+
+    Raised when a result misses its verification tolerance by as much as rounding of the
+    problem's own terms can cause: near hover (``accel_max`` within a few parts per million of
+    ``|g|``) a move takes so long that the end state is a difference of numbers many orders of
+    magnitude larger than the move. The message gives the thrust margin and the threshold.
     """

@@ -24,7 +24,7 @@ impl BatchStatus {
             Ok(_) => BatchStatus::Solved,
             Err(Error::Infeasible(_)) => BatchStatus::Infeasible,
             Err(Error::InvalidInput(_)) => BatchStatus::InvalidInput,
-            Err(Error::Solver(_)) => BatchStatus::SolverFailure,
+            Err(Error::Solver(_) | Error::Precision(_)) => BatchStatus::SolverFailure,
         }
     }
 }

@@ -12,6 +12,10 @@ pub enum Error {
     Infeasible(String),
     /// The numerical method failed, or its result failed verification.
     Solver(String),
+    /// The result failed verification by a margin that float64 rounding of the problem
+    /// itself can cause: the problem is too ill-conditioned to solve in double precision
+    /// (near hover, `accel_max → ‖g‖`). The message says why and where the threshold lies.
+    Precision(String),
 }
 
 impl fmt::Display for Error {
@@ -20,6 +24,7 @@ impl fmt::Display for Error {
             Error::InvalidInput(m) => write!(f, "invalid input: {m}"),
             Error::Infeasible(m) => write!(f, "infeasible: {m}"),
             Error::Solver(m) => write!(f, "solver failure: {m}"),
+            Error::Precision(m) => write!(f, "precision: {m}"),
         }
     }
 }

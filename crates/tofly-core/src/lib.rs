@@ -29,7 +29,7 @@ pub use batch::{steer_many, BatchStatus};
 pub use error::Error;
 pub use problem::Problem;
 pub use segment::{Sample, Segment, Sensitivities, VelocityHessian};
-pub use steer::{steer, steer_with_hint};
+pub use steer::{steer, steer_with_hint, PRECISION_MARGIN};
 pub use waypoints::{
     optimize_velocities, optimize_velocities_from_cheap_starts, OptimizedPlan, OptimizerSettings,
     StopReason, WaypointProblem,

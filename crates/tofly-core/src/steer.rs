@@ -41,6 +41,19 @@ const T_HORIZON: f64 = 1e7;
 /// When `accel_max ≤ ‖g‖`, a normalised minimum time beyond this is taken as a
 /// goal approached only asymptotically, and reported as infeasible.
 const WEAK_HORIZON: f64 = 1e3;
+/// A first lower bound on the normalised `T*` above this means the data's time scale
+/// underestimates `T*` (a fast drone whose goal is a hair behind it, a climb with little
+/// thrust to spare): the problem is scaled again by that bound. A bound far below one is
+/// left alone: there the drone nearly coasts to the goal, and scaling by the short time
+/// would make the scaled speeds huge.
+const RESCALE_ABOVE: f64 = 1e2;
+/// Smallest and largest time, length and speed scales solved: the closed forms square
+/// and multiply them, which must stay far from overflow and from subnormal numbers.
+const SCALE_RANGE: (f64, f64) = (1e-152, 1e152);
+/// Thrust margin over gravity, `accel_max/‖g‖ − 1`, above which every problem of the
+/// near-hover sweeps (`tests/closed_form.rs`, `tests/random_harness.rs`) verifies in float64.
+/// Below it a verification failure is reported as [`Error::Precision`].
+pub const PRECISION_MARGIN: f64 = 1e-3;
 
 /// The problem in units where `accel_max = 1` and time is divided by `ts`.
 struct Scaled {
@@ -52,6 +65,52 @@ struct Scaled {
 }
 
 impl Scaled {
+    /// `p` in units where `accel_max = 1` and time is divided by `ts`.
+    fn new(p: &Problem, ts: f64) -> Self {
+        let am = p.accel_max;
+        let (ls, vs) = (am * ts * ts, am * ts);
+        Scaled {
+            r0: p.start_position / ls,
+            v0: p.start_velocity / vs,
+            rf: p.end_position / ls,
+            vf: p.end_velocity / vs,
+            g: p.gravity / am,
+        }
+    }
+
+    /// `T₀`: the largest of several proven lower bounds on `T*`, and the tightest 1D
+    /// relaxation (its direction and bang-bang optimum), whose costate starts a cold solve.
+    fn lower_bound(&self) -> Result<(f64, Option<(Vec3, BangBang)>), Error> {
+        let (dr, dv) = self.delta(0.0);
+        let velocity = velocity_lower_bound(&dv, &self.g);
+        let mut t = velocity.as_ref().map_or(0.0, |&t| t);
+        // The exact minimum times of 1D relaxations along gravity, the displacement and the
+        // velocity change. Shrunk by 1e-12 so that rounding cannot lift them above `T*`.
+        let mut tightest: Option<(Vec3, BangBang)> = None;
+        for e in [self.g, dr, dv] {
+            let n = e.norm();
+            if n > 0.0 {
+                let e = e / n;
+                if let Some(bb) = bang_bang_1d(&e, &dr, &self.v0, &self.vf, &self.g) {
+                    t = t.max(bb.time * (1.0 - 1e-12));
+                    if tightest.is_none_or(|(_, best)| bb.time > best.time) {
+                        tightest = Some((e, bb));
+                    }
+                }
+            }
+        }
+        // When the thrust cannot beat gravity, the first root of φ with the normal (Δr₀, Δv₀),
+        // searched from the bound so far: no time before `t` works, nor any in `[t, root)`,
+        // where φ stays positive; and if φ never returns to zero the goal is unreachable.
+        // With thrust to spare it lifts the bound but saves no iteration (3.97 outer
+        // iterations either way on the paper's drone), so it is skipped there.
+        if self.g.norm() >= 1.0 {
+            t = self.first_root(&dr, &dv, t, None)?;
+        }
+        velocity?;
+        Ok((t, tightest))
+    }
+
     fn delta(&self, t: f64) -> (Vec3, Vec3) {
         (
             self.rf - self.r0 - self.v0 * t - self.g * (0.5 * t * t),
@@ -278,8 +337,11 @@ fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<B
     if !(up > 0.0 && dn > 0.0) {
         return None;
     }
-    // Rounding slack on the switching-speed test; the phase times are clamped at zero.
-    let tol = 1e-12 * (u0.abs() + uf.abs() + x.abs().sqrt());
+    // Rounding slack on the switching-speed test, on top of the error of vm² (`err`, below):
+    // vm's own square root and the comparison, a few units of the speeds. Much more would
+    // admit the wrong root when the goal is a hair behind a fast drone (vm ≈ ±u0), and give
+    // the useless bound 0. The phase times are clamped at zero.
+    let tol = 8.0 * f64::EPSILON * (u0.abs() + uf.abs());
     let mut best = BangBang {
         time: f64::INFINITY,
         first: 0.0,
@@ -363,46 +425,48 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
             iterations: 0,
         });
     }
-    // Time scale: makes T* of order one so that tolerances are relative.
-    let ts = (dr0.norm() / am).sqrt() + dv0.norm() / am;
-    let (ls, vs) = (am * ts * ts, am * ts);
-    let s = Scaled {
-        r0: p.start_position / ls,
-        v0: p.start_velocity / vs,
-        rf: p.end_position / ls,
-        vf: p.end_velocity / vs,
-        g: p.gravity / am,
-    };
-
-    // T₀: the largest of several proven lower bounds.
-    let (dr, dv) = s.delta(0.0);
-    let velocity = velocity_lower_bound(&dv, &s.g);
-    let mut t = velocity.as_ref().map_or(0.0, |&t| t);
-    // The exact minimum times of 1D relaxations along gravity, the displacement and the
-    // velocity change. Shrunk by 1e-12 so that rounding cannot lift them above `T*`. The
-    // tightest one also gives the first normal of a cold solve: its bang-bang costate.
-    let mut tightest: Option<(Vec3, BangBang)> = None;
-    for e in [s.g, dr, dv] {
-        let n = e.norm();
-        if n > 0.0 {
-            let e = e / n;
-            if let Some(bb) = bang_bang_1d(&e, &dr, &s.v0, &s.vf, &s.g) {
-                t = t.max(bb.time * (1.0 - 1e-12));
-                if tightest.is_none_or(|(_, best)| bb.time > best.time) {
-                    tightest = Some((e, bb));
-                }
-            }
+    // Time scale: makes T* of order one so that tolerances are relative. The data's own
+    // scale is a first guess. When the speeds set a much longer one (a fast drone whose goal
+    // is a hair away: it either coasts there, on the first scale, or must turn around, on
+    // the second), a failed solve is tried again on the speeds' scale.
+    let ts = (safe_norm(&dr0) / am).sqrt() + safe_norm(&dv0) / am;
+    check_scale(p, ts)?;
+    let speeds = (p.start_velocity.norm() + p.end_velocity.norm()) / am;
+    let result = match solve_scaled(p, hint, ts) {
+        Err(Error::Solver(_)) if speeds > RESCALE_ABOVE * ts => {
+            check_scale(p, speeds)?;
+            solve_scaled(p, hint, speeds)
         }
+        result => result,
+    };
+    // Near hover the gauge m(T) is flat in T (its slope falls with the margin), so its
+    // stopping tolerance moves T and the end state by far more than with thrust to spare,
+    // and the iteration's steps can stall or overshoot: a failure there is one of precision.
+    let margin = am / p.gravity.norm() - 1.0;
+    match result {
+        Err(Error::Solver(m)) if (0.0..PRECISION_MARGIN).contains(&margin) => {
+            Err(Error::Precision(format!(
+                "{m}: the thrust margin over gravity, accel_max/|g| − 1 = {margin:.3e}, is below \
+                 {PRECISION_MARGIN:.0e}, where the reachable set grows too slowly in T to \
+                 resolve the minimum time in float64"
+            )))
+        }
+        result => result,
     }
-    // When the thrust cannot beat gravity, the first root of φ with the normal (Δr₀, Δv₀),
-    // searched from the bound so far: no time before `t` works, nor any in `[t, root)`,
-    // where φ stays positive; and if φ never returns to zero the goal is unreachable.
-    // With thrust to spare it lifts the bound but saves no iteration (3.97 outer
-    // iterations either way on the paper's drone), so it is skipped there.
-    if s.g.norm() >= 1.0 {
-        t = s.first_root(&dr, &dv, t, None)?;
+}
+
+/// [`solve`] with the time unit `ts`.
+fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, mut ts: f64) -> Result<Segment, Error> {
+    // Where the proven lower bound on T* is far above the unit (see `RESCALE_ABOVE`), the
+    // problem is scaled again by that bound.
+    let mut s = Scaled::new(p, ts);
+    let (mut t, mut tightest) = s.lower_bound()?;
+    if t > RESCALE_ABOVE {
+        ts *= t;
+        s = Scaled::new(p, ts);
+        (t, tightest) = s.lower_bound()?;
     }
-    velocity?;
+    check_scale(p, ts)?;
     // A hint in scaled units: `a` is per unit of time, so it scales with `ts`.
     let hint = hint.map(|(a, b)| (a * ts, b));
     if let Some((a, b)) = &hint {
@@ -550,25 +614,97 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
     Ok(segment)
 }
 
+/// `‖v‖` without underflow or overflow of the squares.
+fn safe_norm(v: &Vec3) -> f64 {
+    let m = v.amax();
+    if m > 0.0 {
+        m * (v / m).norm()
+    } else {
+        0.0
+    }
+}
+
+/// Refuses a problem whose time, length or speed scale lies outside [`SCALE_RANGE`].
+fn check_scale(p: &Problem, ts: f64) -> Result<(), Error> {
+    let am = p.accel_max;
+    let (lo, hi) = SCALE_RANGE;
+    let scales = [ts, am * ts, am * ts * ts];
+    if scales.iter().all(|x| (lo..=hi).contains(x)) {
+        Ok(())
+    } else {
+        Err(Error::InvalidInput(format!(
+            "the problem's time, speed and length scales ({:.3e} s, {:.3e} m/s, {:.3e} m) must \
+             lie within {lo:.0e} to {hi:.0e} (SI units) to be solved in float64",
+            scales[0], scales[1], scales[2]
+        )))
+    }
+}
+
+/// Relative tolerance of the end state on the problem's own scales, where float64 resolves
+/// the problem well (see [`verify`]).
+pub(crate) const END_STATE_TOL: f64 = 1e-9;
+/// The loosest relative tolerance ever accepted (see [`verify`]).
+pub(crate) const END_STATE_TOL_MAX: f64 = 1e-7;
+/// Accuracy of the closed-form end state relative to its largest terms: the largest miss in
+/// the seeded harness is 5e-12 of `(accel_max + ‖g‖) T²` (weak-margin vertical flips), and
+/// this leaves a factor of six.
+const TERMS_TOL: f64 = 3e-11;
+
 /// Checks the end state against the goal before the segment is returned.
+///
+/// The tolerance is relative to the problem's own data, not to the flight. Its scales are
+/// the length `L = ‖Δr‖ + (‖v₀‖² + ‖v_f‖²)/accel_max` and the speed
+/// `V = ‖v₀‖ + ‖v_f‖ + √(accel_max ‖Δr‖)`. The end state is a sum of terms as large as
+/// `K = (accel_max + ‖g‖) T² + ‖v₀‖ T` that cancel down to `L`, and the closed forms are
+/// accurate to about `TERMS_TOL · K`; so the position must be within
+/// `clamp(TERMS_TOL · K/L, 1e-9, 1e-7) · L` of the goal, and the velocity likewise, plus
+/// four rounding units of the boundary values themselves (below which the goal is not even
+/// represented). With thrust to spare `K/L` is below 30 and the tolerance is `1e-9`. Near
+/// hover (`accel_max → ‖g‖`) `K/L` grows like `1/margin`; when a miss exceeds the loosest
+/// tolerance there, the problem is too ill-conditioned for float64 and the error is
+/// [`Error::Precision`].
 fn verify(seg: &Segment) -> Result<(), Error> {
     let p = &seg.problem;
     let t = seg.duration;
+    let am = p.accel_max;
     let end = seg.sample(t);
-    let scale_v =
-        p.accel_max * t + p.start_velocity.norm() + p.end_velocity.norm() + p.gravity.norm() * t;
-    let scale_r = scale_v * t + (p.end_position - p.start_position).norm();
-    let er = (end.position - p.end_position).norm();
-    let ev = (end.velocity - p.end_velocity).norm();
-    // The solve stops at gauge 1 ± 1e-13; 1e-9 leaves margin for the closed forms' rounding.
-    let finite = [er, ev, scale_r, scale_v, t].iter().all(|x| x.is_finite());
-    if finite && er <= 1e-9 * scale_r && ev <= 1e-9 * scale_v {
-        Ok(())
-    } else {
-        Err(Error::Solver(format!(
-            "verification failed: end position misses by {er:e} m, end velocity by {ev:e} m/s (T = {t} s)"
-        )))
+    let eps = f64::EPSILON;
+    let (r0, rf) = (p.start_position.norm(), p.end_position.norm());
+    let (v0, vf) = (p.start_velocity.norm(), p.end_velocity.norm());
+    let dr = (p.end_position - p.start_position).norm();
+    let length = dr + (v0 * v0 + vf * vf) / am;
+    let speed = v0 + vf + (am * dr).sqrt();
+    let accel = am + p.gravity.norm();
+    let (terms_r, terms_v) = (accel * t * t + v0 * t, accel * t + v0);
+    let rel = |terms: f64, scale: f64| {
+        (TERMS_TOL * terms / scale).clamp(END_STATE_TOL, END_STATE_TOL_MAX)
+    };
+    let (rel_r, rel_v) = (rel(terms_r, length), rel(terms_v, speed));
+    let tol_r = rel_r * length + 4.0 * eps * (r0 + rf);
+    let tol_v = rel_v * speed + 4.0 * eps * (v0 + vf);
+    // Divided before the norm, so that no square overflows.
+    let er = ((end.position - p.end_position) / tol_r).norm();
+    let ev = ((end.velocity - p.end_velocity) / tol_v).norm();
+    if er <= 1.0 && ev <= 1.0 {
+        return Ok(());
     }
+    let miss = format!(
+        "the end position misses by {:.3e} m (tolerance {tol_r:.3e} m), the end velocity by \
+         {:.3e} m/s (tolerance {tol_v:.3e} m/s), T = {t:.6e} s",
+        er * tol_r,
+        ev * tol_v
+    );
+    let capped = rel_r.max(rel_v) >= END_STATE_TOL_MAX;
+    if !(er.is_finite() && ev.is_finite() && capped) {
+        return Err(Error::Solver(format!("verification failed: {miss}")));
+    }
+    let margin = am / p.gravity.norm() - 1.0;
+    Err(Error::Precision(format!(
+        "the answer cannot be resolved in float64: {miss}. The end state is a difference of \
+         terms up to {terms_r:.3e} m for a move of scale {length:.3e} m, because the thrust \
+         margin over gravity, accel_max/|g| − 1 = {margin:.3e}, is so small (every problem \
+         is solved above a margin of {PRECISION_MARGIN:.0e}; below it, some are refused)"
+    )))
 }
 
 #[cfg(test)]

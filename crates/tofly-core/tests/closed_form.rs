@@ -382,3 +382,88 @@ fn top_uav_trajectory_matches_independent_integration() {
         );
     }
 }
+
+/// Minimum time of a vertical move `h` from `(v0 ≥ 0, at rest)` near hover: up at
+/// `α = a − g` (tiny), brake at `β = a + g`, or for `h < 0` down at `β` and brake at `α`.
+/// [`bang_bang_1d`]'s `(vp − v0)/α` cancels catastrophically when `α → 0`; here the
+/// difference is formed from `vp² − v0²` without cancellation. Needs `2 α h ≥ ...` in the
+/// climb (a phase of positive length at `α`), which the sweep's cases satisfy.
+fn near_hover_time(h: f64, v0: f64, alpha: f64, beta: f64) -> f64 {
+    let (up, dn) = if h >= 0.0 {
+        (alpha, beta)
+    } else {
+        (beta, alpha)
+    };
+    let (d, u) = (h.abs(), if h >= 0.0 { v0 } else { -v0 });
+    // Accelerate at `up` to vp, brake at `dn` to rest: vp² (1/up + 1/dn) = 2 d + u²/up.
+    let vp2 = (2.0 * up * dn * d + dn * u * u) / (up + dn);
+    let vp = vp2.sqrt();
+    // (vp − u)/up = (vp² − u²)/(up (vp + u)) with vp² − u² = up (2 d dn − u²)/(up + dn).
+    (2.0 * d * dn - u * u) / ((up + dn) * (vp + u)) + vp / dn
+}
+
+/// Near hover (`accel_max = |g| (1 + m)`, `m` from 1e-3 down to one rounding unit), a
+/// vertical move from rest to rest takes `T ≈ √(2h/(m |g|))` and the end state is a
+/// difference of terms `|g| T²` that are `~4/m` times the move. Every solve must either
+/// return the closed-form minimum time with the end state within the contract's loosest
+/// tolerance (1e-7 of the move), or raise `Error::Precision`, and that only below
+/// `PRECISION_MARGIN`. Any other error, or a wrong `T`, fails. Regression cases of
+/// issue 13: `accel_max = nextafter(9.81, 10)` returned a `T` 9.7 % short with the end
+/// 36 m off, and `9.81 + 1e-12` a `T` 1.3e-4 too long.
+#[test]
+fn near_hover_sweep_is_exact_or_refused() {
+    let g = 9.81;
+    let mut accels: Vec<f64> = (6..=31)
+        .map(|k| g * (1.0 + 10f64.powf(-k as f64 / 2.0)))
+        .collect();
+    accels.push(g * (1.0 + f64::EPSILON));
+    accels.push(f64::from_bits(g.to_bits() + 1)); // nextafter(9.81, 10)
+    accels.push(g + 1e-12);
+    let mut failures = Vec::new();
+    let (mut solved, mut refused) = (0, 0);
+    let mut refused_above = Vec::new();
+    for &a in &accels {
+        let margin = a / g - 1.0;
+        for (h, v0) in [
+            (100.0, 0.0),
+            (1.0, 0.0),
+            (1e4, 0.0),
+            (-100.0, 0.0),
+            (100.0, 3.0),
+        ] {
+            let e = Vec3::new(0.0, 0.0, 1.0);
+            let p = line_problem(e, Vec3::new(3.0, -2.0, 10.0), h, v0, 0.0, a, -g);
+            let expected = near_hover_time(h, v0, a - g, a + g);
+            match steer(&p) {
+                Ok(seg) => {
+                    solved += 1;
+                    let t = seg.duration();
+                    // The gauge stops within 1e-13 of one; near hover m(T) is flat, with a
+                    // slope of about √margin in these units, so T is good to ~1e-13/√margin
+                    // (1e-5 relative at one rounding unit of margin).
+                    let t_tol = 1e-13 / margin.sqrt() + 1e-12;
+                    // The contract's loosest end-state tolerance: 1e-7 of the move.
+                    let miss =
+                        (seg.sample(t).position - p.end_position).norm() / (h.abs() + v0 * v0 / a);
+                    if !(within(rel(t, expected), t_tol) && within(miss, 1e-7)) {
+                        failures.push(format!(
+                            "margin {margin:e}, h {h}, v0 {v0}: T = {t}, closed form {expected} \
+                             (relative {:e}, allowed {t_tol:e}), end off by {miss:e} of the move",
+                            rel(t, expected)
+                        ));
+                    }
+                }
+                Err(tofly_core::Error::Precision(msg)) => {
+                    refused += 1;
+                    if margin >= tofly_core::PRECISION_MARGIN {
+                        refused_above.push(format!("margin {margin:e}, h {h}, v0 {v0}: {msg}"));
+                    }
+                }
+                Err(err) => failures.push(format!("margin {margin:e}, h {h}, v0 {v0}: {err}")),
+            }
+        }
+    }
+    println!("near hover: {solved} solved, {refused} refused as ill-conditioned");
+    failures.extend(refused_above);
+    assert_no_failures(&failures, 20, "near-hover cases failed");
+}

@@ -247,6 +247,15 @@ impl Measures {
 
 /// Checks one solved segment; `Err` carries a description of what failed.
 fn check_segment(p: &Problem, seg: &Segment) -> Result<Measures, String> {
+    check_segment_with(p, seg, HAMILTONIAN_TOL)
+}
+
+/// [`check_segment`] with the tolerance on `|H|` given.
+fn check_segment_with(
+    p: &Problem,
+    seg: &Segment,
+    hamiltonian_tol: f64,
+) -> Result<Measures, String> {
     let t_end = seg.duration();
     if !t_end.is_finite() || t_end < 0.0 {
         return Err(format!(
@@ -334,7 +343,7 @@ fn check_segment(p: &Problem, seg: &Segment) -> Result<Measures, String> {
             "|thrust| deviates from accel_max by",
             " (relative)",
         ),
-        (m.hamiltonian, HAMILTONIAN_TOL, "|H| reaches", ""),
+        (m.hamiltonian, hamiltonian_tol, "|H| reaches", ""),
     ];
     let bad: Vec<String> = checks
         .iter()
@@ -802,4 +811,126 @@ fn extreme_magnitudes() {
         );
     }
     assert_no_failures(&failures, usize::MAX, "extreme cases failed");
+}
+
+/// Random goals near hover (`accel_max = 9.81 (1 + m)`, `m` = 1e-3 … 1e-9): each solve
+/// either passes the independent integration of [`check_segment`] or, only below
+/// `PRECISION_MARGIN`, raises `Error::Precision`. Issue 13 found wrong end states (misses
+/// of up to 2.3 m at m = 1e-6) returned without an error, and `SolverError` on 0.7–15 %.
+#[test]
+fn near_hover_random_goals_are_verified_or_refused() {
+    let g = Vec3::new(0.0, 0.0, -9.81);
+    let mut rng = Rng::new(0x6e68);
+    let mut failures = Vec::new();
+    let mut counts = Vec::new();
+    for k in 3..=9 {
+        let margin = 10f64.powi(-k);
+        let (mut ok, mut refused) = (0, 0);
+        for _ in 0..200 {
+            let p = Problem {
+                start_position: rng.cube(10.0),
+                start_velocity: rng.ball(5.0),
+                end_position: rng.cube(10.0),
+                end_velocity: rng.ball(5.0),
+                accel_max: 9.81 * (1.0 + margin),
+                gravity: g,
+            };
+            // Below PRECISION_MARGIN the costate's normalisation κ = 1/(1 + η·g + ξ·v₀) is a
+            // difference of near-equal terms too, so H ≡ 0 holds to 1e-8, not 1e-9.
+            let h_tol = if margin < tofly_core::PRECISION_MARGIN {
+                1e-8
+            } else {
+                HAMILTONIAN_TOL
+            };
+            match steer(&p) {
+                Ok(seg) => match check_segment_with(&p, &seg, h_tol) {
+                    Ok(_) => ok += 1,
+                    Err(e) => failures.push(format!("margin {margin:e}: {e}\n    {p:?}")),
+                },
+                Err(Error::Precision(_)) if margin < tofly_core::PRECISION_MARGIN => refused += 1,
+                Err(e) => failures.push(format!("margin {margin:e}: {e:?}\n    {p:?}")),
+            }
+        }
+        counts.push(format!("{margin:.0e}: {ok} solved, {refused} refused"));
+    }
+    println!("near hover, random goals: {}", counts.join("; "));
+    assert_no_failures(&failures, 10, "near-hover random goals failed");
+}
+
+/// Tiny and fast moves (issue 13): a 1e-8 m hover-to-hover move 10 m from the origin (the
+/// old tolerance sat below float resolution), a fast drone whose goal is 1e-12 m ahead,
+/// behind, beside or above it (the time scale of the data alone misjudged T* by 10⁷).
+#[test]
+fn tiny_and_fast_moves_are_solved() {
+    let g = Vec3::new(0.0, 0.0, -9.81);
+    let mut rng = Rng::new(0x7469);
+    let mut problems = Vec::new();
+    for _ in 0..200 {
+        let r = rng.unit() * 10.0;
+        problems.push(Problem {
+            start_position: r,
+            start_velocity: Vec3::zeros(),
+            end_position: r + rng.unit() * 1e-8,
+            end_velocity: Vec3::zeros(),
+            accel_max: PAPER_ACCEL,
+            gravity: g,
+        });
+    }
+    let v = Vec3::new(10.0, 0.0, 0.0);
+    // The goal 1e-12 m ahead at the same speed: the drone coasts there in 1e-13 s. Within
+    // 1e-9 of that (thrusting forward saves ~1e-13 of it); `check_segment`'s scales shrink
+    // with T to 3e-12 m, below the resolution of a trajectory that moves at 10 m/s.
+    let mut ahead = rest_to_rest(Vec3::new(1e-12, 0.0, 0.0), PAPER_ACCEL, g);
+    (ahead.start_velocity, ahead.end_velocity) = (v, v);
+    let t = steer(&ahead).map(|s| s.duration());
+    assert!(
+        t.as_ref().is_ok_and(|t| (t / 1e-13 - 1.0).abs() <= 1e-9),
+        "coasting 1e-12 m at 10 m/s: {t:?}"
+    );
+    for d in [Vec3::x(), -Vec3::x(), Vec3::y(), Vec3::z(), -Vec3::z()] {
+        for vf in [v, Vec3::zeros()] {
+            if d == Vec3::x() && vf == v {
+                continue;
+            }
+            problems.push(Problem {
+                start_position: Vec3::zeros(),
+                start_velocity: v,
+                end_position: d * 1e-12,
+                end_velocity: vf,
+                accel_max: PAPER_ACCEL,
+                gravity: g,
+            });
+        }
+    }
+    let failures: Vec<String> = problems
+        .iter()
+        .filter_map(|p| match steer(p) {
+            Ok(seg) => check_segment(p, &seg)
+                .err()
+                .map(|e| format!("{e}\n    {p:?}")),
+            Err(e) => Some(format!("{e:?}\n    {p:?}")),
+        })
+        .collect();
+    assert_no_failures(&failures, 10, "tiny or fast moves failed");
+}
+
+/// Problems whose scales float64 cannot hold (|Δr| = 1e-200 m gave NaN, |v₀| = 1e100 m/s
+/// "misses by inf m") are refused as invalid input that names the scales.
+#[test]
+fn unrepresentable_scales_are_invalid_input() {
+    let g = Vec3::new(0.0, 0.0, -9.81);
+    let tiny = rest_to_rest(Vec3::new(1e-200, 0.0, 0.0), PAPER_ACCEL, g);
+    let mut fast = rest_to_rest(Vec3::zeros(), PAPER_ACCEL, g);
+    fast.start_velocity = Vec3::new(1e100, 0.0, 0.0);
+    let mut cruise = fast;
+    cruise.end_velocity = cruise.start_velocity;
+    cruise.end_position = Vec3::new(1.0, 0.0, 0.0);
+    for p in [tiny, fast, cruise] {
+        match steer(&p) {
+            Err(Error::InvalidInput(m)) if m.contains("scales") => {}
+            other => {
+                panic!("{p:?}: expected an invalid-input error naming the scales, got {other:?}")
+            }
+        }
+    }
 }

@@ -8,6 +8,7 @@ use tofly_core::{Error, Vec3};
 pyo3::import_exception!(tofly.errors, InvalidInputError);
 pyo3::import_exception!(tofly.errors, InfeasibleError);
 pyo3::import_exception!(tofly.errors, SolverError);
+pyo3::import_exception!(tofly.errors, PrecisionError);
 
 /// Maps a core error to its Python exception.
 pub fn to_py_err(e: Error) -> PyErr {
@@ -15,6 +16,7 @@ pub fn to_py_err(e: Error) -> PyErr {
         Error::InvalidInput(m) => InvalidInputError::new_err(m),
         Error::Infeasible(m) => InfeasibleError::new_err(m),
         Error::Solver(m) => SolverError::new_err(m),
+        Error::Precision(m) => PrecisionError::new_err(m),
     }
 }
 
