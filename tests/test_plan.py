@@ -210,3 +210,24 @@ def test_duplicate_consecutive_waypoints_are_rejected():
 def test_bad_input(kwargs, match):
     with pytest.raises(tofly.InvalidInputError, match=match):
         tofly.plan(**kwargs, **PAPER)
+
+
+def test_plan_refuses_complex_boolean_and_unrepresentable_numbers():
+    import warnings
+
+    wp = [(0, 0, 10), (10, 0, 10), (20, 0, 10)]
+    cases = [
+        ({"waypoints": np.array(wp, dtype=complex)}, "waypoints must hold real numbers"),
+        ({"waypoints": [(0, 0, 10), (10, 0, True), (20, 0, 10)]}, "waypoints must hold real numbers"),
+        ({"accel_max": True}, "accel_max"),
+        # Issue 13: 1e308 was reported as "end_velocity must be finite" and an altitude of 1e308 as
+        # "waypoints coincide"; both are beyond the core's range of ±1e152 and must say so.
+        ({"accel_max": 1e308}, "accel_max must be a positive number up to 1e\\+152, got 1e\\+308"),
+        ({"waypoints": [(0, 0, 1e308), (10, 0, 10)]}, "within ±1e\\+152 m, got 1e\\+308"),
+    ]
+    for kwargs, match in cases:
+        args = {"waypoints": wp, "accel_max": 10.5} | kwargs
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            with pytest.raises(tofly.InvalidInputError, match=match):
+                tofly.plan(args.pop("waypoints"), **args)

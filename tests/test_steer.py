@@ -8,6 +8,7 @@ Python surface and compare with the SciPy ODE integrator and the clarabel SOCP r
 from __future__ import annotations
 
 import importlib
+import warnings
 
 import numpy as np
 import pytest
@@ -265,7 +266,7 @@ def test_batch_and_scalar_arguments_of_the_wrong_kind_are_clear_errors():
     res = tofly.steer_many(ok, ok, ok + 1.0, ok, accel_max=10.5)
     with pytest.raises(tofly.InvalidInputError, match="out of range"):
         res.segment(-1)
-    with pytest.raises(tofly.InvalidInputError, match="accel_max must be a number"):
+    with pytest.raises(tofly.InvalidInputError, match="accel_max must be a real number"):
         tofly.steer((0, 0, 0), (0, 0, 0), (1, 0, 0), (0, 0, 0), accel_max="fast")
     # Data whose squares would overflow is refused rather than solved wrongly.
     with pytest.raises(tofly.InvalidInputError, match="beyond"):
@@ -285,7 +286,7 @@ def test_a_warm_start_hint_gives_the_cold_minimum():
             # Both stop at a gauge within 1e-13 of one (~1e-12 relative in T); a slower extremal
             # would differ by far more than 1e-10.
             assert warm.duration == pytest.approx(cold.duration, rel=1e-10)
-    with pytest.raises(TypeError):
+    with pytest.raises(tofly.InvalidInputError, match="hint must be a Segment"):
         tofly.steer(r0, v0, rf, vf, accel_max=10.5, hint="previous")
 
 
@@ -299,3 +300,69 @@ def test_sample_segments_rejects_bad_indices():
         _core.sample_segments([seg], np.array([1]), np.array([0.0]))
     with pytest.raises(tofly.InvalidInputError, match="same length"):
         _core.sample_segments([seg], np.array([0, 0]), np.array([0.0]))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        # Complex numbers lost their imaginary part with only a ComplexWarning (issue 13).
+        ({"end_position": (1 + 1j, 0, 0)}, "end_position must be a sequence of 3 real numbers"),
+        ({"end_position": np.array([1, 0, 0], dtype=complex)}, "end_position"),
+        ({"start_velocity": (np.complex64(1), 0, 0)}, "start_velocity"),
+        ({"gravity": np.zeros(3, dtype=complex)}, "gravity"),
+        # True was taken as 1.0 m/s².
+        ({"accel_max": True}, "accel_max must be a real number"),
+        ({"accel_max": np.bool_(True)}, "accel_max must be a real number"),
+        ({"accel_max": 10.5 + 0j}, "accel_max must be a real number"),
+        ({"end_position": (True, 0, 0)}, "end_position"),
+        # A hint that is not a Segment gave a TypeError.
+        ({"hint": 5}, "hint must be a Segment"),
+    ],
+)
+def test_complex_boolean_and_foreign_arguments_are_invalid_input(kwargs, match):
+    args = {
+        "start_position": (0, 0, 0),
+        "start_velocity": (0, 0, 0),
+        "end_position": (1, 0, 0),
+        "end_velocity": (0, 0, 0),
+        "accel_max": 10.5,
+    } | kwargs
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning on the way to the error
+        with pytest.raises(tofly.InvalidInputError, match=match):
+            tofly.steer(
+                args.pop("start_position"),
+                args.pop("start_velocity"),
+                args.pop("end_position"),
+                args.pop("end_velocity"),
+                **args,
+            )
+
+
+@pytest.mark.parametrize(
+    "times", [[0.1 + 1j], np.array([0.1], dtype=complex), "a", True, [True, False], None]
+)
+def test_sample_times_must_be_real_numbers(times):
+    seg = tofly.steer((0, 0, 0), (0, 0, 0), (1, 0, 0), (0, 0, 0), accel_max=10.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(tofly.InvalidInputError, match="times must be"):
+            seg.sample(times)
+
+
+def test_a_climb_with_no_thrust_margin_is_refused_not_answered_wrongly():
+    # Issue 13: accel_max = nextafter(9.81, 10) returned T 9.7 % below the analytic minimum with the end
+    # point 36 m off the goal, and no error. The analytic minimum of this rest-to-rest climb: up at
+    # a − g for t1, down at a + g for t2 with t1 (a − g) = t2 (a + g), h = ½ (a − g) t1 (1 + (a−g)/(a+g)).
+    g, h = 9.81, 100.0
+    for a in (np.nextafter(9.81, 10.0), 9.81 + 1e-12):
+        with pytest.raises(tofly.PrecisionError, match="thrust margin over gravity"):
+            tofly.steer((0, 0, 0), (0, 0, 0), (0, 0, h), (0, 0, 0), accel_max=a, gravity=(0, 0, -g))
+    # With a margin of 1e-3 the same climb is solved, and T matches the closed form to 1e-10: the solve
+    # stops at a gauge 1e-13 from one, which near hover moves T by ~1e-13/√margin ≈ 3e-12 of itself.
+    a = g * (1 + 1e-3)
+    up, dn = a - g, a + g
+    t1 = np.sqrt(2 * h / (up * (1 + up / dn)))
+    seg = tofly.steer((0, 0, 0), (0, 0, 0), (0, 0, h), (0, 0, 0), accel_max=a, gravity=(0, 0, -g))
+    assert seg.duration == pytest.approx(t1 * (1 + up / dn), rel=1e-10)
+    assert issubclass(tofly.PrecisionError, tofly.SolverError)

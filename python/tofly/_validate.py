@@ -10,15 +10,58 @@ from numpy.typing import ArrayLike
 
 from .errors import InvalidInputError
 
+#: Largest accepted magnitude of a coordinate or speed (SI units), as in the Rust core: squares
+#: and products of the data stay far from overflow.
+MAX_MAGNITUDE = 1e152
+
+
+def show(value: object) -> str:
+    """``value`` for an error message: floats to 6 significant digits, huge integers by their size.
+
+    ``repr`` of an integer such as ``10**400`` has hundreds of digits (and ``float()`` of it overflows);
+    other objects are cut at 60 characters.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return repr(bool(value))
+    if isinstance(value, (int, np.integer)):
+        v = int(value)
+        if abs(v) < 10**15:
+            return str(v)
+        digits = int(abs(v).bit_length() * math.log10(2)) + 1
+        return f"a{' negative' if v < 0 else 'n'} integer of about {digits} digits"
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.6g}"
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+        return show(value.tolist()) if value.size <= 6 else f"an array of shape {value.shape}"
+    if isinstance(value, (list, tuple)):
+        items = [show(v) for v in value[:6]] + (["..."] if len(value) > 6 else [])
+        inner = ", ".join(items) + ("," if isinstance(value, tuple) and len(value) == 1 else "")
+        return f"({inner})" if isinstance(value, tuple) else f"[{inner}]"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def number(name: str, value: Any) -> float:
+    """``value`` as a float, or InvalidInputError naming ``name``.
+
+    Booleans (``True`` is not 1.0) and complex numbers (their imaginary part would be dropped) are
+    refused, and so is an integer beyond the float range.
+    """
+    if isinstance(value, (bool, np.bool_, complex, np.complexfloating)):
+        raise InvalidInputError(f"{name} must be a real number, got {show(value)}")
+    try:
+        return float(value)
+    except OverflowError:
+        raise InvalidInputError(f"{name} is beyond the float range (±1.8e308), got {show(value)}") from None
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a number, got {show(value)}") from exc
+
 
 def finite_float(name: str, value: Any) -> float:
     """``value`` as a finite float, or InvalidInputError naming ``name``."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be a number, got {value!r}") from exc
+    v = number(name, value)
     if not math.isfinite(v):
-        raise InvalidInputError(f"{name} must be finite, got {value!r}")
+        raise InvalidInputError(f"{name} must be finite, got {show(value)}")
     return v
 
 
@@ -26,7 +69,7 @@ def positive_float(name: str, value: Any) -> float:
     """``value`` as a finite float > 0, or InvalidInputError naming ``name``."""
     v = finite_float(name, value)
     if v <= 0.0:
-        raise InvalidInputError(f"{name} must be finite and > 0, got {value!r}")
+        raise InvalidInputError(f"{name} must be finite and > 0, got {show(value)}")
     return v
 
 
@@ -37,17 +80,38 @@ def is_real(x: object) -> bool:
 def as_scalar(x: object) -> float | None:
     """``x`` as a float if it is a real number or a 0-d array of one, else None."""
     if is_real(x):
-        return float(x)  # type: ignore[arg-type]
+        return number("value", x)
     if isinstance(x, np.ndarray) and x.ndim == 0 and x.dtype.kind in "iuf":
         return float(x)
     return None
 
 
 def as_float_array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """``x`` as a float array of ``shape`` (None for any length), or InvalidInputError naming ``name``.
+
+    Complex and boolean arrays are refused: numpy would drop the imaginary part with only a warning,
+    and take ``True`` for 1.0.
+    """
     try:
-        a = np.array(x, dtype=float)
-    except (TypeError, ValueError) as exc:
+        raw = np.asarray(x)
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidInputError(f"{name} must be an array of numbers: {exc}") from None
+    if raw.dtype.kind in "cb":
+        kind = "complex" if raw.dtype.kind == "c" else "boolean"
+        raise InvalidInputError(f"{name} must hold real numbers, got {kind} values")
+    try:
+        a = raw.astype(float) if raw.dtype.kind in "iuf" else np.array(x, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InvalidInputError(f"{name} must be an array of real numbers: {exc}") from None
+    # numpy turns a True among numbers into 1 silently: look at the elements of nested sequences.
+    not_real = (bool, complex, np.bool_, np.complexfloating)
+    if not isinstance(x, np.ndarray) or raw.dtype.kind == "O":
+        try:
+            items = np.asarray(x, dtype=object).flat
+        except (TypeError, ValueError):
+            items = raw.flat
+        if any(isinstance(v, not_real) for v in items):
+            raise InvalidInputError(f"{name} must hold real numbers, got booleans or complex values")
     if a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape, strict=True)):
         dims = ["N" if s is None else str(s) for s in shape]
         want = f"({dims[0]},)" if len(dims) == 1 else "(" + ", ".join(dims) + ")"
@@ -74,15 +138,23 @@ def waypoint_problem(
         raise InvalidInputError(f"need at least 2 waypoints, got {n}")
     if not np.all(np.isfinite(w)):
         raise InvalidInputError("waypoints contain NaN or inf")
+    if np.any(np.abs(w) > MAX_MAGNITUDE):
+        raise InvalidInputError(
+            f"waypoint coordinates must be within ±{MAX_MAGNITUDE:.0e} m, got {show(np.abs(w).max())}"
+        )
     amax = as_scalar(accel_max)
-    if amax is None or not np.isfinite(amax) or amax <= 0:
-        raise InvalidInputError(f"accel_max must be a positive finite number, got {accel_max!r}")
+    if amax is None or not np.isfinite(amax) or not 0 < amax <= MAX_MAGNITUDE:
+        raise InvalidInputError(
+            f"accel_max must be a positive number up to {MAX_MAGNITUDE:.0e}, got {show(accel_max)}"
+        )
     g = as_float_array(gravity, "gravity", (3,))
     v0 = as_float_array(start_velocity, "start_velocity", (3,))
     vf = as_float_array(end_velocity, "end_velocity", (3,))
     for name, a in (("gravity", g), ("start_velocity", v0), ("end_velocity", vf)):
         if not np.all(np.isfinite(a)):
             raise InvalidInputError(f"{name} contains NaN or inf")
+        if np.any(np.abs(a) > MAX_MAGNITUDE):
+            raise InvalidInputError(f"{name} must have components within ±{MAX_MAGNITUDE:.0e}, got {show(a)}")
     if speed_cap is None:
         cap = np.full(n, np.inf)
     else:
@@ -91,14 +163,15 @@ def waypoint_problem(
         if np.any(np.isnan(cap)):
             raise InvalidInputError("speed_cap contains NaN")
         if np.any(cap < 0):
-            raise InvalidInputError(f"speed_cap must be >= 0 (np.inf for no cap), got min {cap.min()!r}")
+            raise InvalidInputError(f"speed_cap must be >= 0 (np.inf for no cap), got min {show(cap.min())}")
     if np.linalg.norm(v0) > cap[0] * (1 + 1e-12):
         raise InvalidInputError(
-            f"start_velocity has speed {np.linalg.norm(v0)!r} above the speed cap {cap[0]!r} at waypoint 0"
+            f"start_velocity has speed {show(np.linalg.norm(v0))} above the speed cap {show(cap[0])} "
+            "at waypoint 0"
         )
     if np.linalg.norm(vf) > cap[-1] * (1 + 1e-12):
         raise InvalidInputError(
-            f"end_velocity has speed {np.linalg.norm(vf)!r} above the speed cap {cap[-1]!r} "
+            f"end_velocity has speed {show(np.linalg.norm(vf))} above the speed cap {show(cap[-1])} "
             f"at waypoint {n - 1}"
         )
     seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
@@ -107,7 +180,7 @@ def waypoint_problem(
     if dup.size:
         i = int(dup[0])
         raise InvalidInputError(
-            f"waypoints {i} and {i + 1} coincide ({w[i].tolist()}); remove consecutive duplicates "
+            f"waypoints {i} and {i + 1} coincide ({show(w[i])}); remove consecutive duplicates "
             "(a segment of zero length has no time-optimal steering)"
         )
     return w, amax, g, v0, vf, cap

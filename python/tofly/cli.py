@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from . import plan, steer
+from ._validate import show
 from .errors import InvalidInputError, ToflyError
 from .formats import _check_not_inputs, _read_text, _staged_output, write_trajectory_csv
-from .survey.camera import _show
 
 #: The demo case: the paper's drone (10.5 m/s² of thrust on 1 kg, g = 9.8) from a hover
 #: to a point 30 m east, 20 m north and 5 m up, arriving at 4 m/s eastward.
@@ -133,7 +133,7 @@ def _read_rows(path: str, columns: tuple[str, ...]) -> list[list[float]]:
             values = []
         if len(values) != n or len(fields) != n:
             raise InvalidInputError(
-                f"{path}, line {k}: expected {n} numbers ({', '.join(columns)}), got {_show(line)}"
+                f"{path}, line {k}: expected {n} numbers ({', '.join(columns)}), got {show(line)}"
             )
         rows.append(values)
     if not rows:
@@ -166,7 +166,7 @@ def _ipopt_progress(iteration: int, objective: float, inf_pr: float) -> None:
 
 def _plan(args: argparse.Namespace) -> int:
     if not (np.isfinite(args.dt) and args.dt > 0):
-        raise InvalidInputError(f"--dt must be a positive number of seconds, got {_show(args.dt)}")
+        raise InvalidInputError(f"--dt must be a positive number of seconds, got {show(args.dt)}")
     if args.csv:
         _check_not_inputs([args.csv], [args.waypoints])
     wp = _read_waypoints(args.waypoints)
@@ -200,7 +200,7 @@ def _plan(args: argparse.Namespace) -> int:
     if args.csv:
         if traj.duration / args.dt > 1e7:
             raise InvalidInputError(
-                f"--dt {_show(args.dt)} s gives more than 1e7 rows over {_show(traj.duration)} s"
+                f"--dt {show(args.dt)} s gives more than 1e7 rows over {show(traj.duration)} s"
             )
         t = np.append(np.arange(0.0, traj.duration, args.dt), traj.duration)
         write_trajectory_csv(args.csv, traj.sample(t))

@@ -49,9 +49,9 @@ from typing import Any, TypeVar
 import numpy as np
 import pymap3d
 
-from ._validate import finite_float
+from ._validate import finite_float, positive_float, show
 from .errors import InvalidInputError, SolverError
-from .survey.camera import Camera, _number, _positive, _show
+from .survey.camera import Camera
 from .survey.regions import MAX_ARC_DEG, _arc_cosine, _check_near_origin, _parse_json
 
 __all__ = [
@@ -113,9 +113,9 @@ def _check_latlon(lat: np.ndarray, lon: np.ndarray, what: str) -> None:
     if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
         raise InvalidInputError(f"{what}: latitude and longitude must be finite")
     if np.any(np.abs(lat) > 90.0):
-        raise InvalidInputError(f"{what}: latitude outside [-90, 90]: {_show(lat[np.abs(lat) > 90.0][0])}")
+        raise InvalidInputError(f"{what}: latitude outside [-90, 90]: {show(lat[np.abs(lat) > 90.0][0])}")
     if np.any(np.abs(lon) > 180.0):
-        bad = _show(lon[np.abs(lon) > 180.0][0])
+        bad = show(lon[np.abs(lon) > 180.0][0])
         raise InvalidInputError(f"{what}: longitude outside [-180, 180]: {bad}")
 
 
@@ -157,7 +157,7 @@ def _latlon_at_height(
             if far.size:
                 k = int(far[0])
                 raise InvalidInputError(
-                    f"{what} {k} (east {_show(x[k])} m, north {_show(y[k])} m, height {_show(h[k])} m) is "
+                    f"{what} {k} (east {show(x[k])} m, north {show(y[k])} m, height {show(h[k])} m) is "
                     f"too far from the origin: a point at that height with these east/north coordinates lies "
                     f"more than {MAX_ARC_DEG:g}° of arc away, or does not exist (east/north beyond the "
                     "Earth's radius); choose an origin nearer to the points"
@@ -365,7 +365,7 @@ def _read_text(source: PathLike, what: str) -> str:
 
 def _finite(name: str, value: Any) -> float:
     """:func:`finite_float`, an integer beyond the float range included."""
-    return finite_float(name, _number(name, value))
+    return finite_float(name, value)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -415,7 +415,7 @@ class SurveySpec:
         object.__setattr__(self, "polygon_enu", tuple((float(x), float(y)) for x, y in poly))
         if not isinstance(self.camera, Camera):
             raise InvalidInputError(f"camera must be a tofly.survey.Camera, got {type(self.camera).__name__}")
-        d = _positive("distance_to_surface", self.distance_to_surface)
+        d = positive_float("distance_to_surface", self.distance_to_surface)
         object.__setattr__(self, "distance_to_surface", d)
         # Camera validates the overlaps (percent in [0, 100)).
         self.camera.lane_spacing(d, self.side_overlap)
@@ -425,11 +425,11 @@ class SurveySpec:
         object.__setattr__(self, "angle_deg", _finite("angle_deg", self.angle_deg))
         entry = self.entry_location
         if isinstance(entry, bool) or not isinstance(entry, (int, np.integer)) or entry < 0:
-            raise InvalidInputError(f"entry_location must be a non-negative integer, got {_show(entry)}")
+            raise InvalidInputError(f"entry_location must be a non-negative integer, got {show(entry)}")
         object.__setattr__(self, "entry_location", int(entry))
         turn = _finite("turnaround_distance", self.turnaround_distance)
         if turn < 0.0:
-            raise InvalidInputError(f"turnaround_distance must be >= 0, got {_show(turn)}")
+            raise InvalidInputError(f"turnaround_distance must be >= 0, got {show(turn)}")
         object.__setattr__(self, "turnaround_distance", turn)
 
 
@@ -550,8 +550,8 @@ def write_qgc_plan(
     """
     points = _array("waypoints_enu", waypoints_enu, (None, 3))
     o = _origin(origin)
-    cruise = _positive("cruise_speed", cruise_speed)
-    hover = cruise if hover_speed is None else _positive("hover_speed", hover_speed)
+    cruise = positive_float("cruise_speed", cruise_speed)
+    hover = cruise if hover_speed is None else positive_float("hover_speed", hover_speed)
     if survey is not None and not isinstance(survey, SurveySpec):
         raise InvalidInputError(f"survey must be a SurveySpec, got {type(survey).__name__}")
     lat, lon = _enu_to_latlon(points, o)
@@ -606,7 +606,7 @@ def _item_point(item: dict[str, Any], home_alt: float) -> tuple[float, float, fl
         return None
     params = item.get("params")
     if not isinstance(params, list) or len(params) != 7:
-        raise InvalidInputError(f"SimpleItem params must be a list of 7 values, got {_show(params)}")
+        raise InvalidInputError(f"SimpleItem params must be a list of 7 values, got {show(params)}")
     lat = _finite("waypoint latitude", params[4])
     lon = _finite("waypoint longitude", params[5])
     alt = _finite("waypoint altitude", params[6])
@@ -616,7 +616,7 @@ def _item_point(item: dict[str, Any], home_alt: float) -> tuple[float, float, fl
     if frame == _FRAME_GLOBAL:
         return lat, lon, alt - home_alt
     raise InvalidInputError(
-        f"unsupported waypoint frame {_show(frame)} (supported: 0 AMSL, 3 relative to home)"
+        f"unsupported waypoint frame {show(frame)} (supported: 0 AMSL, 3 relative to home)"
     )
 
 
@@ -658,7 +658,7 @@ def read_qgc_plan(source: Any) -> tuple[np.ndarray, tuple[float, float, float]]:
 
     def visit(item: Any) -> None:
         if not isinstance(item, dict):
-            raise InvalidInputError(f"mission item must be an object, got {_show(item)}")
+            raise InvalidInputError(f"mission item must be an object, got {show(item)}")
         kind = item.get("type")
         if kind == "SimpleItem":
             row = _item_point(item, o[2])
@@ -669,11 +669,11 @@ def read_qgc_plan(source: Any) -> tuple[np.ndarray, tuple[float, float, float]]:
             sub = transect.get("Items") if isinstance(transect, dict) else None
             if not isinstance(sub, list):
                 name = item.get("complexItemType")
-                raise InvalidInputError(f"complex item {_show(name)} has no TransectStyleComplexItem.Items")
+                raise InvalidInputError(f"complex item {show(name)} has no TransectStyleComplexItem.Items")
             for s in sub:
                 visit(s)
         else:
-            raise InvalidInputError(f"unknown mission item type {_show(kind)}")
+            raise InvalidInputError(f"unknown mission item type {show(kind)}")
 
     for item in items:
         visit(item)
@@ -770,13 +770,13 @@ def read_wpl(source: PathLike) -> tuple[np.ndarray, tuple[float, float, float]]:
     for k, ln in lines[1:]:
         fields = ln.split()
         if len(fields) != 12:
-            raise InvalidInputError(f"WPL line {k} needs 12 fields, got {len(fields)}: {_show(ln)}")
+            raise InvalidInputError(f"WPL line {k} needs 12 fields, got {len(fields)}: {show(ln)}")
         try:
             ints = [int(fields[i]) for i in (0, 1, 2, 3)]
             lat, lon, alt = (float(fields[i]) for i in (8, 9, 10))
         except ValueError:
             raise InvalidInputError(
-                f"WPL line {k}: fields 1-4 must be integers and 9-11 numbers: {_show(ln)}"
+                f"WPL line {k}: fields 1-4 must be integers and 9-11 numbers: {show(ln)}"
             ) from None
         parsed.append((ints, lat, lon, alt))
     if not parsed or parsed[0][0][0] != 0:

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from . import formats, plan
+from ._validate import show
 from .errors import InvalidInputError
 from .survey import Camera, Region, blur_speed_cap, facade, lawnmower, layers, orbit, spiral
-from .survey.camera import _show
 from .survey.quality import survey_quality
 
 #: Cameras known by name (QGC's figures for the same models).
@@ -75,7 +75,7 @@ def _camera(spec: str) -> Camera:
     try:
         sw, sh, iw, ih, f = (float(x) for x in parts)
     except ValueError:
-        raise InvalidInputError(f"camera {_show(spec)}: five numbers expected") from None
+        raise InvalidInputError(f"camera {show(spec)}: five numbers expected") from None
     # Camera checks them all: sizes positive and finite, image sizes whole pixels.
     return Camera(sw, sh, iw, ih, f, name="custom")  # type: ignore[arg-type]
 
@@ -90,7 +90,7 @@ def _read_region(path: str, origin: tuple[float, float, float] | None) -> Region
                ".plan": Region.from_qgc_plan}
     if suffix not in readers:
         raise InvalidInputError(
-            f"{path}: unknown region format {_show(suffix)} (use .geojson, .kml, .plan or .csv)"
+            f"{path}: unknown region format {show(suffix)} (use .geojson, .kml, .plan or .csv)"
         )
     return readers[suffix](formats._read_text(path, "region"), origin=origin)
 
@@ -118,15 +118,15 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
     distance = args.altitude if args.altitude is not None else camera.distance_for_gsd(args.gsd)
     if not (np.isfinite(distance) and distance > 0):
-        raise InvalidInputError(f"the altitude must be positive, got {_show(distance)}")
+        raise InvalidInputError(f"the altitude must be positive, got {show(distance)}")
     gsd = camera.gsd_cm_per_px(distance)
     front, side = args.overlap
     lane = camera.lane_spacing(distance, side)
     trigger = camera.trigger_distance(distance, front)
     if not lane * trigger > 0.0:  # underflow, e.g. --altitude 1e-300
         raise InvalidInputError(
-            f"lane spacing {_show(lane)} m and trigger distance {_show(trigger)} m are too small (altitude "
-            f"{_show(distance)} m)"
+            f"lane spacing {show(lane)} m and trigger distance {show(trigger)} m are too small (altitude "
+            f"{show(distance)} m)"
         )
     points = _pattern(args, region, lane, trigger, distance)
     cap = camera.trigger_speed_cap(trigger)

@@ -37,24 +37,78 @@ impl Problem {
         for (name, v) in vectors {
             if !v.iter().all(|x| x.is_finite()) {
                 return Err(Error::InvalidInput(format!(
-                    "{name} must be finite, got [{}, {}, {}]",
-                    v[0], v[1], v[2]
+                    "{name} must be finite, got {}",
+                    show_vec(v)
                 )));
             }
             if v.iter().any(|x| x.abs() > MAX_MAGNITUDE) {
                 return Err(Error::InvalidInput(format!(
-                    "{name} has a component beyond ±{MAX_MAGNITUDE:e} (SI units), got [{}, {}, {}]",
-                    v[0], v[1], v[2]
+                    "{name} has a component beyond ±{MAX_MAGNITUDE:e} (SI units), got {}",
+                    show_vec(v)
                 )));
             }
         }
         if !(self.accel_max.is_finite() && self.accel_max > 0.0 && self.accel_max <= MAX_MAGNITUDE)
         {
             return Err(Error::InvalidInput(format!(
-                "accel_max must be a finite positive number up to 1e152, got {}",
-                self.accel_max
+                "accel_max must be a finite positive number up to {MAX_MAGNITUDE:e}, got {}",
+                show(self.accel_max)
             )));
         }
         Ok(())
+    }
+}
+
+/// `x` to six significant digits for a message, like Python's `{:.6g}` with Rust's exponent
+/// notation (`1e308`, not its 309 digits).
+pub(crate) fn show(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let e = format!("{x:.5e}");
+    let (mantissa, exponent) = e.split_once('e').unwrap_or((&e, "0"));
+    let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+    match exponent.parse::<i32>() {
+        Ok(k) if (-4..6).contains(&k) => {
+            let decimals = (5 - k).max(0) as usize;
+            let fixed = format!("{x:.decimals$}");
+            if fixed.contains('.') {
+                fixed
+                    .trim_end_matches('0')
+                    .trim_end_matches('.')
+                    .to_string()
+            } else {
+                fixed
+            }
+        }
+        _ => format!("{mantissa}e{exponent}"),
+    }
+}
+
+/// A vector as `[x, y, z]` with [`show`]'s digits.
+fn show_vec(v: &Vec3) -> String {
+    format!("[{}, {}, {}]", show(v[0]), show(v[1]), show(v[2]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::show;
+
+    #[test]
+    fn numbers_in_messages_have_six_significant_digits() {
+        let cases = [
+            (1e308, "1e308"),
+            (9.81, "9.81"),
+            (-0.000123456789, "-0.000123457"),
+            (123456.7, "123457"),
+            (1234567.0, "1.23457e6"),
+            (1.0 / 3.0, "0.333333"),
+            (12.0, "12"),
+            (f64::NAN, "NaN"),
+            (f64::INFINITY, "inf"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(show(x), want, "{x}");
+        }
     }
 }

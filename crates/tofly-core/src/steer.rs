@@ -24,6 +24,7 @@
 //! first normal is the bang-bang costate of the tightest 1D relaxation.
 
 use crate::line_integrals::line_norm_integral_and_end;
+use crate::problem::show;
 use crate::reachable::{energy_optimal_normal, gauge, ldl_solve, Support};
 use crate::segment::Segment;
 use crate::{Error, Problem, Vec3};
@@ -517,7 +518,7 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, mut ts: f64) -> Result<
         }) else {
             return Err(Error::Solver(format!(
                 "the gauge solve failed at T = {} s",
-                t * ts
+                show(t * ts)
             )));
         };
         let n = gg.normal;
@@ -576,7 +577,7 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, mut ts: f64) -> Result<
             return Err(if s.g.norm() >= 1.0 {
                 Error::Infeasible(format!(
                     "no trajectory reaches the goal within {} s: accel_max is too small against gravity",
-                    T_HORIZON * ts
+                    show(T_HORIZON * ts)
                 ))
             } else {
                 Error::Solver("the certified iteration diverged".into())
@@ -594,13 +595,13 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, mut ts: f64) -> Result<
         return Err(Error::Infeasible(format!(
             "no trajectory was found within {} s: accel_max ≤ |g|, so the drone cannot hover with \
              margin, and the goal is reached at best asymptotically",
-            t * ts
+            show(t * ts)
         )));
     }
     let Some((a, b)) = normal.filter(|_| converged) else {
         return Err(Error::Solver(format!(
             "the certified iteration did not converge in {iterations} steps (last T = {} s)",
-            t * ts
+            show(t * ts)
         )));
     };
     let segment = Segment {

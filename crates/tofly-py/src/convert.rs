@@ -2,7 +2,9 @@
 
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
+use pyo3::intern;
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyBytes, PyComplex, PyFloat, PyInt, PyString};
 use tofly_core::{Error, Vec3};
 
 pyo3::import_exception!(tofly.errors, InvalidInputError);
@@ -20,7 +22,47 @@ pub fn to_py_err(e: Error) -> PyErr {
     }
 }
 
-/// A 3-vector from any sequence of three numbers; the error names the argument.
+/// `repr(obj)`, for error messages.
+pub fn repr(obj: &Bound<'_, PyAny>) -> String {
+    obj.repr()
+        .map(|r| r.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+/// The numpy dtype kind (`'f'`, `'i'`, `'c'`, `'b'`, …) of an array or numpy scalar.
+fn dtype_kind(obj: &Bound<'_, PyAny>) -> Option<char> {
+    let dtype = obj.getattr(intern!(obj.py(), "dtype")).ok()?;
+    dtype
+        .getattr(intern!(obj.py(), "kind"))
+        .ok()?
+        .extract()
+        .ok()
+}
+
+/// Whether a numpy dtype kind holds real numbers: floats and (unsigned) integers, not
+/// booleans, complex numbers, strings or objects.
+fn real_kind(kind: char) -> bool {
+    matches!(kind, 'f' | 'i' | 'u')
+}
+
+/// A real number. Booleans (`True` is not 1.0 m/s²) and complex numbers (their imaginary
+/// part would be dropped) are refused, as is anything that is not a number.
+pub fn real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    // Python floats and ints, the common case, without a dtype lookup.
+    let plain = obj.is_exact_instance_of::<PyFloat>() || obj.is_exact_instance_of::<PyInt>();
+    let refused =
+        || InvalidInputError::new_err(format!("{name} must be a real number, got {}", repr(obj)));
+    if !plain
+        && (obj.is_instance_of::<PyBool>()
+            || obj.is_instance_of::<PyComplex>()
+            || dtype_kind(obj).is_some_and(|k| !real_kind(k)))
+    {
+        return Err(refused());
+    }
+    obj.extract::<f64>().map_err(|_| refused())
+}
+
+/// A 3-vector from any sequence of three real numbers; the error names the argument.
 pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
     // A float64 array of 3 is read directly: the sequence protocol would make a Python
     // float of each element (~0.1 µs apiece on a microsecond solve).
@@ -30,25 +72,49 @@ pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
             return Ok(Vec3::new(v[0], v[1], v[2]));
         }
     }
-    match obj.extract::<[f64; 3]>() {
-        Ok(v) => Ok(Vec3::from(v)),
-        Err(_) => Err(InvalidInputError::new_err(format!(
-            "{name} must be a sequence of 3 numbers, got {}",
-            obj.repr()
-                .map(|r| r.to_string())
-                .unwrap_or_else(|_| "?".into())
-        ))),
+    let wrong = || {
+        InvalidInputError::new_err(format!(
+            "{name} must be a sequence of 3 real numbers, got {}",
+            repr(obj)
+        ))
+    };
+    if obj.is_instance_of::<PyString>() || dtype_kind(obj).is_some_and(|k| !real_kind(k)) {
+        return Err(wrong());
     }
+    if obj.len().ok() != Some(3) {
+        return Err(wrong());
+    }
+    let mut v = Vec3::zeros();
+    for (i, x) in v.iter_mut().enumerate() {
+        let item = obj.get_item(i).map_err(|_| wrong())?;
+        *x = real(&item, name).map_err(|_| wrong())?;
+    }
+    Ok(v)
 }
 
-/// Times from a number or a 1-D array-like, all finite.
+/// Times from a real number or a 1-D array-like of them, all finite.
 pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    let values: Vec<f64> = if let Ok(t) = obj.extract::<f64>() {
+    let wrong = || {
+        InvalidInputError::new_err(format!(
+            "times must be a real number or a 1-D array of real numbers, got {}",
+            repr(obj)
+        ))
+    };
+    let values: Vec<f64> = if let Ok(t) = real(obj, "times") {
         vec![t]
     } else {
-        let arr: PyArrayLike1<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
-            InvalidInputError::new_err("times must be a number or a 1-D array of numbers")
-        })?;
+        if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
+            return Err(wrong());
+        }
+        // Through numpy, so that the dtype of a list is checked too (complex, bool, str).
+        let np = obj.py().import(intern!(obj.py(), "numpy"))?;
+        let arr = np
+            .call_method1(intern!(obj.py(), "asarray"), (obj,))
+            .map_err(|_| wrong())?;
+        if !dtype_kind(&arr).is_some_and(real_kind) {
+            return Err(wrong());
+        }
+        let arr: PyArrayLike1<'_, f64, AllowTypeChange> = arr.extract().map_err(|_| wrong())?;
         arr.as_array().to_vec()
     };
     if let Some(bad) = values.iter().find(|t| !t.is_finite()) {

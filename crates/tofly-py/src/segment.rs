@@ -1,6 +1,6 @@
 //! `steer`, `Segment`, `Sample` and `Sensitivities`.
 
-use crate::convert::{array3, rows, times, to_py_err, vec3, InvalidInputError};
+use crate::convert::{array3, real, repr, rows, times, to_py_err, vec3, InvalidInputError};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use tofly_core::{Problem, Vec3};
@@ -37,17 +37,18 @@ pub fn steer(
     end_velocity: &Bound<'_, PyAny>,
     accel_max: &Bound<'_, PyAny>,
     gravity: Option<&Bound<'_, PyAny>>,
-    hint: Option<PyRef<'_, Segment>>,
+    hint: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Segment> {
-    let accel_max: f64 = accel_max.extract().map_err(|_| {
-        InvalidInputError::new_err(format!(
-            "accel_max must be a number, got {}",
-            accel_max
-                .repr()
-                .map(|r| r.to_string())
-                .unwrap_or_else(|_| "?".into())
-        ))
-    })?;
+    let accel_max = real(accel_max, "accel_max")?;
+    let hint = match hint {
+        None => None,
+        Some(h) => Some(h.cast::<Segment>().map_err(|_| {
+            InvalidInputError::new_err(format!(
+                "hint must be a Segment from a previous solve, got {}",
+                repr(h)
+            ))
+        })?),
+    };
     let problem = Problem {
         start_position: vec3(start_position, "start_position")?,
         start_velocity: vec3(start_velocity, "start_velocity")?,
@@ -59,7 +60,7 @@ pub fn steer(
             None => Vec3::new(0.0, 0.0, -9.81),
         },
     };
-    let hint = hint.map(|h| h.inner);
+    let hint = hint.map(|h| h.get().inner);
     let inner = py
         .detach(|| match &hint {
             Some(h) => tofly_core::steer_with_hint(&problem, h),
@@ -137,7 +138,7 @@ impl Segment {
         let slack = 1e-12 * d.max(1e-300);
         if let Some(bad) = ts.iter().find(|&&x| x < -slack || x > d + slack) {
             return Err(InvalidInputError::new_err(format!(
-                "sample times must lie in [0, duration = {d}], got {bad}"
+                "sample times must lie in [0, duration = {d:.6e}], got {bad:.6e}"
             )));
         }
         Ok(ts.into_iter().map(|x| x.clamp(0.0, d)).collect())

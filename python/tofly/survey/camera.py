@@ -24,65 +24,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import positive_float
+from .._validate import number, positive_float, show
 from ..errors import InvalidInputError
 
 __all__ = ["Camera", "blur_speed_cap", "trigger_speed_cap"]
 
 
-def _show(value: object) -> str:
-    """``value`` for an error message: floats to 6 significant digits, huge integers by their size.
-
-    ``repr`` of an integer such as ``10**400`` has hundreds of digits (and ``float()`` of it overflows);
-    other objects are cut at 60 characters.
-    """
-    if isinstance(value, (bool, np.bool_)):
-        return repr(bool(value))
-    if isinstance(value, (int, np.integer)):
-        v = int(value)
-        if abs(v) < 10**15:
-            return str(v)
-        digits = int(abs(v).bit_length() * math.log10(2)) + 1
-        return f"a{' negative' if v < 0 else 'n'} integer of about {digits} digits"
-    if isinstance(value, (float, np.floating)):
-        return f"{float(value):.6g}"
-    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
-        return _show(value.tolist()) if value.size <= 6 else f"an array of shape {value.shape}"
-    if isinstance(value, (list, tuple)):
-        items = [_show(v) for v in value[:6]] + (["..."] if len(value) > 6 else [])
-        inner = ", ".join(items) + ("," if isinstance(value, tuple) and len(value) == 1 else "")
-        return f"({inner})" if isinstance(value, tuple) else f"[{inner}]"
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _number(name: str, value: object) -> float:
-    """``float(value)``, or InvalidInputError naming ``name`` (an integer beyond the float range included)."""
-    try:
-        return float(value)  # type: ignore[arg-type]
-    except OverflowError:
-        raise InvalidInputError(f"{name} is beyond the float range (±1.8e308), got {_show(value)}") from None
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be a number, got {_show(value)}") from exc
-
-
-def _positive(name: str, value: object) -> float:
-    """:func:`positive_float` that also turns an integer beyond the float range into InvalidInputError."""
-    return positive_float(name, _number(name, value))
-
-
 def _interval(value: float) -> float:
-    v = _number("min_trigger_interval_s", value)
+    v = number("min_trigger_interval_s", value)
     if not math.isfinite(v) or v < 0.0:
-        raise InvalidInputError(f"min_trigger_interval_s must be finite and >= 0, got {_show(value)}")
+        raise InvalidInputError(f"min_trigger_interval_s must be finite and >= 0, got {show(value)}")
     return v
 
 
 def _overlap(name: str, value: float) -> float:
-    v = _number(name, value)
+    v = number(name, value)
     if not math.isfinite(v) or not 0.0 <= v < 100.0:
         raise InvalidInputError(
-            f"{name} must be in [0, 100) percent, got {_show(value)} (QGC's UI allows 0-85; 100 % would "
+            f"{name} must be in [0, 100) percent, got {show(value)} (QGC's UI allows 0-85; 100 % would "
             "mean zero spacing)"
         )
     return v
@@ -125,7 +84,7 @@ class Camera:
 
     def __post_init__(self) -> None:
         for field_name in ("sensor_width_mm", "sensor_height_mm", "focal_length_mm"):
-            object.__setattr__(self, field_name, _positive(field_name, getattr(self, field_name)))
+            object.__setattr__(self, field_name, positive_float(field_name, getattr(self, field_name)))
         for field_name in ("image_width_px", "image_height_px"):
             value = getattr(self, field_name)
             try:
@@ -133,11 +92,11 @@ class Camera:
             except (TypeError, ValueError, OverflowError):
                 ok = False
             if not ok:
-                raise InvalidInputError(f"{field_name} must be a positive integer, got {_show(value)}")
+                raise InvalidInputError(f"{field_name} must be a positive integer, got {show(value)}")
             object.__setattr__(self, field_name, int(value))
         object.__setattr__(self, "min_trigger_interval_s", _interval(self.min_trigger_interval_s))
         if not isinstance(self.landscape, (bool, np.bool_)):
-            raise InvalidInputError(f"landscape must be True or False, got {_show(self.landscape)}")
+            raise InvalidInputError(f"landscape must be True or False, got {show(self.landscape)}")
         object.__setattr__(self, "landscape", bool(self.landscape))
 
     # The image axes across (side) and along (frontal) the transects.
@@ -162,7 +121,7 @@ class Camera:
         InvalidInputError
             If ``distance_m`` is not positive and finite.
         """
-        d = _positive("distance_m", distance_m)
+        d = positive_float("distance_m", distance_m)
         return d * self.sensor_width_mm * 100.0 / (self.image_width_px * self.focal_length_mm)
 
     def distance_for_gsd(self, gsd_cm_per_px: float) -> float:
@@ -173,7 +132,7 @@ class Camera:
         InvalidInputError
             If ``gsd_cm_per_px`` is not positive and finite.
         """
-        g = _positive("gsd_cm_per_px", gsd_cm_per_px)
+        g = positive_float("gsd_cm_per_px", gsd_cm_per_px)
         return self.image_width_px * g * self.focal_length_mm / (self.sensor_width_mm * 100.0)
 
     def footprint(self, distance_m: float) -> tuple[float, float]:
@@ -231,9 +190,9 @@ def blur_speed_cap(gsd_cm_per_px: float, exposure_s: float, blur_px: float = 1.0
     InvalidInputError
         If an argument is not positive and finite.
     """
-    g = _positive("gsd_cm_per_px", gsd_cm_per_px)
-    t = _positive("exposure_s", exposure_s)
-    k = _positive("blur_px", blur_px)
+    g = positive_float("gsd_cm_per_px", gsd_cm_per_px)
+    t = positive_float("exposure_s", exposure_s)
+    k = positive_float("blur_px", blur_px)
     return k * g / 100.0 / t
 
 
@@ -247,7 +206,7 @@ def trigger_speed_cap(trigger_distance_m: float, min_trigger_interval_s: float) 
     InvalidInputError
         If the distance is not positive and finite or the interval is negative or not finite.
     """
-    d = _positive("trigger_distance_m", trigger_distance_m)
+    d = positive_float("trigger_distance_m", trigger_distance_m)
     interval = _interval(min_trigger_interval_s)
     if interval == 0.0:
         return math.inf

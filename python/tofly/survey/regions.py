@@ -29,8 +29,8 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.validation import explain_validity
 
+from .._validate import show
 from ..errors import InvalidInputError
-from .camera import _show
 
 __all__ = ["MAX_ARC_DEG", "Region"]
 
@@ -49,9 +49,9 @@ def _check_geodetic(lat: np.ndarray, lon: np.ndarray) -> None:
     if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
         raise InvalidInputError("latitude and longitude must be finite")
     if np.any(np.abs(lat) > 90.0):
-        raise InvalidInputError(f"latitude outside [-90, 90]: {_show(lat[np.abs(lat) > 90.0][0])}")
+        raise InvalidInputError(f"latitude outside [-90, 90]: {show(lat[np.abs(lat) > 90.0][0])}")
     if np.any(np.abs(lon) > 180.0):
-        raise InvalidInputError(f"longitude outside [-180, 180]: {_show(lon[np.abs(lon) > 180.0][0])}")
+        raise InvalidInputError(f"longitude outside [-180, 180]: {show(lon[np.abs(lon) > 180.0][0])}")
 
 
 def _vertical(lat: Any, lon: Any) -> np.ndarray:
@@ -74,8 +74,8 @@ def _check_near_origin(lat: np.ndarray, lon: np.ndarray, origin: Sequence[float]
         k = int(bad[0])
         arc = math.degrees(math.acos(min(1.0, max(-1.0, float(cos[k])))))
         raise InvalidInputError(
-            f"{what} {k} (lat {_show(lat[k])}, lon {_show(lon[k])}) is {arc:.4g}° of arc from the "
-            f"origin (lat {_show(origin[0])}, lon {_show(origin[1])}); the local east-north frame covers "
+            f"{what} {k} (lat {show(lat[k])}, lon {show(lon[k])}) is {arc:.4g}° of arc from the "
+            f"origin (lat {show(origin[0])}, lon {show(origin[1])}); the local east-north frame covers "
             f"at most {MAX_ARC_DEG:g}° (farther away, east and north no longer pin a point down): choose "
             "an origin nearer to the points"
         )
@@ -111,11 +111,11 @@ def _resolve_origin(origin: Sequence[float] | None, first_latlon: np.ndarray) ->
     try:
         o = np.asarray(origin, dtype=float).ravel()
     except (TypeError, ValueError, OverflowError):
-        raise InvalidInputError(f"origin must be numbers (lat, lon[, alt]), got {_show(origin)}") from None
+        raise InvalidInputError(f"origin must be numbers (lat, lon[, alt]), got {show(origin)}") from None
     if o.shape not in ((2,), (3,)):
-        raise InvalidInputError(f"origin must be (lat, lon) or (lat, lon, alt), got {_show(origin)}")
+        raise InvalidInputError(f"origin must be (lat, lon) or (lat, lon, alt), got {show(origin)}")
     if not np.all(np.isfinite(o)):
-        raise InvalidInputError(f"origin must be finite, got {_show(origin)}")
+        raise InvalidInputError(f"origin must be finite, got {show(origin)}")
     _check_geodetic(o[:1], o[1:2])
     return float(o[0]), float(o[1]), float(o[2]) if o.size == 3 else 0.0
 
