@@ -138,6 +138,12 @@ pub fn steer_many(
 ) -> PyResult<BatchResult> {
     let r0 = array2(start_positions, "start_positions")?;
     let b = r0.shape()[0];
+    if b > MAX_ROWS {
+        return Err(InvalidInputError::new_err(format!(
+            "{b} problems, more than the limit of {MAX_ROWS} per call: split the batch into \
+             calls of at most {MAX_ROWS} rows"
+        )));
+    }
     check_rows3(&r0, "start_positions", b)?;
     let v0 = array2(start_velocities, "start_velocities")?;
     check_rows3(&v0, "start_velocities", b)?;
@@ -145,12 +151,6 @@ pub fn steer_many(
     check_rows3(&rf, "end_positions", b)?;
     let vf = array2(end_velocities, "end_velocities")?;
     check_rows3(&vf, "end_velocities", b)?;
-    if b > MAX_ROWS {
-        return Err(InvalidInputError::new_err(format!(
-            "{b} problems, more than the limit of {MAX_ROWS} per call: split the batch into \
-             calls of at most {MAX_ROWS} rows"
-        )));
-    }
     let am: Vec<f64> = if let Ok(x) = accel_max.extract::<f64>() {
         vec![x; b]
     } else {
