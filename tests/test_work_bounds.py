@@ -15,7 +15,7 @@ import tofly
 from tofly import _core
 from tofly.batch import MAX_ROWS
 from tofly.cli import main
-from tofly.errors import InvalidInputError, SolverError
+from tofly.errors import InvalidInputError
 from tofly.nlp import MAX_PIECES, MAX_SWITCHING_POINTS, NlpSettings, check_nlp_size, nlp_pieces
 from tofly.plan import MAX_NEWTON_ITERATIONS, MAX_SAMPLES, MAX_WAYPOINTS
 from tofly.survey import MAX_CAPTURE_POINTS, Region, facade, lawnmower, layers, orbit, spiral
@@ -205,12 +205,6 @@ def test_orbit_layers_and_facade_are_bounded():
 
 
 # ---------------------------------------------------------------------- near-coincident waypoints
-@pytest.mark.xfail(
-    strict=True,
-    raises=SolverError,
-    reason="needs the separation rule (1e-5 of the extent) in tofly._validate.waypoint_problem, "
-    "owned elsewhere; plan still raises the segment solver's 'did not converge'",
-)
 def test_waypoints_closer_than_the_minimum_separation_are_refused_up_front():
     # Interior waypoints 1e-9 m apart on a 20 m path: the optimum crosses that gap in 5e-11 s, where the
     # thrust moves the drone by 3e-20 m, far below the rounding of the positions (2e-15 m), so no

@@ -10,6 +10,11 @@ from numpy.typing import ArrayLike
 
 from .errors import InvalidInputError
 
+#: Consecutive waypoints must be at least this fraction of the path's extent apart. A drone crosses a
+#: gap of 1e-9 of a 20 m path in ~5e-11 s, where its thrust moves it by ~1e-20 m, far below the
+#: rounding of the positions; gaps down to 1e-5 of the extent plan and verify (tests/test_work_bounds.py).
+MIN_SEPARATION = 1e-5
+
 #: Largest accepted magnitude of a coordinate or speed (SI units), as in the Rust core: squares
 #: and products of the data stay far from overflow.
 MAX_MAGNITUDE = 1e152
@@ -130,7 +135,8 @@ def waypoint_problem(
     """Checked ``(waypoints (N, 3), accel_max, gravity, start_velocity, end_velocity, caps (N,))``.
 
     Raises InvalidInputError naming the argument: wrong shapes, NaN or inf, ``accel_max ≤ 0``,
-    negative or NaN caps, end velocities above their caps, consecutive duplicate waypoints.
+    negative or NaN caps, end velocities above their caps, consecutive waypoints closer than
+    :data:`MIN_SEPARATION` of the path's extent.
     """
     w = as_float_array(waypoints, "waypoints", (None, 3))
     n = w.shape[0]
@@ -176,11 +182,17 @@ def waypoint_problem(
         )
     seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
     extent = float(np.max(np.abs(w - w[0])))
-    dup = np.flatnonzero(seg <= 1e-12 * extent) if extent > 0 else np.arange(n - 1)
-    if dup.size:
-        i = int(dup[0])
+    close = np.flatnonzero(seg < MIN_SEPARATION * extent) if extent > 0 else np.arange(n - 1)
+    if close.size:
+        i = int(close[0])
+        if seg[i] == 0.0 or extent == 0.0:
+            raise InvalidInputError(
+                f"waypoints {i} and {i + 1} coincide ({show(w[i])}); remove consecutive duplicates "
+                "(a segment of zero length has no time-optimal steering)"
+            )
         raise InvalidInputError(
-            f"waypoints {i} and {i + 1} coincide ({show(w[i])}); remove consecutive duplicates "
-            "(a segment of zero length has no time-optimal steering)"
+            f"waypoints {i} and {i + 1} are {show(seg[i])} m apart, closer than {MIN_SEPARATION:.0e} of the "
+            f"path's extent ({show(extent)} m); merge them. The drone crosses such a gap in so short a "
+            "time that its thrust moves it by less than the rounding of the positions."
         )
     return w, amax, g, v0, vf, cap
