@@ -366,3 +366,16 @@ def test_a_climb_with_no_thrust_margin_is_refused_not_answered_wrongly():
     seg = tofly.steer((0, 0, 0), (0, 0, 0), (0, 0, h), (0, 0, 0), accel_max=a, gravity=(0, 0, -g))
     assert seg.duration == pytest.approx(t1 * (1 + up / dn), rel=1e-10)
     assert issubclass(tofly.PrecisionError, tofly.SolverError)
+
+
+def test_steer_many_refuses_complex_and_boolean_rows():
+    # Issue 13: complex rows were cast to their real part with only a ComplexWarning.
+    ok = np.zeros((2, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for bad in (ok.astype(complex), ok.astype(bool), [[0, 0, 1j], [0, 0, 0]]):
+            with pytest.raises(tofly.InvalidInputError, match="start_positions must be a \\(B, 3\\) array of real"):
+                tofly.steer_many(bad, ok, ok + 1, ok, accel_max=10.5)
+        for amax in (True, np.array([10.5, 11.0], dtype=complex)):
+            with pytest.raises(tofly.InvalidInputError, match="accel_max must be a real number"):
+                tofly.steer_many(ok, ok, ok + 1, ok, accel_max=amax)

@@ -5,7 +5,7 @@
 //! (tens of milliseconds apart), so Ctrl-C raises KeyboardInterrupt promptly and no
 //! partial result is returned.
 
-use crate::convert::InvalidInputError;
+use crate::convert::{real, real_array, InvalidInputError};
 use crate::segment::Segment;
 use numpy::ndarray::ArrayView2;
 use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
@@ -89,9 +89,12 @@ fn array2<'py>(
     obj: &Bound<'py, PyAny>,
     name: &str,
 ) -> PyResult<PyArrayLike2<'py, f64, AllowTypeChange>> {
-    obj.extract().map_err(|_| {
-        InvalidInputError::new_err(format!("{name} must be a (B, 3) array of numbers"))
-    })
+    let wrong =
+        || InvalidInputError::new_err(format!("{name} must be a (B, 3) array of real numbers"));
+    real_array(obj)
+        .ok_or_else(wrong)?
+        .extract()
+        .map_err(|_| wrong())
 }
 
 /// Checks that `a` has shape (b, 3).
@@ -151,12 +154,16 @@ pub fn steer_many(
     check_rows3(&rf, "end_positions", b)?;
     let vf = array2(end_velocities, "end_velocities")?;
     check_rows3(&vf, "end_velocities", b)?;
-    let am: Vec<f64> = if let Ok(x) = accel_max.extract::<f64>() {
+    let am: Vec<f64> = if let Ok(x) = real(accel_max, "accel_max") {
         vec![x; b]
     } else {
-        let a: PyArrayLike1<'_, f64, AllowTypeChange> = accel_max.extract().map_err(|_| {
-            InvalidInputError::new_err("accel_max must be a number or a (B,) array")
-        })?;
+        let wrong = || {
+            InvalidInputError::new_err("accel_max must be a real number or a (B,) array of them")
+        };
+        let a: PyArrayLike1<'_, f64, AllowTypeChange> = real_array(accel_max)
+            .ok_or_else(wrong)?
+            .extract()
+            .map_err(|_| wrong())?;
         if a.len() != b {
             return Err(InvalidInputError::new_err(format!(
                 "accel_max must be a number or have shape ({b},), got ({},)",

@@ -92,6 +92,21 @@ pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
     Ok(v)
 }
 
+/// `numpy.asarray(obj)` if it holds real numbers (floats or integers), else `None`: numpy
+/// itself would turn complex numbers into floats with only a warning, and `True` into 1.
+pub fn real_array<'py>(obj: &Bound<'py, PyAny>) -> Option<Bound<'py, PyAny>> {
+    if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
+        return None;
+    }
+    let py = obj.py();
+    let arr = py
+        .import(intern!(py, "numpy"))
+        .ok()?
+        .call_method1(intern!(py, "asarray"), (obj,))
+        .ok()?;
+    dtype_kind(&arr).is_some_and(real_kind).then_some(arr)
+}
+
 /// Times from a real number or a 1-D array-like of them, all finite.
 pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let wrong = || {
@@ -106,14 +121,7 @@ pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
             return Err(wrong());
         }
-        // Through numpy, so that the dtype of a list is checked too (complex, bool, str).
-        let np = obj.py().import(intern!(obj.py(), "numpy"))?;
-        let arr = np
-            .call_method1(intern!(obj.py(), "asarray"), (obj,))
-            .map_err(|_| wrong())?;
-        if !dtype_kind(&arr).is_some_and(real_kind) {
-            return Err(wrong());
-        }
+        let arr = real_array(obj).ok_or_else(wrong)?;
         let arr: PyArrayLike1<'_, f64, AllowTypeChange> = arr.extract().map_err(|_| wrong())?;
         arr.as_array().to_vec()
     };
