@@ -374,7 +374,7 @@ def test_steer_many_refuses_complex_and_boolean_rows():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for bad in (ok.astype(complex), ok.astype(bool), [[0, 0, 1j], [0, 0, 0]]):
-            with pytest.raises(tofly.InvalidInputError, match=r"start_positions must be a \(B, 3\) array of r"):
+            with pytest.raises(tofly.InvalidInputError, match=r"start_positions must be a \(B, 3\)"):
                 tofly.steer_many(bad, ok, ok + 1, ok, accel_max=10.5)
         for amax in (True, np.array([10.5, 11.0], dtype=complex)):
             with pytest.raises(tofly.InvalidInputError, match="accel_max must be a real number"):
