@@ -113,6 +113,17 @@ def test_sample_refuses_more_times_than_its_bound(traj):
     assert traj.sample(t[:1000]).position.shape == (1000, 3)
 
 
+def test_a_long_sample_is_made_in_slices_with_the_same_values(traj):
+    # More times than one slice (2^18) of Trajectory.sample: the slices must join exactly, as the
+    # same function of each time (bitwise equality: no tolerance).
+    t = np.linspace(0.0, traj.duration, 2 * (1 << 18) + 7)
+    whole = traj.sample(t)
+    parts = [traj.sample(t[i : i + 10_000]) for i in range(0, len(t), 10_000)]
+    assert np.array_equal(whole.time, t)
+    for name in ("position", "velocity", "acceleration", "thrust"):
+        assert np.array_equal(getattr(whole, name), np.concatenate([getattr(p, name) for p in parts])), name
+
+
 # ------------------------------------------------------------------------------------ steer_many
 def test_steer_many_refuses_more_rows_than_its_bound():
     # Broadcast float arrays: 10^7 + 1 rows of inputs at no memory cost.

@@ -64,8 +64,11 @@ MAX_WAYPOINTS = 10_000
 #: the default; the benchmarks' plans converge in 8 to 160.
 MAX_NEWTON_ITERATIONS = 10_000
 #: Largest number of times :meth:`Trajectory.sample` takes at once: its result holds 13 float64 a time,
-#: 1.04 GB at the bound (10^7 samples are 28 hours at 100 Hz). Sample longer flights in slices.
+#: 1.04 GB at the bound, and takes ~3 s (10^7 samples are 28 hours at 100 Hz). Sample longer flights in
+#: slices.
 MAX_SAMPLES = 10_000_000
+#: Times sampled per slice within one :meth:`Trajectory.sample` call (~25 MB of intermediates).
+_SAMPLE_CHUNK = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -226,9 +229,18 @@ class Trajectory:
         if np.any((t < -slack) | (t > total + slack)):
             raise InvalidInputError(f"sample times must lie in [0, duration = {total}]")
         t = np.clip(t, 0.0, total)
-        if self.segments:
-            return self._sample_pmp(t)
-        return self._sample_pieces(t)
+        sampler = self._sample_pmp if self.segments else self._sample_pieces
+        if t.size <= _SAMPLE_CHUNK:
+            return sampler(t)
+        # Slice by slice into the result: the peak memory is the result's, and Ctrl-C is handled
+        # between slices.
+        out = [np.empty((t.size, 3)) for _ in range(4)]
+        for a in range(0, t.size, _SAMPLE_CHUNK):
+            b = min(a + _SAMPLE_CHUNK, t.size)
+            part = sampler(t[a:b])
+            for o, x in zip(out, (part.position, part.velocity, part.acceleration, part.thrust), strict=True):
+                o[a:b] = x
+        return _core.Sample(t, *out)
 
     def _segment_index(self, t: np.ndarray) -> np.ndarray:
         edges = self.waypoint_times
