@@ -5,7 +5,7 @@
 //! raises) sets the core's cancellation flag, the run stops within a segment solve, and
 //! the exception propagates with no result.
 
-use crate::convert::{rows, to_py_err, vec3, InvalidInputError};
+use crate::convert::{rows, to_py_err, vec3, InvalidInputError, SolverError};
 use crate::segment::Segment;
 use numpy::{AllowTypeChange, PyArray2, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -35,10 +35,15 @@ fn interruptible<R: Send>(
         // disconnection is the "done" signal.
         let (done, finished) = mpsc::channel::<()>();
         let cancel = &cancel;
-        let worker = scope.spawn(move || {
-            let _done = done;
-            work(cancel)
-        });
+        let worker = std::thread::Builder::new()
+            .name("tofly-optimiser".into())
+            .spawn_scoped(scope, move || {
+                let _done = done;
+                work(cancel)
+            })
+            .map_err(|e| {
+                SolverError::new_err(format!("could not start the optimiser's thread: {e}"))
+            })?;
         let mut finished = finished;
         loop {
             let (rx, ended) = py.detach(move || {
