@@ -394,3 +394,51 @@ def test_a_failure_while_staging_names_the_output_and_writes_nothing(tmp_path, c
     line = _error_line(capsys.readouterr().err)
     assert str(out / "survey.png") in line and ".tmp" not in line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sq.geojson"]
+
+
+# ------------------------------------------------------------------- plan --csv: bounded, streamed
+def test_plan_csv_refuses_more_rows_than_the_limit_and_names_the_smallest_dt(tmp_path, capsys):
+    # Issue 13: --dt 1e-6 took 6.6 GB and wrote 1.3 GB. The row count is checked before any sampling.
+    wp = tmp_path / "w.csv"
+    wp.write_text("0,0,10\n10,0,10\n20,0,10\n")
+    out = tmp_path / "t.csv"
+    assert main(["plan", str(wp), "--accel-max", "10.5", "--csv", str(out), "--dt", "1e-7"]) == 2
+    line = _error_line(capsys.readouterr().err)
+    assert "more than the limit of 10000000" in line and "use --dt" in line
+    assert not out.exists() and list(tmp_path.iterdir()) == [wp]
+
+
+def test_plan_csv_written_in_slices_reads_back_every_row(tmp_path):
+    # ~230,000 rows (a 4.6 s flight at 2e-5 s) cross two slice boundaries of 100,000; the csv module
+    # (not tofly) reads them back.
+    wp = tmp_path / "w.csv"
+    wp.write_text("0,0,10\n10,0,10\n20,0,10\n")
+    out = tmp_path / "t.csv"
+    assert main(["plan", str(wp), "--accel-max", "10.5", "--csv", str(out), "--dt", "2e-5", "--json"]) == 0
+    with out.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    t = np.array([float(r[0]) for r in rows[1:]])
+    duration = float(rows[-1][0])
+    assert len(t) == int(np.ceil(duration / 2e-5)) + 1 > 200_000
+    assert np.all(np.diff(t) > 0)  # no slice repeated or dropped
+    # The multiples of dt, then the end, exactly as %.17g wrote them (exact round trip of floats).
+    assert np.array_equal(t[:-1], np.arange(0.0, duration, 2e-5))
+
+
+def test_plan_interrupted_by_ctrl_c_exits_130_and_leaves_no_file(tmp_path):
+    import signal
+    import time
+
+    wp = tmp_path / "w.csv"
+    wp.write_text("0,0,10\n10,0,10\n20,0,10\n")
+    out = tmp_path / "t.csv"
+    # ~2.3e6 rows take ~15 s to write here; the signal comes after 3 s, well inside that.
+    cmd = [sys.executable, "-m", "tofly.cli", "plan", str(wp), "--accel-max", "10.5"]
+    cmd += ["--csv", str(out), "--dt", "2e-6"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["w.csv"]  # neither the CSV nor a temporary file

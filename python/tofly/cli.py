@@ -6,6 +6,7 @@ import argparse
 import csv
 import dataclasses
 import json
+import math
 import re
 import sys
 from pathlib import Path
@@ -16,6 +17,7 @@ from . import plan, steer
 from ._validate import show
 from .errors import InvalidInputError, ToflyError
 from .formats import _check_not_inputs, _read_text, _staged_output, write_trajectory_csv
+from .plan import MAX_SAMPLES
 
 #: The demo case: the paper's drone (10.5 m/s² of thrust on 1 kg, g = 9.8) from a hover
 #: to a point 30 m east, 20 m north and 5 m up, arriving at 4 m/s eastward.
@@ -28,6 +30,10 @@ DEMO = {
     "gravity": (0.0, 0.0, -9.8),
 }
 
+
+#: Rows sampled and written at a time by `tofly plan --csv`: the CSV text of 10^7 rows would take
+#: gigabytes if formatted at once.
+_CSV_SLICE = 100_000
 
 def _demo(args: argparse.Namespace) -> int:
     from .report import _require_matplotlib
@@ -198,12 +204,16 @@ def _plan(args: argparse.Namespace) -> int:
     if traj.optimizer is not None:
         summary["optimizer"] = dataclasses.asdict(traj.optimizer)
     if args.csv:
-        if traj.duration / args.dt > 1e7:
+        # Rows: the multiples of dt below the duration, and the end.
+        rows = math.ceil(traj.duration / args.dt) + 1
+        if rows > MAX_SAMPLES:
             raise InvalidInputError(
-                f"--dt {show(args.dt)} s gives more than 1e7 rows over {show(traj.duration)} s"
+                f"--dt {show(args.dt)} s gives {rows} rows over {show(traj.duration)} s, more than the "
+                f"limit of {MAX_SAMPLES}: use --dt {show(traj.duration / (MAX_SAMPLES - 2))} or more"
             )
         t = np.append(np.arange(0.0, traj.duration, args.dt), traj.duration)
-        write_trajectory_csv(args.csv, traj.sample(t))
+        slices = (traj.sample(t[i : i + _CSV_SLICE]) for i in range(0, len(t), _CSV_SLICE))
+        write_trajectory_csv(args.csv, slices)
         summary["csv"] = args.csv
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -253,6 +263,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
+    except KeyboardInterrupt:
+        print("tofly: interrupted", file=sys.stderr)
+        return 130  # 128 + SIGINT, as shells report it
     except (ToflyError, OSError) as e:
         message = " ".join(str(e).splitlines())  # one line, whatever the message holds
         print(f"tofly: error: {message}", file=sys.stderr)

@@ -232,8 +232,9 @@ def _create_dir(path: Path) -> None:
     os.mkdir(path, 0o777)  # 0o777 less the umask
 
 
-def _write_atomic(path: PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
+def _write_atomic(path: PathLike, text: str | Iterable[str]) -> None:
+    """Write ``text`` (a string, or pieces of one) to ``path`` through a temporary file in the same
+    directory and ``os.replace``: an error or Ctrl-C while the pieces are made leaves no file."""
     target = Path(path)
     try:
         fd, tmp = _fresh(target.parent, target.name, _create_file)
@@ -241,7 +242,8 @@ def _write_atomic(path: PathLike, text: str) -> None:
         raise _user_oserror(exc, target) from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
+            for piece in [text] if isinstance(text, str) else text:
+                fh.write(piece)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
@@ -830,25 +832,32 @@ def write_trajectory_csv(path: PathLike, sample: Any, *, thrust: bool = False) -
     ----------
     path : str or os.PathLike
         Output file.
-    sample : Sample-like
+    sample : Sample-like, or an iterable of them
         An object with ``time`` (N,) and ``position``, ``velocity``, ``acceleration`` (and, if
-        ``thrust``, ``thrust``) (N, 3) arrays, such as :class:`tofly.Sample`.
+        ``thrust``, ``thrust``) (N, 3) arrays, such as :class:`tofly.Sample`; or consecutive slices of
+        one, made and written one at a time so that a long series never sits in memory whole.
     thrust : bool, default False
         Also write the specific thrust columns ``ux,uy,uz``.
 
     Raises
     ------
     InvalidInputError
-        On missing attributes, wrong shapes, mismatched lengths or NaN/inf. No file is written then.
+        On missing attributes, wrong shapes, mismatched lengths or NaN/inf. No file is left then.
     """
-    arrays = _sample_arrays(sample, thrust)
     cols = ["t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"]
     if thrust:
         cols += ["ux", "uy", "uz"]
-    table = np.column_stack([arrays["time"]] + [arrays[k] for k in list(arrays)[1:]])
-    lines = [",".join(cols)]
-    lines += [",".join(f"{v:.17g}" for v in row) for row in table.tolist()]
-    _write_atomic(path, "\n".join(lines) + "\n")
+    # Slices are checked as they are written; a bad one removes the temporary file (_write_atomic).
+    slices = [sample] if hasattr(sample, "time") else sample
+
+    def pieces() -> Iterator[str]:
+        yield ",".join(cols) + "\n"
+        for part in slices:
+            arrays = _sample_arrays(part, thrust)
+            table = np.column_stack([arrays["time"]] + [arrays[k] for k in list(arrays)[1:]])
+            yield "".join(",".join(f"{v:.17g}" for v in row) + "\n" for row in table.tolist())
+
+    _write_atomic(path, pieces())
 
 
 def write_trajectory_json(path: PathLike, sample: Any) -> None:
@@ -869,7 +878,7 @@ def write_trajectory_json(path: PathLike, sample: Any) -> None:
     Raises
     ------
     InvalidInputError
-        On missing attributes, wrong shapes, mismatched lengths or NaN/inf. No file is written then.
+        On missing attributes, wrong shapes, mismatched lengths or NaN/inf. No file is left then.
     """
     arrays = _sample_arrays(sample, thrust=True)
     obj = {
