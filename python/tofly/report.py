@@ -35,6 +35,7 @@ from ._validate import waypoint_problem
 from .errors import ToflyError
 from .formats import _check_not_inputs, _staged_output
 from .minsnap import MinSnapTrajectory, min_snap_plan
+from .nlp import check_nlp_size
 from .plan import Trajectory
 
 __all__ = [
@@ -192,6 +193,8 @@ def plan_methods(
     # Validate once, up front, with the same rules as tofly.plan.
     wp, amax, g, *_ = waypoint_problem(wp_in, accel_max, gravity, (0, 0, 0), (0, 0, 0), speed_cap)
     ks = tuple(sorted(set(switching_points) | {1, 4}))
+    # The comparison needs the NLP at every K: refuse up front, before minutes of the other planners.
+    check_nlp_size(len(wp), max(ks))
     common: dict[str, Any] = {"accel_max": amax, "gravity": tuple(g)}
     seconds: dict[str, float] = {}
     (ms, note), seconds["minsnap"] = _timed(lambda: min_snap_plan(wp, speed_cap=speed_cap, **common))
