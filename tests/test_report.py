@@ -164,12 +164,12 @@ def test_write_report_checks_its_target_and_leaves_no_temporary(tmp_path):
 
 
 def test_a_report_beyond_the_nlp_bound_is_refused_up_front():
-    # 500 waypoints with K = 4 make (N - 1)(K + 1) = 2,495 NLP pieces, above tofly.nlp.MAX_PIECES: the
+    # 500 waypoints with the largest default K = 6 make (N - 1)(K + 1) = 3,493 NLP pieces, above MAX_PIECES: the
     # report refuses with the NLP's size error instead of failing after the other planners have run.
     from tofly import InvalidInputError
     from tofly.nlp import MAX_PIECES
 
     wp = np.column_stack([np.arange(500.0) * 10.0, np.zeros(500), np.full(500, 10.0)])
     assert (500 - 1) * (4 + 1) > MAX_PIECES
-    with pytest.raises(InvalidInputError, match="K = 4 switching points make an NLP of 2495"):
+    with pytest.raises(InvalidInputError, match="500 waypoints with K = 6 switching points make an NLP"):
         plan_methods(wp, accel_max=10.5, gravity=(0, 0, -9.8))
