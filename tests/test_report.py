@@ -164,8 +164,8 @@ def test_write_report_checks_its_target_and_leaves_no_temporary(tmp_path):
 
 
 def test_a_report_beyond_the_nlp_bound_is_refused_up_front():
-    # 500 waypoints with the largest default K = 6 make (N - 1)(K + 1) = 3,493 NLP pieces, above MAX_PIECES: the
-    # report refuses with the NLP's size error instead of failing after the other planners have run.
+    # 500 waypoints with the default largest K = 6 make (N - 1)(K + 1) = 3,493 NLP pieces, above MAX_PIECES:
+    # the report refuses with the NLP's size error instead of failing after the other planners have run.
     from tofly import InvalidInputError
     from tofly.nlp import MAX_PIECES
 
