@@ -224,3 +224,15 @@ def test_waypoints_closer_than_the_minimum_separation_are_refused_up_front():
     with pytest.raises(InvalidInputError, match="apart"):
         tofly.plan(wp, accel_max=20.0)
     assert math.isfinite(tofly.plan(wp[[0, 1, 3]], accel_max=20.0).duration)
+
+
+def test_segment_sampling_is_bounded_like_trajectory_sampling():
+    # Segment.sample, costates and hamiltonian take at most tofly.plan.MAX_SAMPLES times, as
+    # Trajectory.sample does: each (N, 3) result of 10^7 times is ~240 MB.
+    from tofly.plan import MAX_SAMPLES
+
+    seg = tofly.steer((0, 0, 0), (0, 0, 0), (1, 0, 0), (0, 0, 0), accel_max=10.5)
+    too_many = np.zeros(MAX_SAMPLES + 1)
+    for method in (seg.sample, seg.costates, seg.hamiltonian):
+        with pytest.raises(InvalidInputError, match=f"more than the limit of {MAX_SAMPLES} per call"):
+            method(too_many)

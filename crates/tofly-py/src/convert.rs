@@ -107,6 +107,10 @@ pub fn real_array<'py>(obj: &Bound<'py, PyAny>) -> Option<Bound<'py, PyAny>> {
     dtype_kind(&arr).is_some_and(real_kind).then_some(arr)
 }
 
+/// Most times per sampling call (as `tofly.plan.MAX_SAMPLES`): the (N, 3) results of 10^7
+/// times take about a gigabyte.
+pub const MAX_TIMES: usize = 10_000_000;
+
 /// Times from a real number or a 1-D array-like of them, all finite.
 pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let wrong = || {
@@ -125,6 +129,12 @@ pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         let arr: PyArrayLike1<'_, f64, AllowTypeChange> = arr.extract().map_err(|_| wrong())?;
         arr.as_array().to_vec()
     };
+    if values.len() > MAX_TIMES {
+        return Err(InvalidInputError::new_err(format!(
+            "{} times, more than the limit of {MAX_TIMES} per call: sample a longer series in slices",
+            values.len()
+        )));
+    }
     if let Some(bad) = values.iter().find(|t| !t.is_finite()) {
         return Err(InvalidInputError::new_err(format!(
             "times must be finite, got {bad}"
