@@ -432,20 +432,26 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
     // the second), a failed solve is tried again on the speeds' scale.
     let ts = (safe_norm(&dr0) / am).sqrt() + safe_norm(&dv0) / am;
     check_scale(p, ts)?;
-    let speeds = (p.start_velocity.norm() + p.end_velocity.norm()) / am;
     let result = match solve_scaled(p, hint, ts) {
-        Err(Error::Solver(_)) if speeds > RESCALE_ABOVE * ts => {
-            check_scale(p, speeds)?;
-            solve_scaled(p, hint, speeds)
+        Err(Error::Solver(m)) => {
+            let speeds = (p.start_velocity.norm() + p.end_velocity.norm()) / am;
+            if speeds > RESCALE_ABOVE * ts {
+                check_scale(p, speeds)?;
+                solve_scaled(p, hint, speeds)
+            } else {
+                Err(Error::Solver(m))
+            }
         }
         result => result,
     };
     // Near hover the gauge m(T) is flat in T (its slope falls with the margin), so its
     // stopping tolerance moves T and the end state by far more than with thrust to spare,
     // and the iteration's steps can stall or overshoot: a failure there is one of precision.
-    let margin = am / p.gravity.norm() - 1.0;
     match result {
-        Err(Error::Solver(m)) if (0.0..PRECISION_MARGIN).contains(&margin) => {
+        Err(Error::Solver(m))
+            if (0.0..PRECISION_MARGIN).contains(&(am / p.gravity.norm() - 1.0)) =>
+        {
+            let margin = am / p.gravity.norm() - 1.0;
             Err(Error::Precision(format!(
                 "{m}: the thrust margin over gravity, accel_max/|g| − 1 = {margin:.3e}, is below \
                  {PRECISION_MARGIN:.0e}, where the reachable set grows too slowly in T to \
@@ -660,9 +666,11 @@ const TERMS_TOL: f64 = 3e-11;
 /// accurate to about `TERMS_TOL · K`; so the position must be within
 /// `clamp(TERMS_TOL · K/L, 1e-9, 1e-7) · L` of the goal, and the velocity likewise, plus
 /// four rounding units of the boundary values themselves (below which the goal is not even
-/// represented). With thrust to spare `K/L` is below 30 and the tolerance is `1e-9`. Near
-/// hover (`accel_max → ‖g‖`) `K/L` grows like `1/margin`; when a miss exceeds the loosest
-/// tolerance there, the problem is too ill-conditioned for float64 and the error is
+/// represented; the largest components stand for the norms there). Where `K/L ≤ 30`, as for
+/// most problems with thrust to spare, the tolerance is `1e-9`; the paper's drone flipping
+/// its vertical speed reaches `K/L ~ 10³`. Near hover (`accel_max → ‖g‖`) `K/L` grows like
+/// `1/margin`; when a miss exceeds the loosest tolerance there, the problem is too
+/// ill-conditioned for float64 and the error is
 /// [`Error::Precision`].
 fn verify(seg: &Segment) -> Result<(), Error> {
     let p = &seg.problem;
@@ -670,7 +678,8 @@ fn verify(seg: &Segment) -> Result<(), Error> {
     let am = p.accel_max;
     let end = seg.sample(t);
     let eps = f64::EPSILON;
-    let (r0, rf) = (p.start_position.norm(), p.end_position.norm());
+    // The largest components bound the rounding of the positions (no square roots needed).
+    let (r0, rf) = (p.start_position.amax(), p.end_position.amax());
     let (v0, vf) = (p.start_velocity.norm(), p.end_velocity.norm());
     let dr = (p.end_position - p.start_position).norm();
     let length = dr + (v0 * v0 + vf * vf) / am;
@@ -684,11 +693,12 @@ fn verify(seg: &Segment) -> Result<(), Error> {
     let tol_r = rel_r * length + 4.0 * eps * (r0 + rf);
     let tol_v = rel_v * speed + 4.0 * eps * (v0 + vf);
     // Divided before the norm, so that no square overflows.
-    let er = ((end.position - p.end_position) / tol_r).norm();
-    let ev = ((end.velocity - p.end_velocity) / tol_v).norm();
-    if er <= 1.0 && ev <= 1.0 {
+    let er2 = ((end.position - p.end_position) / tol_r).norm_squared();
+    let ev2 = ((end.velocity - p.end_velocity) / tol_v).norm_squared();
+    if er2 <= 1.0 && ev2 <= 1.0 {
         return Ok(());
     }
+    let (er, ev) = (er2.sqrt(), ev2.sqrt());
     let miss = format!(
         "the end position misses by {:.3e} m (tolerance {tol_r:.3e} m), the end velocity by \
          {:.3e} m/s (tolerance {tol_v:.3e} m/s), T = {t:.6e} s",
