@@ -7,8 +7,8 @@ error, a subclass of :class:`tofly.ToflyError` (``InvalidInputError``, ``Infeasi
 "Verified" is checked independently of tofly's own sampling and verification: the returned thrust
 is integrated here (an adaptive Gauss–Legendre quadrature of the thrust moments, below, or SciPy's
 DOP853 in ``tests/reference.py``) and compared with the goal, and the time is compared with lower
-bounds proven here (a one-dimensional bang-bang relaxation in 100-digit decimal arithmetic) and in
-``tests/reference.py`` (the necessary windows of the velocity and position conditions).
+bounds proven here: the necessary conditions of ``tests/reference.py``'s windows, evaluated at the
+returned time, and a one-dimensional bang-bang relaxation in 100-digit decimal arithmetic.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from __future__ import annotations
 import decimal
 import math
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from decimal import Decimal
@@ -26,7 +26,6 @@ from typing import Any
 import numpy as np
 import tofly
 from hypothesis import strategies as st
-from reference import necessary_windows
 
 EPS = float(np.finfo(float).eps)
 
@@ -114,11 +113,22 @@ def no_new_files(directory: Any) -> Iterator[None]:
 # --------------------------------------------------------------------------------------------------
 # Independent integration of a thrust history
 
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
-#: Per-panel accuracy asked of the quadrature below, relative to max‖u‖ times the panel width. 8-point
-#: Gauss–Legendre is exact to degree 15, so smooth stretches of thrust converge to this after a split or
-#: two.
+def _lobatto(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss–Lobatto–Legendre nodes and weights on [−1, 1]: both ends and the roots of P'_{n−1}."""
+    p = np.polynomial.legendre.Legendre.basis(n - 1)
+    x = np.concatenate([[-1.0], np.sort(p.deriv().roots().real), [1.0]])
+    return x, 2.0 / (n * (n - 1) * p(x) ** 2)
+
+
+#: 8-point Gauss–Lobatto (exact to degree 13). Lobatto rather than Gauss: its nodes include the panel's
+#: ends, so a panel with a jump of the thrust always has samples on both sides of it. With Gauss nodes a
+#: jump between a panel's end and its first node is seen by neither the panel nor its halves, which then
+#: agree exactly on a wrong value (it happened on an NLP plan, missing 8e-5 m/s).
+_GL_X, _GL_W = _lobatto(8)
+
+#: Per-panel accuracy asked of the quadrature below, relative to max‖u‖ times the panel width. Smooth
+#: stretches of thrust converge to this after a few splits.
 QUAD_TOL = 1e-14
 #: Where the thrust turns fast (η − ξ t passing near zero) the sampled thrust carries relative noise
 #: eps / ‖η − ξ t‖ (1e-8 measured on a 1e-9-wide turn) and no split brings a panel below QUAD_TOL. A panel
@@ -151,11 +161,17 @@ class Moments:
 
 
 def thrust_moments(
-    thrust: Callable[[np.ndarray], np.ndarray], t_end: float, *, max_points: int = 4_000_000
+    thrust: Callable[[np.ndarray], np.ndarray],
+    t_end: float,
+    *,
+    breakpoints: Sequence[float] = (),
+    max_points: int = 4_000_000,
 ) -> Moments:
     """The thrust moments over ``[0, t_end]`` from sampled thrust only.
 
-    ``thrust(times)`` returns an ``(n, 3)`` array. Adaptive composite 8-point Gauss–Legendre in the
+    ``thrust(times)`` returns an ``(n, 3)`` array; ``breakpoints`` are times in ``(0, t_end)`` where it
+    is known to jump (the ends of an NLP's pieces), made panel ends from the start, so that even a
+    piece too short to hold a node is integrated. Adaptive composite 8-point Gauss–Lobatto in the
     normalised time ``s = t / t_end``: a panel is accepted when its estimate agrees with the sum over
     its two halves to ``QUAD_TOL`` (relative to max‖u‖ and the panel width) or to ``ABS_TOL`` (relative to
     max‖u‖ and the interval), or unconditionally once narrower than 1e-15 (a jump of the thrust is
@@ -178,7 +194,8 @@ def thrust_moments(
         w = half[:, None] * _GL_W[None, :]
         return np.einsum("pk,pkc->pc", w, u), np.einsum("pk,pkc->pc", w * (1.0 - s), u)
 
-    edges = np.linspace(0.0, 1.0, 33)
+    cuts = [b / t_end for b in breakpoints if 0.0 < b < t_end]
+    edges = np.unique(np.concatenate([np.linspace(0.0, 1.0, 33), cuts]))
     lo, hi = edges[:-1], edges[1:]
     c0, c1 = panels(lo, hi)
     total0, total1 = np.zeros(3), np.zeros(3)
@@ -319,8 +336,8 @@ def check_end_state(
         GOAL_RTOL * (dr / cr + speed * (T / cr))
         + THRUST_SCALE_RTOL * (a + gn) * (T * T / cr)
         + 4 * EPS * (norm(r0) + norm(rf)) / cr  # the inputs' own rounding
-        + 2 * m.err1 * (T * T / cr)
-    )  # the quadrature's own error estimate, with a factor 2 of safety
+        + 2 * m.err1 * (T * T / cr)  # the quadrature's own error estimate, with a factor 2 of safety
+    )
     tol_v = (
         GOAL_RTOL * (speed + (dr / T if T > 0 else 0.0) + norm(vf - v0)) / cv
         + THRUST_SCALE_RTOL * (a + gn) * (T / cv)
@@ -334,6 +351,22 @@ def check_end_state(
     assert er <= tol_r and ev <= tol_v, (
         f"{what}: integrating the returned thrust over T = {T!r} s misses the goal position by {er:.3e} "
         f"{unit_r} (tolerance {tol_r:.3e}) and the goal velocity by {ev:.3e} {unit_v} (tolerance {tol_v:.3e})"
+    )
+    # Necessary conditions at T itself: with ‖u‖ ≤ a' = a (1 + THRUST_NORM_RTOL), ‖∫u‖ ≤ a' T and
+    # ‖∫(T − t) u‖ ≤ a' T²/2, so no trajectory ends within the tolerances above of the goal at T unless
+    # ‖Δv − g T‖ ≤ a' T + tol_v and ‖Δr − v0 T − g T²/2‖ ≤ a' T²/2 + tol_r (tests/reference.py's
+    # necessary windows, evaluated at T instead of located by np.roots, which is off by 1e-6 of T at
+    # the double roots of tangent goals). 8 ulps of the terms cover this evaluation's own rounding.
+    ap = a * (1 + THRUST_NORM_RTOL)
+    need_v = (vf - v0) / cv - g * (T / cv)
+    need_r = (rf - r0) / cr - v0 * (T / cr) - 0.5 * g * (T * T / cr)
+    terms_v = (norm(vf) + norm(v0)) / cv + (gn + ap) * (T / cv)
+    terms_r = dr / cr + norm(v0) * (T / cr) + (gn + ap) * (T * T / cr)
+    assert norm(need_v) <= ap * (T / cv) + tol_v + 8 * EPS * terms_v, (
+        f"{what}: ‖Δv − g T‖ exceeds accel_max·T at T = {T!r}: the goal velocity is unreachable then"
+    )
+    assert norm(need_r) <= 0.5 * ap * (T * T / cr) + tol_r + 8 * EPS * terms_r, (
+        f"{what}: ‖Δr − v0 T − g T²/2‖ exceeds accel_max·T²/2 at T = {T!r}: the goal is unreachable then"
     )
 
 
@@ -367,21 +400,11 @@ def check_segment(
         )
         return
     check_end_state(lambda t: seg.sample(t).thrust, T, r0, v0, rf, vf, a, g)
-    # Lower bounds: the necessary windows (reference.py) and 1D relaxations along several directions.
-    # They are computed for the thrust bound that check_end_state lets the trajectory use,
-    # a (1 + THRUST_NORM_RTOL): near hover (a − |g| a few ulps) the bounds are so sensitive to the bound
-    # that an ulp more thrust moves them by 1e-7 of T, and the comparison must be with what was allowed.
+    # Lower bounds: 1D relaxations along several directions (the necessary conditions at T are checked
+    # in check_end_state). They are computed for the thrust bound that check_end_state lets the
+    # trajectory use, a (1 + THRUST_NORM_RTOL): near hover (a − |g| a few ulps) they are so sensitive to
+    # the bound that an ulp more thrust moves them by 1e-7 of T.
     a = a * (1 + THRUST_NORM_RTOL)
-    # The windows' polynomials (reference.py) square a²T⁴: they are evaluated in units of T, a T and
-    # a T² (an exact change of units, up to rounding), so that T = 1e152 or 1e-100 does not overflow them.
-    windows = necessary_windows(np.zeros(3), v0 / T / a, (rf - r0) / T / T / a, vf / T / a, 1.0, g / a)
-    # The windows' ends come from np.roots, good to ~1e-8 relative at a double root (reference.py
-    # widens them by 1e-7 for the same reason).
-    inside = any(lo * (1 - 1e-7) <= 1.0 <= hi * (1 + 1e-7) for lo, hi in windows)
-    assert inside, (
-        f"T = {T!r} lies outside every necessary window {[(lo * T, hi * T) for lo, hi in windows]}: "
-        "the goal is unreachable then"
-    )
     for e in (
         rf - r0,
         vf - v0,
