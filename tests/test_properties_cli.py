@@ -15,7 +15,6 @@ import io
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
 import traceback
@@ -45,8 +44,12 @@ WAYPOINT_TOL = 1e-6
 
 
 def _clear(d: Path) -> None:
-    for p in d.iterdir():
-        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    """Empty ``d`` (without shutil.rmtree, which tofly itself uses: a test may replace it)."""
+    for root, dirs, files in os.walk(d, topdown=False):
+        for name in files:
+            os.unlink(os.path.join(root, name))
+        for name in dirs:
+            os.rmdir(os.path.join(root, name))
 
 
 def _listing(d: Path) -> list[str]:
@@ -262,23 +265,45 @@ def test_cli_plan_on_bad_waypoint_files_fails_cleanly_or_plans_every_row(tmp_pat
             ["--switching-points", "0"],
             ["--switching-points", "100000"],
             ["--method", "nlp", "--switching-points", "0"],
+            [],  # controls: valid, so the run must complete
+            ["--dt", "0.5", "--speed-cap", "3"],
         ]
-    )
+    ),
+    st.sampled_from(["fresh", "fresh", "exists", "missing_dir", "is_dir", "is_input"]),
 )
-def test_cli_plan_on_bad_options_fails_cleanly(tmp_path, opts):
+def test_cli_plan_on_bad_options_fails_cleanly(tmp_path, opts, target):
+    """Bad options, or a --csv target that cannot be written (in a missing directory, a directory, the
+    input itself, which tofly never overwrites): exit 2, one line, and the directory as it was. An
+    existing CSV is replaced only by a complete one."""
     _clear(tmp_path)
     src = tmp_path / "wp.csv"
     src.write_text("0,0,0\n10,0,5\n10,10,5\n")
-    out = tmp_path / "traj.csv"
+    out = {
+        "fresh": tmp_path / "traj.csv",
+        "exists": tmp_path / "traj.csv",
+        "missing_dir": tmp_path / "no" / "t.csv",
+        "is_dir": tmp_path / "d",
+        "is_input": src,
+    }[target]
+    if target == "exists":
+        out.write_text("old")
+    if target == "is_dir":
+        out.mkdir()
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
     argv = ["plan", str(src), "--csv", str(out), "--quiet", *opts]
     rc, _, err = run_cli(argv)
     if rc == 0:
-        # Some of these are valid (accel_max 9.8 with g = 9.8 cannot climb: it fails; 1e300 may plan):
-        # then the output is complete.
-        assert out.exists() and out.read_text().count("\n") >= 2
+        assert target in ("fresh", "exists"), f"wrote over {target}"
+        # Valid options (accel_max 1e300 may plan): the output is complete, the input untouched.
+        lines = out.read_text().splitlines()
+        assert lines[0].startswith("t,px,py,pz") and len(lines) >= 3
+        assert float(lines[-1].split(",")[3]) == pytest.approx(5.0, abs=WAYPOINT_TOL)
+        assert src.read_bytes() == before[src]
     else:
+        assert opts not in ([], ["--dt", "0.5", "--speed-cap", "3"]) or target not in ("fresh", "exists"), err
         assert_failed_cleanly(rc, err, argv)
-        assert _listing(tmp_path) == ["wp.csv"]
+        after = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+        assert after == before, "a failed run changed or left files"
 
 
 @file_settings()

@@ -346,28 +346,74 @@ def check_end_state(
     )
     er, ev = norm(miss_r), norm(miss_v)
     assert np.isfinite(tol_r) and np.isfinite(tol_v), f"{what}: T = {T!r} cannot be checked in float64"
-    unit_r = "m" if cr == 1 else f"(T² = {cr:.3e}) m"
-    unit_v = "m/s" if cv == 1 else f"(T = {cv:.3e}) m/s"
     assert er <= tol_r and ev <= tol_v, (
-        f"{what}: integrating the returned thrust over T = {T!r} s misses the goal position by {er:.3e} "
-        f"{unit_r} (tolerance {tol_r:.3e}) and the goal velocity by {ev:.3e} {unit_v} (tolerance {tol_v:.3e})"
+        f"{what}: integrating the returned thrust over T = {T!r} s misses the goal position by "
+        f"{er * cr:.3e} m (tolerance {tol_r * cr:.3e}) and the goal velocity by {ev * cv:.3e} m/s "
+        f"(tolerance {tol_v * cv:.3e})"
     )
-    # Necessary conditions at T itself: with ‖u‖ ≤ a' = a (1 + THRUST_NORM_RTOL), ‖∫u‖ ≤ a' T and
-    # ‖∫(T − t) u‖ ≤ a' T²/2, so no trajectory ends within the tolerances above of the goal at T unless
-    # ‖Δv − g T‖ ≤ a' T + tol_v and ‖Δr − v0 T − g T²/2‖ ≤ a' T²/2 + tol_r (tests/reference.py's
-    # necessary windows, evaluated at T instead of located by np.roots, which is off by 1e-6 of T at
-    # the double roots of tangent goals). 8 ulps of the terms cover this evaluation's own rounding.
+    check_necessary_conditions(T, r0, v0, rf, vf, a, g, tol_r, tol_v, what)
+
+
+def check_necessary_conditions(
+    T: float,
+    r0: np.ndarray,
+    v0: np.ndarray,
+    rf: np.ndarray,
+    vf: np.ndarray,
+    a: float,
+    g: np.ndarray,
+    tol_r: float,
+    tol_v: float,
+    what: str = "segment",
+) -> None:
+    """Necessary conditions at T itself, for an end state within ``tol_r`` and ``tol_v`` of the goal.
+
+    The tolerances are in check_end_state's units: m and m/s, or, when T > 1, units of T² m and T m/s.
+
+    With ‖u‖ ≤ a' = a (1 + THRUST_NORM_RTOL), ‖∫u‖ ≤ a' T and ‖∫(T − t) u‖ ≤ a' T²/2, so no trajectory
+    ends within the tolerances of the goal at T unless ‖Δv − g T‖ ≤ a' T + tol_v and
+    ‖Δr − v0 T − g T²/2‖ ≤ a' T²/2 + tol_r: tests/reference.py's necessary windows, evaluated at T
+    instead of located by np.roots (which is off by 1e-6 of T at the double roots of tangent goals).
+    8 ulps of the terms cover this evaluation's own rounding.
+    """
+    cr, cv = (T * T, T) if T > 1 else (1.0, 1.0)
+    gn = norm(g)
     ap = a * (1 + THRUST_NORM_RTOL)
     need_v = (vf - v0) / cv - g * (T / cv)
     need_r = (rf - r0) / cr - v0 * (T / cr) - 0.5 * g * (T * T / cr)
     terms_v = (norm(vf) + norm(v0)) / cv + (gn + ap) * (T / cv)
-    terms_r = dr / cr + norm(v0) * (T / cr) + (gn + ap) * (T * T / cr)
+    terms_r = norm(rf - r0) / cr + norm(v0) * (T / cr) + (gn + ap) * (T * T / cr)
     assert norm(need_v) <= ap * (T / cv) + tol_v + 8 * EPS * terms_v, (
         f"{what}: ‖Δv − g T‖ exceeds accel_max·T at T = {T!r}: the goal velocity is unreachable then"
     )
     assert norm(need_r) <= 0.5 * ap * (T * T / cr) + tol_r + 8 * EPS * terms_r, (
         f"{what}: ‖Δr − v0 T − g T²/2‖ exceeds accel_max·T²/2 at T = {T!r}: the goal is unreachable then"
     )
+
+
+def check_lower_bounds(
+    T: float,
+    r0: np.ndarray,
+    v0: np.ndarray,
+    rf: np.ndarray,
+    vf: np.ndarray,
+    a: float,
+    g: np.ndarray,
+    directions: tuple[np.ndarray, ...] = (),
+) -> None:
+    """T is at least the 1D relaxation's minimum along Δr, Δv, g, the axes and ``directions``.
+
+    The bounds are computed for the thrust bound that check_end_state lets the trajectory use,
+    a (1 + THRUST_NORM_RTOL): near hover (a − |g| a few ulps) they are so sensitive to the bound that
+    an ulp more thrust moves them by 1e-7 of T.
+    """
+    a = a * (1 + THRUST_NORM_RTOL)
+    axes = (np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, 1.0]))
+    for e in (rf - r0, vf - v0, g, *axes, *directions):
+        lb = relaxation_lower_bound(e, r0, v0, rf, vf, a, g)
+        assert T >= lb * (1 - LOWER_BOUND_RTOL), (
+            f"T = {T!r} is below the proven 1D lower bound {lb!r} along {e} (relative gap {1 - T / lb:.3e})"
+        )
 
 
 def check_segment(
@@ -400,24 +446,7 @@ def check_segment(
         )
         return
     check_end_state(lambda t: seg.sample(t).thrust, T, r0, v0, rf, vf, a, g)
-    # Lower bounds: 1D relaxations along several directions (the necessary conditions at T are checked
-    # in check_end_state). They are computed for the thrust bound that check_end_state lets the
-    # trajectory use, a (1 + THRUST_NORM_RTOL): near hover (a − |g| a few ulps) they are so sensitive to
-    # the bound that an ulp more thrust moves them by 1e-7 of T.
-    a = a * (1 + THRUST_NORM_RTOL)
-    for e in (
-        rf - r0,
-        vf - v0,
-        g,
-        np.array([1.0, 0, 0]),
-        np.array([0, 1.0, 0]),
-        np.array([0, 0, 1.0]),
-        *directions,
-    ):
-        lb = relaxation_lower_bound(e, r0, v0, rf, vf, a, g)
-        assert T >= lb * (1 - LOWER_BOUND_RTOL), (
-            f"T = {T!r} is below the proven 1D lower bound {lb!r} along {e} (relative gap {1 - T / lb:.3e})"
-        )
+    check_lower_bounds(T, r0, v0, rf, vf, a, g, directions)
 
 
 # --------------------------------------------------------------------------------------------------
