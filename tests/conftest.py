@@ -11,5 +11,5 @@ from __future__ import annotations
 
 from hypothesis import settings
 
-settings.register_profile("tofly", derandomize=True, deadline=None, database=None, max_examples=25)
+settings.register_profile("tofly", derandomize=True, deadline=None, database=None, max_examples=50)
 settings.load_profile("tofly")

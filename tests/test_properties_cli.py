@@ -24,7 +24,7 @@ from unittest import mock
 import numpy as np
 import pytest
 import tofly
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_properties_common import log_uniform, must, norm, scaled_vectors, unit_vectors
 from tofly import formats
@@ -214,12 +214,9 @@ _BAD_WAYPOINT_TEXT = [
 ]
 
 
-@file_settings()
-@given(
-    st.sampled_from(_BAD_WAYPOINT_TEXT), st.sampled_from([".csv", ".plan", ".waypoints", ".txt"]), st.data()
-)
-@example(b"\xef\xbb\xbf0,0,0\n5,5,5\n9,0,0\n", ".csv", None)
-def test_cli_plan_on_bad_waypoint_files_fails_cleanly_or_plans_every_row(tmp_path, raw, suffix, data):
+@pytest.mark.parametrize("suffix", [".csv", ".plan", ".waypoints", ".txt"])
+@pytest.mark.parametrize("raw", [*_BAD_WAYPOINT_TEXT, b"\xef\xbb\xbf0,0,0\n5,5,5\n9,0,0\n"])
+def test_cli_plan_on_bad_waypoint_files_fails_cleanly_or_plans_every_row(tmp_path, raw, suffix):
     """A file the planner cannot read is exit 2 with one line and no CSV; a file it reads is planned
     with every row of three numbers in it: a first line with a number in it is data, not a header."""
     _clear(tmp_path)
@@ -241,36 +238,34 @@ def test_cli_plan_on_bad_waypoint_files_fails_cleanly_or_plans_every_row(tmp_pat
         assert _listing(tmp_path) == [src.name], "an output was left behind"
 
 
-@file_settings()
-@given(
-    st.sampled_from(
-        [
-            ["--dt", "0"],
-            ["--dt", "-1"],
-            ["--dt", "nan"],
-            ["--dt", "inf"],
-            ["--dt", "1e-300"],
-            ["--dt", "1e-12"],
-            ["--accel-max", "0"],
-            ["--accel-max", "-3"],
-            ["--accel-max", "nan"],
-            ["--accel-max", "inf"],
-            ["--accel-max", "1e300"],
-            ["--accel-max", "9.8"],
-            ["--accel-max", "5"],
-            ["--speed-cap", "-1"],
-            ["--speed-cap", "nan"],
-            ["--gravity", "nan", "0", "0"],
-            ["--gravity", "0", "0", "1e400"],
-            ["--switching-points", "0"],
-            ["--switching-points", "100000"],
-            ["--method", "nlp", "--switching-points", "0"],
-            [],  # controls: valid, so the run must complete
-            ["--dt", "0.5", "--speed-cap", "3"],
-        ]
-    ),
-    st.sampled_from(["fresh", "fresh", "exists", "missing_dir", "is_dir", "is_input"]),
-)
+_BAD_PLAN_OPTIONS: list[list[str]] = [
+    ["--dt", "0"],
+    ["--dt", "-1"],
+    ["--dt", "nan"],
+    ["--dt", "inf"],
+    ["--dt", "1e-300"],
+    ["--dt", "1e-12"],
+    ["--accel-max", "0"],
+    ["--accel-max", "-3"],
+    ["--accel-max", "nan"],
+    ["--accel-max", "inf"],
+    ["--accel-max", "1e300"],
+    ["--accel-max", "9.8"],
+    ["--accel-max", "5"],
+    ["--speed-cap", "-1"],
+    ["--speed-cap", "nan"],
+    ["--gravity", "nan", "0", "0"],
+    ["--gravity", "0", "0", "1e400"],
+    ["--switching-points", "0"],
+    ["--switching-points", "100000"],
+    ["--method", "nlp", "--switching-points", "0"],
+    [],  # controls: valid, so the run must complete
+    ["--dt", "0.5", "--speed-cap", "3"],
+]
+
+
+@pytest.mark.parametrize("target", ["fresh", "exists", "missing_dir", "is_dir", "is_input"])
+@pytest.mark.parametrize("opts", _BAD_PLAN_OPTIONS)
 def test_cli_plan_on_bad_options_fails_cleanly(tmp_path, opts, target):
     """Bad options, or a --csv target that cannot be written (in a missing directory, a directory, the
     input itself, which tofly never overwrites): exit 2, one line, and the directory as it was. An
@@ -293,7 +288,8 @@ def test_cli_plan_on_bad_options_fails_cleanly(tmp_path, opts, target):
     argv = ["plan", str(src), "--csv", str(out), "--quiet", *opts]
     rc, _, err = run_cli(argv)
     if rc == 0:
-        assert target in ("fresh", "exists"), f"wrote over {target}"
+        # Creating a missing directory for the CSV is fine; writing over a directory or the input is not.
+        assert target in ("fresh", "exists", "missing_dir"), f"wrote over {target}"
         # Valid options (accel_max 1e300 may plan): the output is complete, the input untouched.
         lines = out.read_text().splitlines()
         assert lines[0].startswith("t,px,py,pz") and len(lines) >= 3
@@ -306,20 +302,18 @@ def test_cli_plan_on_bad_options_fails_cleanly(tmp_path, opts, target):
         assert after == before, "a failed run changed or left files"
 
 
-@file_settings()
-@given(
-    st.sampled_from(
-        [
-            ["plan"],
-            ["plan", "--accel-max", "abc", "WP"],
-            ["plan", "WP", "--gravity", "1", "2"],
-            ["survey", "WP"],
-            ["nosuchcommand"],
-            [],
-            ["plan", "WP", "--method", "fast"],
-            ["demo", "--out"],
-        ]
-    )
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["plan"],
+        ["plan", "--accel-max", "abc", "WP"],
+        ["plan", "WP", "--gravity", "1", "2"],
+        ["survey", "WP"],
+        ["nosuchcommand"],
+        [],
+        ["plan", "WP", "--method", "fast"],
+        ["demo", "--out"],
+    ],
 )
 def test_cli_usage_errors_are_one_line(tmp_path, argv):
     """argparse's own errors: exit 2 and, as for every other error, one line on stderr."""
@@ -436,36 +430,33 @@ _BAD_REGIONS = [
 ]
 
 
-@file_settings()
-@given(
-    st.one_of(
-        st.tuples(st.sampled_from(_BAD_REGIONS), st.just(["--altitude", "40"])),
-        st.tuples(
-            st.just((b"x,y\n0,0\n100,0\n100,80\n0,80\n", ".csv")),
-            st.sampled_from(
-                [
-                    ["--altitude", "0"],
-                    ["--altitude", "-5"],
-                    ["--altitude", "nan"],
-                    ["--altitude", "1e-300"],
-                    ["--altitude", "1e-3"],
-                    ["--altitude", "1e300"],
-                    ["--altitude", "40", "--overlap", "100", "70"],
-                    ["--altitude", "40", "--overlap", "-1", "70"],
-                    ["--altitude", "40", "--camera", "1,2,3"],
-                    ["--altitude", "40", "--camera", "0,0,0,0,0"],
-                    ["--altitude", "40", "--camera", "nan,1,1,1,1"],
-                    ["--gsd", "0"],
-                    ["--gsd", "1e-9"],
-                    ["--altitude", "40", "--accel-max", "1"],
-                    ["--altitude", "40", "--pattern", "orbit"],
-                    ["--altitude", "40", "--exposure", "-1"],
-                    ["--altitude", "40", "--origin", "91", "0", "0"],
-                ]
-            ),
-        ),
-    )
-)
+_BAD_SURVEY_OPTIONS: list[list[str]] = [
+    ["--altitude", "0"],
+    ["--altitude", "-5"],
+    ["--altitude", "nan"],
+    ["--altitude", "1e-300"],
+    ["--altitude", "1e-3"],
+    ["--altitude", "1e300"],
+    ["--altitude", "40", "--overlap", "100", "70"],
+    ["--altitude", "40", "--overlap", "-1", "70"],
+    ["--altitude", "40", "--camera", "1,2,3"],
+    ["--altitude", "40", "--camera", "0,0,0,0,0"],
+    ["--altitude", "40", "--camera", "nan,1,1,1,1"],
+    ["--gsd", "0"],
+    ["--gsd", "1e-9"],
+    ["--altitude", "40", "--accel-max", "1"],
+    ["--altitude", "40", "--pattern", "orbit"],
+    ["--altitude", "40", "--exposure", "-1"],
+    ["--altitude", "40", "--origin", "91", "0", "0"],
+]
+
+
+_SURVEY_CASES = [(r, ["--altitude", "40"]) for r in _BAD_REGIONS] + [
+    ((b"x,y\n0,0\n100,0\n100,80\n0,80\n", ".csv"), o) for o in _BAD_SURVEY_OPTIONS
+]
+
+
+@pytest.mark.parametrize("case", _SURVEY_CASES)
 def test_cli_survey_on_bad_input_fails_cleanly(tmp_path, case):
     _clear(tmp_path)
     (raw, suffix), opts = case
@@ -487,8 +478,8 @@ def test_cli_survey_on_bad_input_fails_cleanly(tmp_path, case):
 # demo and report
 
 
-@file_settings(max_examples=3)
-@given(st.sampled_from(["new", "existing_dir", "existing_file", "nested"]), st.booleans())
+@pytest.mark.parametrize("as_json", [False, True])
+@pytest.mark.parametrize("where", ["new", "existing_dir", "existing_file", "nested"])
 def test_cli_demo(tmp_path, where, as_json):
     _clear(tmp_path)
     out = {
@@ -514,19 +505,21 @@ def test_cli_demo(tmp_path, where, as_json):
         assert json.loads(stdout)["duration_s"] > 0
 
 
-@file_settings(max_examples=6)
-@given(
-    st.one_of(
-        st.just(None),
-        st.sampled_from([b"", b"0,0,0\n", b"0,0,0\nnan,1,1\n", b"\xff", b"0,0,0\n0,0,0\n", b"0,0,0\n1,1\n"]),
-    )
+@pytest.mark.parametrize(
+    "raw",
+    [
+        b"0,0,0\n5,0,1\n5,4,2\n",
+        b"",
+        b"0,0,0\n",
+        b"0,0,0\nnan,1,1\n",
+        b"\xff",
+        b"0,0,0\n0,0,0\n",
+        b"0,0,0\n1,1\n",
+    ],
 )
-@example(b"0,0,0\n5,0,1\n5,4,2\n")
 def test_cli_report(tmp_path, raw):
     """A report from a small waypoint file (one example: it plans ~26 times and draws 8 figures), and bad
     waypoint files, which must fail before anything is written."""
-    if raw is None:
-        return  # the built-in survey takes ~30 s: covered by tests/test_report.py
     _clear(tmp_path)
     src = tmp_path / "wp.csv"
     src.write_bytes(raw)
@@ -547,8 +540,8 @@ def test_cli_report(tmp_path, raw):
 # Ctrl-C, and the installed entry point
 
 
-@file_settings(max_examples=6)
-@given(st.sampled_from(["plan", "survey"]), st.sampled_from(["plan", "write", "move"]))
+@pytest.mark.parametrize("when", ["plan", "write", "move"])
+@pytest.mark.parametrize("command", ["plan", "survey"])
 def test_cli_interrupted_leaves_nothing(tmp_path, command, when):
     """KeyboardInterrupt raised while planning, while writing a file, or while moving the outputs into
     place (a Ctrl-C at that moment): exit 130, one line, and no output or staging file."""

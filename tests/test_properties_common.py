@@ -16,7 +16,7 @@ from __future__ import annotations
 import decimal
 import math
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from decimal import Decimal
@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import tofly
+from hypothesis import Phase, settings
 from hypothesis import strategies as st
 
 EPS = float(np.finfo(float).eps)
@@ -519,40 +520,26 @@ NOT_A_NUMBER: list[Any] = NOT_A_REAL + NOT_A_SCALAR + NON_FINITE
 NOT_POSITIVE: list[Any] = [0, 0.0, -0.0, -1, -1e-300, -5e-324, np.float64(-3.0), -np.inf]
 
 
+#: Things that are not three finite real numbers (each must be InvalidInputError wherever a 3-vector
+#: is expected; ``None`` aside where it means a default).
+MALFORMED_VECTORS: list[Any] = [
+    None, "abc", "1,2,3", b"abc", {1.0, 2.0, 3.0}, {0: 1.0, 1: 2.0, 2: 3.0}, [], [1.0, 2.0],
+    [1.0, 2.0, 3.0, 4.0],
+    np.zeros((1, 3)), np.zeros((3, 1)), np.zeros(0), np.zeros((3, 3)), np.zeros(3, dtype=np.complex128),
+    np.zeros(3, dtype=np.complex64), np.array([1 + 1j, 0, 0]), np.array(["1", "2", "3"]),
+    np.array([b"1", b"2", b"3"]), np.array(["2020-01-01"] * 3, dtype="datetime64[D]"),
+    np.arange(3).astype("m8[s]"), np.zeros(3, dtype=[("a", float)]), np.array([1.0, None, 2.0], dtype=object),
+    object(), 3.0,
+]  # fmt: skip
+
+
 def malformed_vectors() -> st.SearchStrategy[Any]:
-    """Things that are not three finite real numbers."""
+    """One bad component (NaN, inf, complex, a string, None, a list, a huge integer, a bool) at a random
+    place of an otherwise valid vector, as a list or an array."""
     bad_component = st.sampled_from(
         [float("nan"), float("inf"), -float("inf"), 1 + 1j, "1", None, [1.0], 10**400, True]
     )
     return st.one_of(
-        st.sampled_from(
-            [
-                None,
-                "abc",
-                "1,2,3",
-                b"abc",
-                {1.0, 2.0, 3.0},
-                {0: 1.0, 1: 2.0, 2: 3.0},
-                [],
-                [1.0, 2.0],
-                [1.0, 2.0, 3.0, 4.0],
-                np.zeros((1, 3)),
-                np.zeros((3, 1)),
-                np.zeros(0),
-                np.zeros((3, 3)),
-                np.zeros(3, dtype=np.complex128),
-                np.zeros(3, dtype=np.complex64),
-                np.array([1 + 1j, 0, 0]),
-                np.array(["1", "2", "3"]),
-                np.array([b"1", b"2", b"3"]),
-                np.array(["2020-01-01"] * 3, dtype="datetime64[D]"),
-                np.arange(3).astype("m8[s]"),
-                np.zeros(3, dtype=[("a", float)]),
-                np.array([1.0, None, 2.0], dtype=object),
-                object(),
-                3.0,
-            ]
-        ),
         st.builds(lambda i, c: [c if k == i else 0.0 for k in range(3)], st.integers(0, 2), bad_component),
         st.builds(
             lambda i, c: np.array([c if k == i else 0.0 for k in range(3)]),
@@ -560,6 +547,41 @@ def malformed_vectors() -> st.SearchStrategy[Any]:
             st.sampled_from([np.nan, np.inf, -np.inf]),
         ),
     )
+
+
+#: For tests that check every fixed malformed value in each example: the values are the point, and the
+#: drawn problem only varies their context. A few examples, and no shrinking of the context (the
+#: failure message lists every (argument, value) that broke the contract, which is the reproducer).
+NO_SHRINK = settings(max_examples=4, phases=[Phase.explicit, Phase.reuse, Phase.generate])
+
+
+def breaches(cases: Iterable[tuple[str, Callable[[], Any]]]) -> list[str]:
+    """Run every ``(label, thunk)`` on malformed input; describe each that did not raise InvalidInputError
+    (it returned, raised another typed error, or raised an untyped exception, a ComplexWarning included)."""
+    found = []
+    for label, thunk in cases:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", np.exceptions.ComplexWarning)
+                value = thunk()
+        except tofly.InvalidInputError as e:
+            if not str(e).strip():
+                found.append(f"{label}: InvalidInputError with an empty message")
+            continue
+        except tofly.ToflyError as e:
+            found.append(f"{label}: {type(e).__name__} instead of InvalidInputError ({str(e)[:100]})")
+            continue
+        except Exception as e:  # noqa: BLE001 - any other type is the breach being looked for
+            found.append(f"{label}: raised {type(e).__module__}.{type(e).__qualname__}: {str(e)[:100]}")
+            continue
+        found.append(f"{label}: accepted, returned {value!r:.100}")
+    return found
+
+
+def assert_no_breaches(cases: Iterable[tuple[str, Callable[[], Any]]]) -> None:
+    found = breaches(cases)
+    head = "contract broken on malformed input (InvalidInputError expected):"
+    assert not found, head + "\n  " + "\n  ".join(found)
 
 
 def odd_dtype_vectors(v: np.ndarray) -> st.SearchStrategy[tuple[Any, bool]]:

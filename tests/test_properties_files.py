@@ -17,14 +17,17 @@ from typing import Any
 
 import numpy as np
 import pymap3d
+import pytest
 import tofly
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from test_properties_common import (
+    MALFORMED_VECTORS,
+    NO_SHRINK,
     NOT_A_NUMBER,
     NOT_POSITIVE,
+    breaches,
     call,
-    expect_invalid,
     log_uniform,
     malformed_vectors,
     must,
@@ -40,6 +43,16 @@ ROUND_TRIP_TOL = 1e-6
 FILE_SETTINGS = settings(suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 QX1 = Camera(23.2, 15.4, 5456, 3632, 16.0, name="Sony ILCE-QX1")
+
+
+def _breaches_and_leftovers(label: str, thunk: Any, d: Path) -> list[str]:
+    """The contract breaches of one call on malformed input, and any file a refused write left in ``d``."""
+    found = breaches([(label, thunk)])
+    left = sorted(p.name for p in d.iterdir())
+    if left and not any(": accepted," in f for f in found):  # an accepted write leaves its file, rightly
+        found.append(f"{label}: refused, but left {left} behind")
+    _clear(d)
+    return found
 
 
 def _clear(d: Path) -> None:
@@ -142,72 +155,80 @@ def test_wpl_round_trip(tmp_path, wp, origin, how):
     assert err <= ROUND_TRIP_TOL, f"read back {err:.3e} m from what was written (origin {origin})"
 
 
-@FILE_SETTINGS
-@given(
-    st.sampled_from(["plan", "wpl"]),
-    st.sampled_from(["waypoints", "origin", "cruise_speed", "hover_speed", "survey"]),
-    st.data(),
-)
-def test_mission_writers_reject_malformed_input_and_write_nothing(tmp_path, fmt, name, data):
+@settings(NO_SHRINK, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(malformed_vectors())
+def test_mission_writers_reject_malformed_input_and_write_nothing(tmp_path, bad_component):
+    """Every fixed malformed value of every argument of both writers (each example checks them all)."""
     _clear(tmp_path)
-    wp: Any = np.array([[0.0, 0.0, 10.0], [5.0, 5.0, 10.0]])
-    origin: Any = (47.0, 8.0, 400.0)
-    kw: dict[str, Any] = {"cruise_speed": 5.0} if fmt == "plan" else {}
-    if name == "waypoints":
-        wp = data.draw(
-            st.sampled_from(
-                [
-                    None,
-                    "abc",
-                    [],
-                    np.zeros((0, 3)),
-                    np.zeros((2, 2)),
-                    np.zeros((2, 3, 1)),
-                    [[0, 0, np.nan]],
-                    [[0, 0, np.inf]],
-                    np.zeros((2, 3), dtype=complex) + 1j,
-                    np.zeros((2, 3), dtype=np.complex64),
-                    [[0, 0, 1j]],
-                    np.array([["0", "0", "0"]]),
-                    [[0, 0, 10**400]],
-                    [[1e300, 0, 0]],
-                    [[0, 2.1e7, 0]],
-                ]
+    wp = np.array([[0.0, 0.0, 10.0], [5.0, 5.0, 10.0]])
+    origin = (47.0, 8.0, 400.0)
+    bad_waypoints = [
+        None, "abc", [], np.zeros((0, 3)), np.zeros((2, 2)), np.zeros((2, 3, 1)), [[0, 0, np.nan]],
+        [[0, 0, np.inf]],
+        np.zeros((2, 3), dtype=complex) + 1j, np.zeros((2, 3), dtype=np.complex64), [[0, 0, 1j]],
+        np.array([["0", "0", "0"]]), [[0, 0, 10**400]], [[1e300, 0, 0]], [[0, 2.1e7, 0]],
+    ]  # fmt: skip
+    bad_origins = MALFORMED_VECTORS + [
+        bad_component,
+        (91.0, 0.0, 0.0),
+        (-90.5, 0.0, 0.0),
+        (0.0, 181.0, 0.0),
+        (0.0, -360.0, 0.0),
+        (47.0, 8.0),
+        (True, 8.0, 0.0),
+        (47.0, 8.0, 10**400),
+    ]
+    plan_path, wpl_path = tmp_path / "m.plan", tmp_path / "m.waypoints"
+    cases = []
+    for w in bad_waypoints:
+        cases += [
+            (
+                f"write_qgc_plan(waypoints={w!r:.50})",
+                lambda w=w: formats.write_qgc_plan(plan_path, w, origin, cruise_speed=5.0),
+            ),
+            (f"write_wpl(waypoints={w!r:.50})", lambda w=w: formats.write_wpl(wpl_path, w, origin)),
+        ]
+    for o in bad_origins:
+        cases += [
+            (
+                f"write_qgc_plan(origin={o!r:.50})",
+                lambda o=o: formats.write_qgc_plan(plan_path, wp, o, cruise_speed=5.0),
+            ),
+            (f"write_wpl(origin={o!r:.50})", lambda o=o: formats.write_wpl(wpl_path, wp, o)),
+        ]
+    for v in NOT_A_NUMBER + NOT_POSITIVE:
+        cases.append(
+            (
+                f"write_qgc_plan(cruise_speed={v!r})",
+                lambda v=v: formats.write_qgc_plan(plan_path, wp, origin, cruise_speed=v),
             )
         )
-    elif name == "origin":
-        origin = data.draw(
-            st.one_of(
-                malformed_vectors(),
-                st.sampled_from(
-                    [
-                        (91.0, 0.0, 0.0),
-                        (-90.5, 0.0, 0.0),
-                        (0.0, 181.0, 0.0),
-                        (0.0, -360.0, 0.0),
-                        (47.0, 8.0),
-                        (True, 8.0, 0.0),
-                        (47.0, 8.0, 10**400),
-                    ]
-                ),
+        if v is not None:  # hover_speed=None is the documented default (the cruise speed)
+            cases.append(
+                (
+                    f"write_qgc_plan(hover_speed={v!r})",
+                    lambda v=v: formats.write_qgc_plan(
+                        plan_path, wp, origin, cruise_speed=5.0, hover_speed=v
+                    ),
+                )
+            )
+    for v in ["survey", 1, {}, QX1]:
+        cases.append(
+            (
+                f"write_qgc_plan(survey={v!r:.50})",
+                lambda v=v: formats.write_qgc_plan(plan_path, wp, origin, cruise_speed=5.0, survey=v),
             )
         )
-    elif fmt == "plan" and name in ("cruise_speed", "hover_speed"):
-        kw[name] = data.draw(st.sampled_from(NOT_A_NUMBER + NOT_POSITIVE))
-    elif fmt == "plan":
-        kw["survey"] = data.draw(st.sampled_from(["survey", 1, {}, QX1]))
-    else:
-        return  # WPL has no speeds and no survey
-    path = tmp_path / ("m.plan" if fmt == "plan" else "m.waypoints")
-    with no_new_files(tmp_path):
-        if fmt == "plan":
-            expect_invalid(formats.write_qgc_plan, path, wp, origin, **kw)
-        else:
-            expect_invalid(formats.write_wpl, path, wp, origin)
+    found = []
+    for label, thunk in cases:
+        found += _breaches_and_leftovers(label, thunk, tmp_path)
+    assert not found, "contract broken on malformed input (InvalidInputError, no file):\n  " + "\n  ".join(
+        found
+    )
 
 
-@FILE_SETTINGS
-@given(st.sampled_from(["plan", "wpl", "csv", "json"]), st.sampled_from(["missing_dir", "is_dir", "empty"]))
+@pytest.mark.parametrize("where", ["missing_dir", "is_dir", "empty"])
+@pytest.mark.parametrize("fmt", ["plan", "wpl", "csv", "json"])
 def test_writers_to_an_impossible_path_raise_a_typed_error_and_write_nothing(tmp_path, fmt, where):
     _clear(tmp_path)
     (tmp_path / "adir").mkdir()
@@ -379,38 +400,39 @@ def test_region_readers_on_hostile_text(data, fmt):
             assert out.value.area > 0
 
 
-@given(
-    st.sampled_from(["geojson", "kml", "plan"]),
-    st.sampled_from(
-        [
-            None,
-            1,
-            1.5,
-            b"{}",
-            ["a"],
-            (),
-            object(),
-            np.zeros(3),
-            {"type": "Polygon"},
-            {"type": "Polygon", "coordinates": 1},
-            {"type": "Polygon", "coordinates": [[[8, 47], [8.1, 47]]]},
-            {"type": "Polygon", "coordinates": [[]]},
-            {"type": "Polygon", "coordinates": [[["8", "47"], ["8.1", "47"], ["8.1", "47.1"]]]},
-            {"type": "Polygon", "coordinates": [[[8, 47], [8.1, 47], [8.1, 10**400]]]},
-            {"type": "Polygon", "coordinates": [[[8, 47], [8.1, 47], [8.1, 1j]]]},
-            {"type": "Polygon", "coordinates": [[[True, False], [True, True], [False, True]]]},
-            {"type": "FeatureCollection", "features": [None, 1, {"geometry": []}]},
-            {"type": "FeatureCollection"},
-            {
-                "mission": {
-                    "items": [{"complexItemType": "survey", "polygon": [[47, 8], [47.1, 8], [47.1, 8.1]]}],
-                    "plannedHomePosition": [47, 8, 10**400],
-                }
-            },
-            {"mission": {"items": [{"complexItemType": "survey", "polygon": None}]}},
-        ]
-    ),
-)
+_MALFORMED_REGION_SOURCES: list[Any] = [
+    None,
+    1,
+    1.5,
+    b"{}",
+    Path("field.kml"),
+    Path("/nonexistent/field.geojson"),
+    ["a"],
+    (),
+    object(),
+    np.zeros(3),
+    {"type": "Polygon"},
+    {"type": "Polygon", "coordinates": 1},
+    {"type": "Polygon", "coordinates": [[[8, 47], [8.1, 47]]]},
+    {"type": "Polygon", "coordinates": [[]]},
+    {"type": "Polygon", "coordinates": [[["8", "47"], ["8.1", "47"], ["8.1", "47.1"]]]},
+    {"type": "Polygon", "coordinates": [[[8, 47], [8.1, 47], [8.1, 10**400]]]},
+    {"type": "Polygon", "coordinates": [[[8, 47], [8.1, 47], [8.1, 1j]]]},
+    {"type": "Polygon", "coordinates": [[[True, False], [True, True], [False, True]]]},
+    {"type": "FeatureCollection", "features": [None, 1, {"geometry": []}]},
+    {"type": "FeatureCollection"},
+    {
+        "mission": {
+            "items": [{"complexItemType": "survey", "polygon": [[47, 8], [47.1, 8], [47.1, 8.1]]}],
+            "plannedHomePosition": [47, 8, 10**400],
+        }
+    },
+    {"mission": {"items": [{"complexItemType": "survey", "polygon": None}]}},
+]
+
+
+@pytest.mark.parametrize("bad", _MALFORMED_REGION_SOURCES)
+@pytest.mark.parametrize("fmt", ["geojson", "kml", "plan"])
 def test_region_readers_on_malformed_objects(fmt, bad):
     reader = {"geojson": Region.from_geojson, "kml": Region.from_kml, "plan": Region.from_qgc_plan}[fmt]
     out = call(reader, bad)
@@ -558,43 +580,41 @@ def test_trajectory_json_round_trips_exactly(tmp_path, s):
         assert np.array_equal(np.array(obj[name]), getattr(s, name)), name
 
 
-@FILE_SETTINGS
-@given(
-    samples(),
-    st.sampled_from(["csv", "json"]),
-    st.sampled_from(["time", "position", "velocity", "acceleration", "thrust"]),
-    st.data(),
-)
-def test_trajectory_writers_reject_malformed_samples_and_write_nothing(tmp_path, s, fmt, name, data):
+@settings(NO_SHRINK, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(samples(), st.data())
+def test_trajectory_writers_reject_malformed_samples_and_write_nothing(tmp_path, s, data):
+    """Each array of the sample spoiled in each way (NaN, inf, too short, complex, strings, one more axis,
+    None, missing): InvalidInputError and no file, for both writers."""
     _clear(tmp_path)
     n = len(s.time)
-    arr = np.array(getattr(s, name), dtype=float)
-    bad = data.draw(
-        st.sampled_from(["nan", "inf", "short", "complex", "str", "missing", "none", "3d", "bool_dtype"])
+    found = []
+    for name in ("time", "position", "velocity", "acceleration", "thrust"):
+        arr = np.array(getattr(s, name), dtype=float)
+        k = data.draw(st.integers(0, arr.size - 1), label=f"{name} index")
+        nan, inf = arr.copy(), arr.copy()
+        nan.flat[k], inf.flat[k] = np.nan, -np.inf
+        spoils: dict[str, Any] = {
+            "nan": nan,
+            "inf": inf,
+            "short": arr[: n - 1],
+            "complex": arr + 1j,
+            "str": arr.astype(str),
+            "3d": arr[..., None],
+            "none": None,
+            "missing": ...,
+        }
+        for how, value in spoils.items():
+            spoiled = SimpleNamespace(**vars(s))
+            if how == "missing":
+                delattr(spoiled, name)
+            else:
+                setattr(spoiled, name, value)
+            for fmt, write in (
+                ("csv", lambda x: formats.write_trajectory_csv(tmp_path / "t.csv", x, thrust=True)),
+                ("json", lambda x: formats.write_trajectory_json(tmp_path / "t.json", x)),
+            ):
+                label = f"write_trajectory_{fmt}(sample with {name} {how})"
+                found += _breaches_and_leftovers(label, lambda w=write, x=spoiled: w(x), tmp_path)
+    assert not found, "contract broken on malformed samples (InvalidInputError, no file):\n  " + "\n  ".join(
+        found
     )
-    if bad in ("nan", "inf"):
-        arr.flat[data.draw(st.integers(0, arr.size - 1))] = np.nan if bad == "nan" else np.inf
-        value: Any = arr
-    elif bad == "short":
-        value = arr[: n - 1] if n > 1 else arr[:0]
-    elif bad == "complex":
-        value = arr + 1j
-    elif bad == "str":
-        value = arr.astype(str)
-    elif bad == "3d":
-        value = arr[..., None]
-    elif bad == "bool_dtype":
-        return  # booleans as numbers: no claim either way
-    else:
-        value = None
-    spoiled = SimpleNamespace(**vars(s))
-    if bad == "missing":
-        delattr(spoiled, name)
-    else:
-        setattr(spoiled, name, value)
-    path = tmp_path / f"t.{fmt}"
-    with no_new_files(tmp_path):
-        if fmt == "csv":
-            expect_invalid(formats.write_trajectory_csv, path, spoiled, thrust=True)
-        else:
-            expect_invalid(formats.write_trajectory_json, path, spoiled)

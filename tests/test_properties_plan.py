@@ -19,9 +19,12 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from test_properties_common import (
     EPS,
+    MALFORMED_VECTORS,
+    NO_SHRINK,
     NOT_A_NUMBER,
     NOT_A_REAL,
     NOT_POSITIVE,
+    assert_no_breaches,
     call,
     check_segment,
     expect_invalid,
@@ -237,75 +240,39 @@ _MALFORMED_WAYPOINTS: list[Any] = [
 ]
 
 
-@given(plan_problems(max_waypoints=3), st.data())
-def test_plan_rejects_malformed_input(p, data):
-    name = data.draw(
-        st.sampled_from(
-            [
-                "waypoints",
-                "accel_max",
-                "gravity",
-                "start_velocity",
-                "end_velocity",
-                "speed_cap",
-                "method",
-                "init",
-                "switching_points",
-                "tolerance",
-                "max_iterations",
-                "progress",
-            ]
-        )
-    )
-    kw = dict(
+@NO_SHRINK
+@given(plan_problems(max_waypoints=3), malformed_vectors())
+def test_plan_rejects_malformed_input(p, bad_component):
+    n = len(p["waypoints"])
+    base = dict(
         accel_max=p["accel_max"],
         gravity=p["gravity"],
         start_velocity=p["start_velocity"],
         end_velocity=p["end_velocity"],
         speed_cap=p["speed_cap"],
     )
-    wp: Any = p["waypoints"]
-    n = len(wp)
-    if name == "waypoints":
-        wp = data.draw(st.sampled_from(_MALFORMED_WAYPOINTS))
-    elif name == "accel_max":
-        kw[name] = data.draw(st.sampled_from(NOT_A_NUMBER + NOT_POSITIVE))
-    elif name in ("gravity", "start_velocity", "end_velocity"):
-        kw[name] = data.draw(malformed_vectors())
-    elif name == "speed_cap":
-        kw[name] = data.draw(
-            st.sampled_from(
-                [
-                    -1.0,
-                    np.nan,
-                    -np.inf,
-                    "5",
-                    True,
-                    5 + 0j,
-                    np.complex128(5),
-                    np.full(n + 1, 5.0),
-                    np.full((n, 1), 5.0),
-                    np.full(n, -1.0),
-                    np.full(n, 5.0, dtype=np.complex128),
-                    [5.0] * (n - 1) + [np.nan],
-                    np.full(n, "5"),
-                    object(),
-                ]
-            )
-        )
-    elif name == "method":
-        kw[name] = data.draw(st.sampled_from(["OPTIMAL", "", " nlp", None, 1, b"optimal", ["optimal"]]))
-    elif name == "init":
-        kw[name] = data.draw(st.sampled_from(["NLP", "", None, 0]))
-    elif name == "switching_points":
-        kw[name] = data.draw(st.sampled_from([0, -1, 1.5, True, "1", None, 10**6, 10**30, np.float64(1.0)]))
-    elif name == "tolerance":
-        kw[name] = data.draw(st.sampled_from(NOT_A_REAL + NOT_POSITIVE + [np.nan, np.inf]))
-    elif name == "max_iterations":
-        kw[name] = data.draw(st.sampled_from([-1, 1.5, True, "200", None, 10**7, 10**30, np.float64(10)]))
-    else:
-        kw[name] = data.draw(st.sampled_from([1, "x", object()]))
-    expect_invalid(tofly.plan, wp, **kw)
+    bad: dict[str, list[Any]] = {
+        "accel_max": NOT_A_NUMBER + NOT_POSITIVE,
+        "gravity": MALFORMED_VECTORS + [bad_component],
+        "start_velocity": MALFORMED_VECTORS + [bad_component],
+        "end_velocity": MALFORMED_VECTORS + [bad_component],
+        "speed_cap": [-1.0, np.nan, -np.inf, "5", True, 5 + 0j, np.complex128(5), np.full(n + 1, 5.0),
+                      np.full((n, 1), 5.0), np.full(n, -1.0), np.full(n, 5.0, dtype=np.complex128),
+                      [5.0] * (n - 1) + [np.nan], np.full(n, "5"), object()],
+        "method": ["OPTIMAL", "", " nlp", None, 1, b"optimal", ["optimal"]],
+        "init": ["NLP", "", None, 0],
+        "switching_points": [0, -1, 1.5, True, "1", None, 10**6, 10**30, np.float64(1.0)],
+        "tolerance": NOT_A_REAL + NOT_POSITIVE + [np.nan, np.inf],
+        "max_iterations": [-1, 1.5, True, "200", None, 10**7, 10**30, np.float64(10)],
+        "progress": [1, "x", object()],
+    }  # fmt: skip
+    cases = [(f"plan(waypoints={w!r:.60})", lambda w=w: tofly.plan(w, **base)) for w in _MALFORMED_WAYPOINTS]
+    cases += [
+        (f"plan({k}={v!r:.60})", lambda k=k, v=v: tofly.plan(p["waypoints"], **dict(base, **{k: v})))
+        for k, values in bad.items()
+        for v in values
+    ]
+    assert_no_breaches(cases)
 
 
 @given(plan_problems(max_waypoints=3))
@@ -331,7 +298,7 @@ def test_plan_rejects_a_start_or_end_speed_above_its_cap(p):
 
 
 @given(plan_problems(max_waypoints=3), st.data())
-def test_trajectory_sample_is_consistent_or_a_typed_error(p, data):
+def test_trajectory_sample_is_consistent(p, data):
     traj = _plan(p).value
     assert traj is not None
     T = traj.duration
@@ -353,24 +320,24 @@ def test_trajectory_sample_is_consistent_or_a_typed_error(p, data):
         gap = 2e-12 * t
         assert norm(pair.position[1] - pair.position[0]) <= 2 * WAYPOINT_TOL + 2 * vmax * gap
         assert norm(pair.velocity[1] - pair.velocity[0]) <= 1e-9 * (vmax + an * T) + 2 * an * gap
-    bad = data.draw(
-        st.sampled_from(
-            [
-                np.nan,
-                [0.0, np.inf],
-                None,
-                "0",
-                np.array(["0"]),
-                True,
-                1j,
-                np.zeros(2, dtype=np.complex128),
-                [[0.0]],
-                -1e-3 * T - 1e-300,
-                T * (1 + 1e-6) + 1e-300,
-                np.array([0], dtype="m8[s]"),
-                10**400,
-                object(),
-            ]
-        )
+
+
+@NO_SHRINK
+@given(plan_problems(max_waypoints=3))
+def test_trajectory_sample_rejects_malformed_times(p):
+    traj = must(
+        tofly.plan,
+        p["waypoints"],
+        accel_max=p["accel_max"],
+        gravity=p["gravity"],
+        start_velocity=p["start_velocity"],
+        end_velocity=p["end_velocity"],
+        speed_cap=p["speed_cap"],
     )
-    expect_invalid(traj.sample, bad)
+    T = traj.duration
+    bad_times = [
+        np.nan, [0.0, np.inf], None, "0", np.array(["0"]), True, np.bool_(False), 1j, np.complex128(0.0),
+        np.zeros(2, dtype=np.complex128), np.array([0.0 + 0.5j]), [[0.0]], {0.0}, b"\x00", -1e-3 * T - 1e-300,
+        T * (1 + 1e-6) + 1e-300, np.array([0], dtype="m8[s]"), 10**400, -(10**400), object(),
+    ]  # fmt: skip
+    assert_no_breaches((f"Trajectory.sample({b!r:.60})", lambda b=b: traj.sample(b)) for b in bad_times)

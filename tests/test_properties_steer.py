@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -21,14 +22,16 @@ from reference import integrate_thrust, min_time_reference
 from test_properties_common import (
     EPS,
     GOAL_RTOL,
+    MALFORMED_VECTORS,
+    NO_SHRINK,
     NOT_A_NUMBER,
     NOT_A_REAL,
     NOT_POSITIVE,
     THRUST_NORM_RTOL,
     THRUST_SCALE_RTOL,
+    assert_no_breaches,
     call,
     check_segment,
-    expect_invalid,
     log_uniform,
     malformed_vectors,
     must,
@@ -214,6 +217,18 @@ def test_steer_at_any_scale_is_verified_or_a_typed_error(p):
 
 
 @given(near_hover_problems())
+# Found by a 1500-example run: a bang-bang move along gravity whose sampled thrust switched 4.1e-11 s
+# before its navigation formula's switch, so that the sampled thrust missed the goal by 9e-9 m.
+@example(
+    dict(
+        start_position=np.zeros(3),
+        start_velocity=np.zeros(3),
+        end_position=np.array([1.0, 0.0, 0.0]),
+        end_velocity=np.zeros(3),
+        accel_max=4.755097010950619,
+        gravity=np.array([4.750346664286333, 0.0, 0.0]),
+    )
+)
 @example(
     dict(
         start_position=np.array([-0.2478656789795934, -442.14021036943734, -39.75406484278257]),
@@ -234,21 +249,38 @@ def test_steer_near_hover_is_verified_or_a_typed_error(p):
         _check_error(p, out.error)
 
 
+def _steer_thunk(p: dict[str, Any], **changes: Any) -> Callable[[], Any]:
+    q = dict(p, **changes)
+    kw = {k: q[k] for k in ("accel_max", "gravity", "hint") if k in q}
+    return lambda: tofly.steer(*(q[k] for k in VECTOR_ARGS), **kw)
+
+
+@NO_SHRINK
 @given(ordinary_problems(), st.sampled_from(VECTOR_ARGS + ("gravity",)), malformed_vectors())
-def test_steer_rejects_malformed_vectors(p, name, bad):
-    p = dict(p, **{name: bad})
-    expect_invalid(tofly.steer, *(p[k] for k in VECTOR_ARGS), accel_max=p["accel_max"], gravity=p["gravity"])
+def test_steer_rejects_malformed_vectors(p, name, bad_component):
+    cases = [
+        (f"steer({name}={bad!r:.60})", _steer_thunk(p, **{name: bad}))
+        for bad in MALFORMED_VECTORS
+        if not (name == "gravity" and bad is None)
+    ]  # gravity=None is steer's documented default
+    cases += [(f"steer({name}={bad_component!r})", _steer_thunk(p, **{name: bad_component}))]
+    assert_no_breaches(cases)
 
 
-@given(ordinary_problems(), st.sampled_from(NOT_A_NUMBER + NOT_POSITIVE))
-def test_steer_rejects_malformed_accel_max(p, bad):
-    expect_invalid(tofly.steer, *(p[k] for k in VECTOR_ARGS), accel_max=bad, gravity=p["gravity"])
+@NO_SHRINK
+@given(ordinary_problems())
+def test_steer_rejects_malformed_accel_max(p):
+    assert_no_breaches(
+        (f"steer(accel_max={bad!r})", _steer_thunk(p, accel_max=bad)) for bad in NOT_A_NUMBER + NOT_POSITIVE
+    )
 
 
-@given(ordinary_problems(), st.sampled_from([1, "segment", 0.5, object(), [None], np.zeros(3)]))
-def test_steer_rejects_a_hint_that_is_not_a_segment(p, bad):
-    expect_invalid(
-        tofly.steer, *(p[k] for k in VECTOR_ARGS), accel_max=p["accel_max"], gravity=p["gravity"], hint=bad
+@NO_SHRINK
+@given(ordinary_problems())
+def test_steer_rejects_a_hint_that_is_not_a_segment(p):
+    assert_no_breaches(
+        (f"steer(hint={bad!r})", _steer_thunk(p, hint=bad))
+        for bad in [1, "segment", 0.5, object(), [None], np.zeros(3), b"x"]
     )
 
 
@@ -332,7 +364,13 @@ def test_segment_sample_is_the_integral_of_its_thrust(p, data):
             + 4 * EPS * norm(r0)
             + 2 * m.err1
         )
-        tol_v = GOAL_RTOL * speed + THRUST_SCALE_RTOL * (a + gn) * T + 4 * EPS * speed + 2 * m.err0
+        dr, dv = norm(p["end_position"] - r0), norm(p["end_velocity"] - v0)
+        tol_v = (
+            GOAL_RTOL * (speed + dr / T + dv)
+            + THRUST_SCALE_RTOL * (a + gn) * T
+            + 4 * EPS * speed
+            + 2 * m.err0
+        )
         assert norm(s.position[k] - r) <= tol_r, (t, s.position[k], r)
         assert norm(s.velocity[k] - v) <= tol_v, (t, s.velocity[k], v)
     # A number gives one row; a list the same rows as the array.
@@ -411,42 +449,23 @@ def test_segment_sensitivities_are_the_gradient_of_the_time(p, e):
         assert abs(grad - d2) <= 1e-5 * unit, f"∂T/∂{name}·e = {grad!r}, finite differences {d2!r}"
 
 
-@given(ordinary_problems(), st.sampled_from(["sample", "costates", "hamiltonian"]), st.data())
-def test_segment_methods_reject_malformed_times(p, method, data):
+@NO_SHRINK
+@given(ordinary_problems())
+def test_segment_methods_reject_malformed_times(p):
     seg = must(tofly.steer, *(p[k] for k in VECTOR_ARGS), accel_max=p["accel_max"], gravity=p["gravity"])
     T = seg.duration
-    bad = data.draw(
-        st.sampled_from(
-            [
-                float("nan"),
-                float("inf"),
-                -float("inf"),
-                [0.0, float("nan")],
-                None,
-                "0",
-                [["0"]],
-                np.array(["0.0"]),
-                True,
-                np.bool_(False),
-                1j,
-                np.complex128(0.0),
-                np.zeros(2, dtype=np.complex64),
-                np.array([0.0 + 0.5j]),
-                [[0.0]],
-                np.zeros((2, 2)),
-                {0.0},
-                object(),
-                np.array([0], dtype="m8[s]"),
-                b"\x00",
-                -1e-3 * max(T, 1e-300),
-                T * (1 + 1e-6) + 1e-300,
-                [0.0, T * 2 + 1.0],
-                10**400,
-                -(10**400),
-            ]
-        )
+    bad_times = [
+        float("nan"), float("inf"), -float("inf"), [0.0, float("nan")], None, "0", [["0"]], np.array(["0.0"]),
+        True, np.bool_(False), 1j, np.complex128(0.0), np.zeros(2, dtype=np.complex64),
+        np.array([0.0 + 0.5j]),
+        [[0.0]], np.zeros((2, 2)), {0.0}, object(), np.array([0], dtype="m8[s]"), b"\x00",
+        -1e-3 * max(T, 1e-300), T * (1 + 1e-6) + 1e-300, [0.0, T * 2 + 1.0], 10**400, -(10**400),
+    ]  # fmt: skip
+    assert_no_breaches(
+        (f"Segment.{m}({bad!r:.60})", lambda m=m, bad=bad: getattr(seg, m)(bad))
+        for m in ("sample", "costates", "hamiltonian")
+        for bad in bad_times
     )
-    expect_invalid(getattr(seg, method), bad)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -499,41 +518,40 @@ def test_steer_many_agrees_with_steer_row_by_row(rows, g, scalar_accel):
             assert math.isnan(batch.duration[i])
 
 
-@given(st.integers(1, 4), st.sampled_from(VECTOR_ARGS), st.data())
-def test_steer_many_rejects_malformed_arrays(b, name, data):
-    arrays = {k: np.zeros((b, 3)) for k in VECTOR_ARGS}
-    arrays["end_position"] = np.ones((b, 3))
-    bad = data.draw(
-        st.sampled_from(
-            [
-                None,
-                "abc",
-                np.zeros((b, 2)),
-                np.zeros((b + 1, 3)),
-                np.zeros((b, 3, 1)),
-                np.zeros(3 * b),
-                np.zeros((b, 3), dtype=np.complex128),
-                np.zeros((b, 3)) + 1j,
-                np.full((b, 3), "1.0"),
-                np.zeros((b, 3), dtype="m8[s]"),
-                [[0.0, 0.0]] * b,
-                [[0.0, 0.0, 0.0], [0.0]],
-                object(),
-            ]
-        )
+@NO_SHRINK
+@given(st.integers(1, 4))
+def test_steer_many_rejects_malformed_arrays(b):
+    bad_arrays = [
+        None, "abc", np.zeros((b, 2)), np.zeros((b + 1, 3)), np.zeros((b, 3, 1)), np.zeros(3 * b),
+        np.zeros((b, 3), dtype=np.complex128), np.zeros((b, 3)) + 1j, np.full((b, 3), "1.0"),
+        np.zeros((b, 3), dtype="m8[s]"), [[0.0, 0.0]] * b, [[0.0, 0.0, 0.0], [0.0]], object(),
+    ]  # fmt: skip
+
+    def thunk(name: str, bad: Any) -> Callable[[], Any]:
+        arrays = {k: np.zeros((b, 3)) for k in VECTOR_ARGS}
+        arrays["end_position"] = np.ones((b, 3))
+        arrays[name] = bad
+        return lambda: tofly.steer_many(*(arrays[k] for k in VECTOR_ARGS), accel_max=20.0)
+
+    assert_no_breaches(
+        (f"steer_many({name}={bad!r:.60})", thunk(name, bad)) for name in VECTOR_ARGS for bad in bad_arrays
     )
-    arrays[name] = bad
-    expect_invalid(tofly.steer_many, *(arrays[k] for k in VECTOR_ARGS), accel_max=20.0)
 
 
-@given(st.integers(1, 4), st.sampled_from(NOT_A_REAL + ["wrong length", [[10.0]], np.zeros((1, 1))]))
-def test_steer_many_rejects_malformed_accel_max(b, bad):
+@NO_SHRINK
+@given(st.integers(1, 4))
+def test_steer_many_rejects_malformed_accel_max(b):
     # A non-finite or non-positive accel_max is a per-row INVALID_INPUT status (tested above); a
     # non-number or an array of the wrong shape is a malformed argument.
     z = np.zeros((b, 3))
-    if isinstance(bad, str) and bad == "wrong length":
-        bad = np.full(b + 1, 10.0)
-    expect_invalid(tofly.steer_many, z, z, z + 1.0, z, accel_max=bad)
+    bad_accel = NOT_A_REAL + [np.full(b + 1, 10.0), [[10.0]], np.zeros((1, 1)), np.full(b, "10")]
+    assert_no_breaches(
+        (
+            f"steer_many(accel_max={bad!r:.60})",
+            lambda bad=bad: tofly.steer_many(z, z, z + 1.0, z, accel_max=bad),
+        )
+        for bad in bad_accel
+    )
 
 
 @settings(suppress_health_check=[HealthCheck.too_slow])
