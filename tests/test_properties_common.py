@@ -5,7 +5,7 @@ error, a subclass of :class:`tofly.ToflyError` (``InvalidInputError``, ``Infeasi
 ``SolverError``); no other exception type, and no partial files.
 
 "Verified" is checked independently of tofly's own sampling and verification: the returned thrust
-is integrated here (an adaptive Gauss–Legendre quadrature of the thrust moments, below, or SciPy's
+is integrated here (an adaptive Gauss–Lobatto quadrature of the thrust moments, below, or SciPy's
 DOP853 in ``tests/reference.py``) and compared with the goal, and the time is compared with lower
 bounds proven here: the necessary conditions of ``tests/reference.py``'s windows, evaluated at the
 returned time, and a one-dimensional bang-bang relaxation in 100-digit decimal arithmetic.

@@ -191,6 +191,49 @@ def test_plan_optimal_is_verified_and_beats_stopping(p):
     assert traj.optimizer is not None and traj.optimizer.stop in ("converged", "no_descent", "max_iterations")
 
 
+@given(plan_problems(max_waypoints=4).filter(lambda p: len(p["waypoints"]) > 2), st.data())
+def test_plan_optimal_costate_jumps_are_the_gradient(p, data):
+    """Trajectory.costate_jumps[i] = ∂(T_i + T_{i+1})/∂v_i (plan.py), checked by central differences of
+    independent two-point solves; at a converged plan without caps it is zero: no nearby choice of that
+    waypoint's velocity is faster."""
+    traj = must(
+        tofly.plan,
+        p["waypoints"],
+        accel_max=p["accel_max"],
+        gravity=p["gravity"],
+        start_velocity=p["start_velocity"],
+        end_velocity=p["end_velocity"],
+    )
+    wp, vel, a, g = traj.waypoints, traj.waypoint_velocities, p["accel_max"], p["gravity"]
+    i = data.draw(st.integers(1, len(wp) - 2), label="interior waypoint")
+    e = data.draw(unit_vectors(), label="direction")
+
+    def pair_time(v: np.ndarray) -> float:
+        t1 = must(tofly.steer, wp[i - 1], vel[i - 1], wp[i], v, accel_max=a, gravity=g).duration
+        t2 = must(tofly.steer, wp[i], v, wp[i + 1], vel[i + 1], accel_max=a, gravity=g).duration
+        return t1 + t2
+
+    span = float(traj.segment_durations[i - 1] + traj.segment_durations[i])
+    vs = norm(vel[i]) + a * span  # the velocity scale of the two segments
+    unit = span / vs  # the natural size of ∂T/∂v, s²/m
+
+    def fd(h: float) -> float:
+        return (pair_time(vel[i] + h * e) - pair_time(vel[i] - h * e)) / (2 * h)
+
+    # Step 1e-5 of the velocity scale: truncation ~1e-10 and rounding ~1e-11 of `unit`.
+    d1, d2 = fd(1e-5 * vs), fd(2.5e-6 * vs)
+    if abs(d1 - d2) > 1e-6 * unit:
+        return  # not smooth here (a segment at the edge of reachability): the gradient is one-sided
+    jump = traj.costate_jumps[i - 1] @ e
+    assert abs(jump - d2) <= 1e-5 * unit, f"costate jump·e = {jump!r}, finite differences {d2!r}"
+    if traj.optimizer is not None and traj.optimizer.converged:
+        # Converged: accel_max ‖Δq‖ ≤ tolerance (1e-8), so |∂T/∂v·e| ≤ 1e-8 / accel_max, plus the
+        # differences' own error (1e-5 of `unit`, as above).
+        assert abs(d2) <= traj.optimizer.tolerance / a + 1e-5 * unit, (
+            f"∂T/∂v_{i}·e = {d2!r} at a converged plan"
+        )
+
+
 @settings(max_examples=8)
 @given(plan_problems(max_waypoints=4))
 def test_plan_pmp_is_verified(p):
