@@ -407,6 +407,27 @@ def test_segment_costates_satisfy_the_maximum_principle(p, data):
     assert np.all(np.abs(h - h_own) <= 1e-10 * terms)
 
 
+@given(ordinary_problems(), st.data())
+def test_segment_thrust_follows_its_navigation_vectors(p, data):
+    """The stub's claim: thrust ∝ η − ξ t with ‖η‖ = 1 (the paper's navigation formula)."""
+    seg = must(tofly.steer, *(p[k] for k in VECTOR_ARGS), accel_max=p["accel_max"], gravity=p["gravity"])
+    T = seg.duration
+    assume(T > 0)
+    nav = seg.navigation_vectors
+    assert nav is not None
+    eta, xi = nav
+    assert abs(norm(eta) - 1.0) <= 4 * EPS
+    ts = data.draw(sample_times(T))
+    w = eta[None, :] - np.outer(ts, xi)
+    wn = norm(w, axis=1)
+    u = must(seg.sample, ts).thrust
+    # Where η − ξ t passes near zero its direction is ill-conditioned (a relative error of eps/‖w‖);
+    # elsewhere both are the same direction to rounding: 1e-10 in the cosine.
+    clear = wn > 1e-6 * (1.0 + norm(xi) * T)
+    cos = np.einsum("ij,ij->i", u[clear] / norm(u[clear], axis=1)[:, None], w[clear] / wn[clear, None])
+    assert np.all(cos >= 1 - 1e-10), (ts[clear], cos)
+
+
 def _duration(p: dict[str, Any], **changes: Any) -> float:
     out = _steer(dict(p, **changes))
     assert out.ok, out.error
