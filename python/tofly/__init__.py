@@ -8,13 +8,14 @@ from __future__ import annotations
 
 from ._core import BatchResult, Sample, Segment, Sensitivities, steer
 from .batch import SteerStatus, steer_many
-from .errors import InfeasibleError, InvalidInputError, PrecisionError, SolverError, ToflyError
+from .errors import InfeasibleError, InvalidInputError, OutputError, PrecisionError, SolverError, ToflyError
 from .plan import Trajectory, plan
 
 __all__ = [
     "BatchResult",
     "InfeasibleError",
     "InvalidInputError",
+    "OutputError",
     "PrecisionError",
     "Sample",
     "Segment",

@@ -28,7 +28,7 @@ def show(value: object) -> str:
     """
     if isinstance(value, (bool, np.bool_)):
         return repr(bool(value))
-    if isinstance(value, (int, np.integer)):
+    if isinstance(value, (int, np.integer)) and not isinstance(value, np.timedelta64):
         v = int(value)
         if abs(v) < 10**15:
             return str(v)
@@ -49,10 +49,11 @@ def show(value: object) -> str:
 def number(name: str, value: Any) -> float:
     """``value`` as a float, or InvalidInputError naming ``name``.
 
-    Booleans (``True`` is not 1.0) and complex numbers (their imaginary part would be dropped) are
-    refused, and so is an integer beyond the float range.
+    Booleans (``True`` is not 1.0), complex numbers (their imaginary part would be dropped), text and
+    times are refused, and so is an integer beyond the float range.
     """
-    if isinstance(value, (bool, np.bool_, complex, np.complexfloating)):
+    not_real = (bool, np.bool_, complex, np.complexfloating, str, bytes, np.timedelta64, np.datetime64)
+    if isinstance(value, not_real) or (isinstance(value, np.ndarray) and value.dtype.kind not in "iuf"):
         raise InvalidInputError(f"{name} must be a real number, got {show(value)}")
     try:
         return float(value)
@@ -79,7 +80,10 @@ def positive_float(name: str, value: Any) -> float:
 
 
 def is_real(x: object) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+    """Whether ``x`` is a real number: an int or float (numpy's included), not a bool or a time."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
+        x, (bool, np.bool_, np.timedelta64, np.datetime64)
+    )
 
 
 def as_scalar(x: object) -> float | None:
@@ -100,23 +104,26 @@ def as_float_array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np
     try:
         raw = np.asarray(x)
     except (TypeError, ValueError, OverflowError) as exc:
-        raise InvalidInputError(f"{name} must be an array of numbers: {exc}") from None
-    if raw.dtype.kind in "cb":
-        kind = "complex" if raw.dtype.kind == "c" else "boolean"
-        raise InvalidInputError(f"{name} must hold real numbers, got {kind} values")
-    try:
-        a = raw.astype(float) if raw.dtype.kind in "iuf" else np.array(x, dtype=float)
-    except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidInputError(f"{name} must be an array of real numbers: {exc}") from None
-    # numpy turns a True among numbers into 1 silently: look at the elements of nested sequences.
-    not_real = (bool, complex, np.bool_, np.complexfloating)
-    if not isinstance(x, np.ndarray) or raw.dtype.kind == "O":
+    kind = raw.dtype.kind
+    if kind == "O":
+        # Python objects: each must be a real number (numpy would take True for 1 and "1" for 1.0).
+        if not all(is_real(v) for v in raw.flat):
+            raise InvalidInputError(f"{name} must hold real numbers only, got {show(x)}")
         try:
-            items = np.asarray(x, dtype=object).flat
-        except (TypeError, ValueError):
-            items = raw.flat
-        if any(isinstance(v, not_real) for v in items):
-            raise InvalidInputError(f"{name} must hold real numbers, got booleans or complex values")
+            a = raw.astype(float)
+        except OverflowError:
+            raise InvalidInputError(f"{name} holds a number beyond the float range (±1.8e308)") from None
+    elif kind in "iuf":
+        # numpy turns a True among numbers into 1 silently: look at the elements of nested sequences.
+        if not isinstance(x, np.ndarray) and not all(is_real(v) for v in np.asarray(x, dtype=object).flat):
+            raise InvalidInputError(f"{name} must hold real numbers only, got {show(x)}")
+        a = raw.astype(float)
+    else:
+        what = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "M": "datetime", "m": "timedelta"}
+        raise InvalidInputError(
+            f"{name} must hold real numbers, got {what.get(kind, str(raw.dtype))} values ({show(x)})"
+        )
     if a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape, strict=True)):
         dims = ["N" if s is None else str(s) for s in shape]
         want = f"({dims[0]},)" if len(dims) == 1 else "(" + ", ".join(dims) + ")"

@@ -10,6 +10,7 @@ import math
 import re
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -34,6 +35,13 @@ DEMO = {
 #: Rows sampled and written at a time by `tofly plan --csv`: the CSV text of 10^7 rows would take
 #: gigabytes if formatted at once.
 _CSV_SLICE = 100_000
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors on one line (exit 2), like every other error of the command."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
 
 def _demo(args: argparse.Namespace) -> int:
     from .report import _require_matplotlib
@@ -232,7 +240,7 @@ def _plan(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tofly`` command."""
-    parser = argparse.ArgumentParser(prog="tofly", description=__doc__)
+    parser = _Parser(prog="tofly", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="solve a two-point case, print it and write a plot")
     demo.add_argument("--out", default="out", help="output directory (default: out)")

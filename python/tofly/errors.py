@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-__all__ = ["ToflyError", "InvalidInputError", "InfeasibleError", "SolverError", "PrecisionError"]
+__all__ = [
+    "ToflyError",
+    "InvalidInputError",
+    "InfeasibleError",
+    "SolverError",
+    "PrecisionError",
+    "OutputError",
+]
 
 
 class ToflyError(Exception):
@@ -31,4 +38,12 @@ class PrecisionError(SolverError):
     problem's own terms can cause: near hover (``accel_max`` within a few parts per million of
     ``|g|``) a move takes so long that the end state is a difference of numbers many orders of
     magnitude larger than the move. The message gives the thrust margin and the threshold.
+    """
+
+
+class OutputError(ToflyError, OSError):
+    """A file or directory could not be written: no such directory, no permission, a full disk.
+
+    Also an :class:`OSError` with the operating system's ``errno``, and it names the user's path,
+    never a temporary file. Nothing partial is left behind.
     """

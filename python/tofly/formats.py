@@ -49,8 +49,8 @@ from typing import Any, TypeVar
 import numpy as np
 import pymap3d
 
-from ._validate import finite_float, positive_float, show
-from .errors import InvalidInputError, SolverError
+from ._validate import as_float_array, finite_float, positive_float, show
+from .errors import InvalidInputError, OutputError, SolverError
 from .survey.camera import Camera
 from .survey.regions import MAX_ARC_DEG, _arc_cosine, _check_near_origin, _parse_json
 
@@ -93,15 +93,7 @@ _ROUND_TRIP_TOL = 1e-7
 
 def _array(name: str, value: Any, shape: tuple[int | None, ...], min_rows: int = 1) -> np.ndarray:
     """``value`` as a finite float array of ``shape`` (None = any length, at least ``min_rows``)."""
-    try:
-        arr = np.array(value, dtype=float)
-    except OverflowError:
-        raise InvalidInputError(f"{name} has a number beyond the float range (±1.8e308)") from None
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be a numeric array, got {type(value).__name__}") from exc
-    if arr.ndim != len(shape) or any(s not in (None, n) for s, n in zip(shape, arr.shape, strict=True)):
-        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-        raise InvalidInputError(f"{name} must have shape {want}, got {arr.shape}")
+    arr = as_float_array(value, name, shape)
     if arr.shape[0] < min_rows:
         raise InvalidInputError(f"{name} needs at least {min_rows} row(s), got {arr.shape[0]}")
     if not np.all(np.isfinite(arr)):
@@ -201,11 +193,11 @@ def _latlon_to_enu(
 _T = TypeVar("_T")
 
 
-def _user_oserror(exc: OSError, path: PathLike) -> OSError:
-    """``exc`` (same errno and OSError subclass) naming the user's ``path``, not a temporary file."""
+def _user_oserror(exc: OSError, path: PathLike) -> OutputError:
+    """``exc`` as an :class:`OutputError` (same errno) naming the user's ``path``, not a temporary file."""
     if exc.errno is None:
-        return OSError(f"{os.fspath(path)}: {exc}")
-    return OSError(exc.errno, exc.strerror, os.fspath(path))
+        return OutputError(f"{os.fspath(path)}: {exc}")
+    return OutputError(exc.errno, exc.strerror, os.fspath(path))
 
 
 def _fresh(parent: Path, name: str, create: Callable[[Path], _T]) -> tuple[_T, Path]:
@@ -848,7 +840,7 @@ def write_trajectory_csv(path: PathLike, sample: Any, *, thrust: bool = False) -
     if thrust:
         cols += ["ux", "uy", "uz"]
     # Slices are checked as they are written; a bad one removes the temporary file (_write_atomic).
-    slices = [sample] if hasattr(sample, "time") else sample
+    slices = sample if isinstance(sample, (list, tuple, Iterator)) else [sample]
 
     def pieces() -> Iterator[str]:
         yield ",".join(cols) + "\n"

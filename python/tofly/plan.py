@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _core
-from ._validate import positive_float, waypoint_problem
+from ._validate import as_float_array, as_scalar, positive_float, waypoint_problem
 from .errors import InvalidInputError, SolverError
 from .nlp import (
     MAX_PIECES,
@@ -212,12 +212,9 @@ class Trajectory:
             If ``times`` is not a number or a 1-D array of finite numbers in ``[0, duration]``, or has
             more than :data:`MAX_SAMPLES` entries.
         """
-        try:
-            t = np.atleast_1d(np.asarray(times, dtype=np.float64))
-        except (TypeError, ValueError) as exc:
-            shown = repr(times)[:80]
-            raise InvalidInputError(f"times must be a number or a 1-D array of numbers, got {shown}") from exc
-        if t.ndim != 1 or not np.all(np.isfinite(t)):
+        scalar = as_scalar(times)
+        t = np.array([scalar]) if scalar is not None else as_float_array(times, "times", (None,))
+        if not np.all(np.isfinite(t)):
             raise InvalidInputError("times must be a number or a 1-D array of finite numbers")
         if t.size > MAX_SAMPLES:
             raise InvalidInputError(

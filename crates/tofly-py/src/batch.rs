@@ -48,7 +48,14 @@ impl BatchResult {
                 .map(|r| r.to_string())
                 .unwrap_or_else(|_| "?".into())
         };
-        // Any integer, numpy's included (what `__index__` accepts); a float is no index.
+        // Any integer, numpy's included (what `__index__` accepts); a float or a bool is no index.
+        // (numpy's bool has no `__index__`; Python's is an int subclass and has one.)
+        if i.is_instance_of::<pyo3::types::PyBool>() {
+            return Err(InvalidInputError::new_err(format!(
+                "{method}(i): i must be an integer, got {}",
+                repr()
+            )));
+        }
         let int = i.call_method0("__index__").map_err(|_| {
             InvalidInputError::new_err(format!("{method}(i): i must be an integer, got {}", repr()))
         })?;

@@ -4,7 +4,7 @@ use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyBytes, PyComplex, PyFloat, PyInt, PyString};
+use pyo3::types::{PyBool, PyByteArray, PyBytes, PyComplex, PyFloat, PyInt, PySequence, PyString};
 use tofly_core::{Error, Vec3};
 
 pyo3::import_exception!(tofly.errors, InvalidInputError);
@@ -78,7 +78,16 @@ pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
             repr(obj)
         ))
     };
-    if obj.is_instance_of::<PyString>() || dtype_kind(obj).is_some_and(|k| !real_kind(k)) {
+    // A sequence proper: not text or bytes (sequences of characters and small ints), nor a
+    // mapping that happens to have the keys 0, 1, 2.
+    if obj.is_instance_of::<PyString>()
+        || obj.is_instance_of::<PyBytes>()
+        || obj.is_instance_of::<PyByteArray>()
+        || match dtype_kind(obj) {
+            Some(kind) => !real_kind(kind),
+            None => obj.cast::<PySequence>().is_err(),
+        }
+    {
         return Err(wrong());
     }
     if obj.len().ok() != Some(3) {

@@ -304,8 +304,8 @@ class Region:
             raise InvalidInputError(f"KML must be given as text (str or bytes), got {type(text).__name__}")
         try:
             root = ET.fromstring(text)
-        except ET.ParseError as exc:
-            raise InvalidInputError(f"cannot parse KML: {exc}") from exc
+        except (ET.ParseError, UnicodeError) as exc:  # UnicodeError: text that is not valid Unicode
+            raise InvalidInputError(f"cannot parse KML: {exc}") from None
 
         def local(tag: object) -> str:
             return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""  # comments have no str tag
