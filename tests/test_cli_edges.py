@@ -7,6 +7,7 @@ must get the modes the umask gives (``os.stat``), and no output may overwrite an
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import os
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tofly import InvalidInputError, ToflyError
+from tofly import InvalidInputError, OutputError, ToflyError
 from tofly.cli import _read_waypoints, main
 from tofly.formats import write_qgc_plan, write_trajectory_csv, write_wpl
 from tofly.survey import Camera
@@ -362,12 +363,15 @@ def test_errors_name_the_users_path_not_a_temporary(tmp_path):
     missing = tmp_path / "no" / "such" / "m.waypoints"
     for write in (lambda p: write_wpl(p, [[0.0, 0.0, 1.0]], (47.0, 8.0, 0.0)),
                   lambda p: write_qgc_plan(p, [[0.0, 0.0, 1.0]], (47.0, 8.0, 0.0), cruise_speed=5.0)):
-        with pytest.raises(FileNotFoundError) as info:
+        # A tofly.OutputError (a ToflyError and an OSError) with the operating system's errno.
+        with pytest.raises(OutputError) as info:
             write(missing)
+        assert info.value.errno == errno.ENOENT and isinstance(info.value, (OSError, ToflyError))
         assert str(missing) in str(info.value) and ".tmp" not in str(info.value)
         (tmp_path / "adir").mkdir(exist_ok=True)
-        with pytest.raises(IsADirectoryError) as info:
+        with pytest.raises(OutputError) as info:
             write(tmp_path / "adir")
+        assert info.value.errno == errno.EISDIR
         assert str(tmp_path / "adir") in str(info.value) and ".tmp" not in str(info.value)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["adir"]
 
