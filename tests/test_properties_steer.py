@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 import tofly
-from hypothesis import HealthCheck, assume, example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from reference import integrate_thrust, min_time_reference
 from test_properties_common import (
@@ -545,7 +545,9 @@ def test_steer_many_agrees_with_steer_row_by_row(rows, g, scalar_accel):
             assert batch.duration[i] == pytest.approx(single.value.duration, rel=1e-12, abs=0)
             _check(r, seg)
         else:
-            assert batch.status[i] == _STATUS[type(single.error)], (i, batch.status[i], single.error)
+            # The most specific of the three classes (PrecisionError is a SolverError: SOLVER_FAILURE).
+            want = next(code for cls, code in _STATUS.items() if isinstance(single.error, cls))
+            assert batch.status[i] == want, (i, batch.status[i], single.error)
             assert seg is None and isinstance(msg, str) and msg.strip()
             assert math.isnan(batch.duration[i])
 
@@ -586,43 +588,29 @@ def test_steer_many_rejects_malformed_accel_max(b):
     )
 
 
-@settings(suppress_health_check=[HealthCheck.too_slow])
-@given(
-    st.integers(0, 3),
-    st.one_of(
-        st.integers(-10, 10),
-        st.sampled_from(
-            [
-                2**63,
-                2**64,
-                -(2**63) - 1,
-                10**30,
-                -(10**30),
-                np.int64(1),
-                np.uint64(2**63),
-                True,
-                1.0,
-                0.5,
-                "0",
-                None,
-                [0],
-                np.array(0),
-            ]
-        ),
-    ),
-)
-def test_batch_result_index_is_an_index_or_a_typed_error(b, i):
+@NO_SHRINK
+@given(st.integers(0, 3), st.integers(-10, 10))
+def test_batch_result_index_is_an_index_or_a_typed_error(b, drawn):
+    """segment(i) and message(i) for every fixed hostile index and a drawn one: an index in range gives
+    the row, anything else InvalidInputError."""
     z = np.zeros((b, 3))
     batch = tofly.steer_many(z, z, z + 1.0, z, accel_max=20.0)
-    for method in (batch.segment, batch.message):
-        out = call(method, i)
+    indices = [drawn, 2**63, 2**64, -(2**63) - 1, 10**30, -(10**30), np.int64(1), np.uint64(2**63), True,
+               False, np.bool_(True), 1.0, 0.5, "0", None, [0], np.array(0), np.array([0]), 1j]  # fmt: skip
+
+    def valid(i: Any) -> bool:
         try:  # an index is anything with __index__ (ints, numpy integers, 0-d integer arrays), bools aside
-            valid = not isinstance(i, (bool, np.bool_)) and 0 <= operator.index(i) < b
+            return not isinstance(i, (bool, np.bool_)) and 0 <= operator.index(i) < b
         except TypeError:
-            valid = False
-        if valid:
-            assert out.ok, out.error
-        else:
-            assert isinstance(out.error, tofly.InvalidInputError), (
-                f"{method.__name__}({i!r}) on a batch of {b} gave {out.value!r} instead of InvalidInputError"
-            )
+            return False
+
+    for i in indices:
+        for method in (batch.segment, batch.message):
+            if valid(i):
+                must(method, i)
+    assert_no_breaches(
+        (f"BatchResult.{m.__name__}({i!r}) on {b} rows", lambda m=m, i=i: m(i))
+        for i in indices
+        if not valid(i)
+        for m in (batch.segment, batch.message)
+    )
