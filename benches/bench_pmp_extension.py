@@ -14,7 +14,9 @@ import time
 
 import numpy as np
 import tofly
-from tofly.plan import NLP_MARGIN, Trajectory, _caps, _verify
+from tofly.defaults import NLP_MARGIN, PAPER_DRONE
+from tofly.trajectory import ExactTrajectory
+from tofly.verify import verify
 
 
 def zigzag(nx: int, ny: int, d: float, z: float = 10.0) -> np.ndarray:
@@ -26,7 +28,7 @@ def zigzag(nx: int, ny: int, d: float, z: float = 10.0) -> np.ndarray:
 
 
 def main() -> None:
-    amax, g = 10.5, np.array([0.0, 0.0, -9.8])
+    amax, g = PAPER_DRONE.accel_max, np.array(PAPER_DRONE.gravity)
     wp = zigzag(10, 10, 20.0)
     res = tofly.nlp.solve_waypoint_nlp(wp, accel_max=amax * (1 - NLP_MARGIN), gravity=g)
     vel = res.waypoint_velocities
@@ -36,8 +38,11 @@ def main() -> None:
         batch = tofly.steer_many(wp[:-1], vel[:-1], wp[1:], vel[1:], accel_max=amax, gravity=g)
         t1 = time.perf_counter()
         segs = tuple(batch.segment(i) for i in range(len(wp) - 1))
-        traj = Trajectory("pmp", wp, batch.duration.copy(), vel, amax, g, res, segs)
-        _verify(traj, _caps(None, len(wp)))
+        traj = ExactTrajectory(
+            method="pmp", waypoints=wp, segment_durations=batch.duration.copy(), waypoint_velocities=vel,
+            accel_max=amax, gravity=g, nlp=res, segments=segs,
+        )
+        verify(traj, np.full(len(wp), np.inf))
         t2 = time.perf_counter()
         solve.append((t1 - t0) * 1e3)
         full.append((t2 - t0) * 1e3)

@@ -167,7 +167,7 @@ def test_tight_caps_converge(cap):
 
 
 def test_a_failed_fallback_keeps_the_verified_plan(monkeypatch):
-    plan_module = importlib.import_module("tofly.plan")  # the module, not the function it exports
+    plan_module = importlib.import_module("tofly.planner")
 
     def failing_nlp(*args: object, **kwargs: object) -> None:
         raise tofly.SolverError("IPOPT failed (simulated)")
@@ -287,7 +287,7 @@ def test_verification_catches_a_wrong_trajectory(plans):
     """The check every plan passes before it is returned must fail on a trajectory that is off."""
     import dataclasses
 
-    from tofly.plan import _verify
+    from tofly.verify import verify as _verify
 
     traj = plans["survey 5x4"]["optimal"]
     n = len(traj.waypoints)

@@ -15,9 +15,9 @@ import tofly
 from tofly import _core
 from tofly.batch import MAX_ROWS
 from tofly.cli import main
+from tofly.defaults import MAX_NEWTON_ITERATIONS, MAX_SAMPLES, MAX_WAYPOINTS
 from tofly.errors import InvalidInputError
 from tofly.nlp import MAX_PIECES, MAX_SWITCHING_POINTS, NlpSettings, check_nlp_size, nlp_pieces
-from tofly.plan import MAX_NEWTON_ITERATIONS, MAX_SAMPLES, MAX_WAYPOINTS
 from tofly.survey import MAX_CAPTURE_POINTS, Region, facade, lawnmower, layers, orbit, spiral
 
 #: A refusal happens before the work: 2 s is ample for the checks (and their numpy copies of the
@@ -229,7 +229,7 @@ def test_waypoints_closer_than_the_minimum_separation_are_refused_up_front():
 def test_segment_sampling_is_bounded_like_trajectory_sampling():
     # Segment.sample, costates and hamiltonian take at most tofly.plan.MAX_SAMPLES times, as
     # Trajectory.sample does: each (N, 3) result of 10^7 times is ~240 MB.
-    from tofly.plan import MAX_SAMPLES
+    from tofly.defaults import MAX_SAMPLES
 
     seg = tofly.steer((0, 0, 0), (0, 0, 0), (1, 0, 0), (0, 0, 0), accel_max=10.5)
     too_many = np.zeros(MAX_SAMPLES + 1)

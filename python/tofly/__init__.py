@@ -9,19 +9,32 @@ from __future__ import annotations
 from ._core import BatchResult, Sample, Segment, Sensitivities, steer
 from .batch import SteerStatus, steer_many
 from .errors import InfeasibleError, InvalidInputError, OutputError, PrecisionError, SolverError, ToflyError
-from .plan import Trajectory, plan
+from .planner import plan
+from .trajectory import (
+    ExactTrajectory,
+    Flight,
+    OptimizerReport,
+    PiecewiseThrustTrajectory,
+    StopReason,
+    Trajectory,
+)
 
 __all__ = [
     "BatchResult",
+    "ExactTrajectory",
+    "Flight",
     "InfeasibleError",
     "InvalidInputError",
+    "OptimizerReport",
     "OutputError",
+    "PiecewiseThrustTrajectory",
     "PrecisionError",
     "Sample",
     "Segment",
     "Sensitivities",
     "SolverError",
     "SteerStatus",
+    "StopReason",
     "ToflyError",
     "Trajectory",
     "plan",

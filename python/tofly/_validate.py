@@ -8,16 +8,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .defaults import MAX_MAGNITUDE, MIN_SEPARATION
 from .errors import InvalidInputError
-
-#: Consecutive waypoints must be at least this fraction of the path's extent apart. A drone crosses a
-#: gap of 1e-9 of a 20 m path in ~5e-11 s, where its thrust moves it by ~1e-20 m, far below the
-#: rounding of the positions; gaps down to 1e-5 of the extent plan and verify (tests/test_work_bounds.py).
-MIN_SEPARATION = 1e-5
-
-#: Largest accepted magnitude of a coordinate or speed (SI units), as in the Rust core: squares
-#: and products of the data stay far from overflow.
-MAX_MAGNITUDE = 1e152
 
 
 def show(value: object) -> str:
@@ -84,6 +76,11 @@ def is_real(x: object) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
         x, (bool, np.bool_, np.timedelta64, np.datetime64)
     )
+
+
+def is_integer(x: object) -> bool:
+    """Whether ``x`` is an integer (numpy's included), not a bool."""
+    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
 def as_scalar(x: object) -> float | None:

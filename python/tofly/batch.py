@@ -10,13 +10,11 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from .defaults import GRAVITY, MAX_ROWS
 from .errors import InvalidInputError
 
 __all__ = ["MAX_ROWS", "SteerStatus", "steer_many"]
 
-#: Largest batch of :func:`steer_many` (enforced by the Rust binding): the results take ~225 bytes a
-#: problem, 2.3 GB at the bound on top of the 1.0 GB of inputs, and ~15 s on two cores.
-MAX_ROWS = 10_000_000
 
 
 class SteerStatus(enum.IntEnum):
@@ -43,7 +41,7 @@ def steer_many(
     end_velocities: Any,
     *,
     accel_max: float | np.ndarray,
-    gravity: Any = (0.0, 0.0, -9.81),
+    gravity: Any = GRAVITY,
     progress: bool | Callable[[int, int], None] = False,
 ) -> _core.BatchResult:
     """Solve B independent two-point problems in parallel, without a Python loop.

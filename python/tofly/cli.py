@@ -14,11 +14,12 @@ from typing import NoReturn
 
 import numpy as np
 
-from . import plan, steer
+from . import steer
 from ._validate import show
+from .defaults import MAX_SAMPLES
 from .errors import InvalidInputError, ToflyError
 from .formats import _check_not_inputs, _read_text, _staged_output, write_trajectory_csv
-from .plan import MAX_SAMPLES
+from .planner import plan
 
 #: The demo case: the paper's drone (10.5 m/s² of thrust on 1 kg, g = 9.8) from a hover
 #: to a point 30 m east, 20 m north and 5 m up, arriving at 4 m/s eastward.

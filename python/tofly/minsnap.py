@@ -28,6 +28,7 @@ from scipy import sparse
 from scipy.sparse import linalg as splinalg
 
 from ._core import Sample
+from .defaults import GRAVITY
 from .errors import InvalidInputError, SolverError
 
 __all__ = [
@@ -42,7 +43,6 @@ __all__ = [
 
 DEGREE = 7
 _NC = DEGREE + 1  # coefficients per segment and axis
-_DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 _SAMPLES_PER_SEGMENT = 200
 
 
@@ -136,7 +136,7 @@ class MinSnapTrajectory:
     waypoints: np.ndarray
     segment_times: np.ndarray
     coefficients: np.ndarray
-    gravity: np.ndarray = field(default_factory=lambda: np.array(_DEFAULT_GRAVITY))
+    gravity: np.ndarray = field(default_factory=lambda: np.array(GRAVITY))
 
     @property
     def duration(self) -> float:
@@ -341,7 +341,7 @@ def minimum_snap(
     waypoints: ArrayLike,
     segment_times: ArrayLike,
     *,
-    gravity: ArrayLike = _DEFAULT_GRAVITY,
+    gravity: ArrayLike = GRAVITY,
 ) -> MinSnapTrajectory:
     """The minimum-snap trajectory through ``waypoints`` with the given segment durations.
 
@@ -612,7 +612,7 @@ def min_snap_plan(
     waypoints: ArrayLike,
     *,
     accel_max: float,
-    gravity: ArrayLike = _DEFAULT_GRAVITY,
+    gravity: ArrayLike = GRAVITY,
     iterations: int = 1000,
     speed_cap: float | ArrayLike | None = None,
 ) -> tuple[MinSnapTrajectory, str]:

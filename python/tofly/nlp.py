@@ -55,7 +55,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import is_real, waypoint_problem
+from ._validate import is_integer, is_real, waypoint_problem
+from .defaults import GRAVITY, MAX_IPOPT_ITERATIONS, MAX_PIECES, MAX_SWITCHING_POINTS
 from .errors import InvalidInputError
 
 __all__ = [
@@ -88,21 +89,8 @@ _SPLITS = (1.0, 4.0, 0.25, 20.0, 0.05)
 # 1e4), which keeps the iterates near the feasible set. It is not the default because it converges
 # more slowly on large surveys (4x the iterations on 100 waypoints) and to slightly worse local optima.
 _ATTEMPTS = ((1.0, False), (1.0, True), (0.5, False), (0.5, True), (0.0, True))
-_IPOPT_OPTIONS: dict[str, Any] = {}
 _CAUTIOUS_OPTIONS: dict[str, Any] = {"theta_max_fact": 1.0}
 
-# Bounds on the work of one call, each refused with InvalidInputError beyond it.
-#: Largest ``K``: ten times the paper's one (the plans of the tests and the report use at most 5; the
-#: gain from K = 4 to 5 is below 1e-3 of the flight time).
-MAX_SWITCHING_POINTS = 10
-#: Largest number of constant-thrust pieces ``(N - 1)(K + 1)``: about 1,000 waypoints at K = 1 or 200
-#: at K = 9. CasADi's build of the NLP, which no signal interrupts, takes ~1 s there on one core (and
-#: grows with the pieces and faster with K), and each IPOPT iteration ~0.07 s; memory stays below
-#: 0.2 GB. Longer paths are for ``tofly.plan``'s default ``method="optimal"``.
-MAX_PIECES = 2_000
-#: Largest ``max_iter`` of one IPOPT run: the default is 3,000, and converged runs of the tests take at
-#: most a few hundred.
-MAX_IPOPT_ITERATIONS = 10_000
 
 
 @dataclass(frozen=True)
@@ -130,17 +118,17 @@ class NlpSettings:
 
     def __post_init__(self) -> None:
         k = self.switching_points
-        if not _is_int(k) or not 1 <= k <= MAX_SWITCHING_POINTS:
+        if not is_integer(k) or not 1 <= k <= MAX_SWITCHING_POINTS:
             raise InvalidInputError(
                 f"switching_points (K) must be an integer from 1 to {MAX_SWITCHING_POINTS}, got {k!r}"
             )
         if not is_real(self.tol) or not np.isfinite(self.tol) or self.tol <= 0:
             raise InvalidInputError(f"tol must be a positive finite number, got {self.tol!r}")
-        if not _is_int(self.max_iter) or not 1 <= self.max_iter <= MAX_IPOPT_ITERATIONS:
+        if not is_integer(self.max_iter) or not 1 <= self.max_iter <= MAX_IPOPT_ITERATIONS:
             raise InvalidInputError(
                 f"max_iter must be an integer from 1 to {MAX_IPOPT_ITERATIONS}, got {self.max_iter!r}"
             )
-        if not _is_int(self.print_level) or not 0 <= self.print_level <= 12:
+        if not is_integer(self.print_level) or not 0 <= self.print_level <= 12:
             raise InvalidInputError(f"print_level must be an integer in 0..12, got {self.print_level!r}")
 
 
@@ -192,10 +180,6 @@ class NlpResult:
 
 # --------------------------------------------------------------------------------------------------
 # Validation
-
-
-def _is_int(x: object) -> bool:
-    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
 def nlp_pieces(n_waypoints: int, switching_points: int) -> int:
@@ -459,7 +443,6 @@ def _solver(
             # waypoint. So durations get the lower bound _DT_MIN, which the relaxation turns into 0, and the
             # final iterate is kept as is: the constraints hold there.
             "honor_original_bounds": "no",
-            **_IPOPT_OPTIONS,
             **(_CAUTIOUS_OPTIONS if cautious else {}),
         },
     }
@@ -609,7 +592,7 @@ def solve_waypoint_nlp(
     waypoints: ArrayLike,
     *,
     accel_max: float,
-    gravity: ArrayLike = (0.0, 0.0, -9.81),
+    gravity: ArrayLike = GRAVITY,
     start_velocity: ArrayLike = (0.0, 0.0, 0.0),
     end_velocity: ArrayLike = (0.0, 0.0, 0.0),
     speed_cap: float | ArrayLike | None = None,
@@ -630,7 +613,7 @@ def solve_waypoint_nlp(
         :class:`~tofly.errors.InvalidInputError` (a zero-length segment is ill posed: remove them).
     accel_max : float
         Bound on the specific thrust ``||u||`` (max thrust / mass), m/s², > 0.
-    gravity : array_like, shape (3,), default (0, 0, -9.81)
+    gravity : array_like, shape (3,), default :data:`tofly.defaults.GRAVITY`
         Gravitational acceleration, m/s².
     start_velocity, end_velocity : array_like, shape (3,), default (0, 0, 0)
         Velocities imposed at the first and last waypoints, m/s.

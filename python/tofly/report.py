@@ -30,13 +30,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import plan
 from ._validate import waypoint_problem
 from .errors import ToflyError
 from .formats import _check_not_inputs, _staged_output
 from .minsnap import MinSnapTrajectory, min_snap_plan
 from .nlp import check_nlp_size
-from .plan import Trajectory
+from .planner import plan
+from .trajectory import Trajectory
 
 __all__ = [
     "DEFAULT_ACCEL_MAX",

@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import formats, plan
+from . import formats
 from ._validate import show
 from .errors import InvalidInputError
+from .planner import plan
 from .survey import Camera, Region, blur_speed_cap, facade, lawnmower, layers, orbit, spiral
 from .survey.quality import survey_quality
 

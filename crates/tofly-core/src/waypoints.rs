@@ -37,6 +37,12 @@ pub const MAX_WAYPOINTS: usize = 10_000;
 /// benchmarks converge in 8 to 160 iterations.
 pub const MAX_ITERATIONS: usize = 10_000;
 
+/// Consecutive waypoints must be at least this fraction of the path's extent (the largest
+/// coordinate difference from the first waypoint) apart. A drone crosses a gap of 1e-9 of a
+/// 20 m path in ~5e-11 s, where its thrust moves it by ~1e-20 m, far below the rounding of
+/// the positions; gaps down to 1e-5 of the extent plan and verify.
+pub const MIN_SEPARATION: f64 = 1e-5;
+
 /// Trial steps of one line search at most (each halves the previous one): the number of
 /// evaluations of the total time per Newton iteration.
 pub const MAX_TRIALS: usize = 40;
@@ -162,10 +168,26 @@ impl WaypointProblem {
                 self.speed_caps[i]
             )));
         }
+        // The extent is the largest coordinate difference from the first waypoint (the ∞-norm),
+        // as in Python's `tofly._validate.waypoint_problem`, so both refuse the same paths.
+        let first = self.waypoints[0];
+        let extent = self
+            .waypoints
+            .iter()
+            .map(|w| (w - first).amax())
+            .fold(0.0, f64::max);
         for (i, w) in self.waypoints.windows(2).enumerate() {
-            if w[0] == w[1] {
+            let gap = (w[1] - w[0]).norm();
+            if gap == 0.0 || extent == 0.0 {
                 return Err(Error::InvalidInput(format!(
                     "waypoints {i} and {} coincide; remove consecutive duplicates",
+                    i + 1
+                )));
+            }
+            if gap < MIN_SEPARATION * extent {
+                return Err(Error::InvalidInput(format!(
+                    "waypoints {i} and {} are {gap:e} m apart, closer than {MIN_SEPARATION:e} of \
+                     the path's extent ({extent:e} m); merge them",
                     i + 1
                 )));
             }

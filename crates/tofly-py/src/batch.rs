@@ -179,10 +179,7 @@ pub fn steer_many(
         }
         a.as_array().to_vec()
     };
-    let g = match gravity {
-        Some(g) => crate::convert::vec3(g, "gravity")?,
-        None => Vec3::new(0.0, 0.0, -9.81),
-    };
+    let g = crate::convert::gravity_or_default(gravity)?;
     let (r0, v0, rf, vf) = (r0.as_array(), v0.as_array(), rf.as_array(), vf.as_array());
     let mut segments = Vec::with_capacity(b);
     let mut messages = Vec::with_capacity(b);

@@ -12,6 +12,19 @@ pyo3::import_exception!(tofly.errors, InfeasibleError);
 pyo3::import_exception!(tofly.errors, SolverError);
 pyo3::import_exception!(tofly.errors, PrecisionError);
 
+/// Gravity when a caller gives none (m/s²): standard gravity along −z, the ENU convention.
+/// The one home of this default: Python's `tofly.defaults.GRAVITY` reads it as
+/// `tofly._core.DEFAULT_GRAVITY`.
+pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
+
+/// `gravity`, or [`DEFAULT_GRAVITY`] if the caller gave none.
+pub fn gravity_or_default(gravity: Option<&Bound<'_, PyAny>>) -> PyResult<Vec3> {
+    match gravity {
+        Some(g) => vec3(g, "gravity"),
+        None => Ok(Vec3::from(DEFAULT_GRAVITY)),
+    }
+}
+
 /// Maps a core error to its Python exception.
 pub fn to_py_err(e: Error) -> PyErr {
     match e {

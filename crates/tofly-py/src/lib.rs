@@ -22,5 +22,16 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<segment::Sample>()?;
     m.add_class::<segment::Sensitivities>()?;
     m.add_class::<batch::BatchResult>()?;
+    // Defaults and bounds the core enforces, read by `tofly.defaults` (their one Python home).
+    let optimizer = tofly_core::OptimizerSettings::default();
+    m.add("DEFAULT_GRAVITY", convert::DEFAULT_GRAVITY)?;
+    m.add("OPTIMIZER_MAX_ITERATIONS", optimizer.max_iterations)?;
+    m.add("OPTIMIZER_TOLERANCE", optimizer.tolerance)?;
+    m.add("MAX_WAYPOINTS", tofly_core::waypoints::MAX_WAYPOINTS)?;
+    m.add("MAX_ITERATIONS", tofly_core::waypoints::MAX_ITERATIONS)?;
+    m.add("MIN_SEPARATION", tofly_core::waypoints::MIN_SEPARATION)?;
+    m.add("MAX_MAGNITUDE", tofly_core::problem::MAX_MAGNITUDE)?;
+    m.add("PRECISION_MARGIN", tofly_core::PRECISION_MARGIN)?;
+    m.add("MAX_ROWS", batch::MAX_ROWS)?;
     Ok(())
 }

@@ -3,7 +3,7 @@
 use crate::convert::{array3, real, repr, rows, times, to_py_err, vec3, InvalidInputError};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use tofly_core::{Problem, Vec3};
+use tofly_core::Problem;
 
 /// A (3,) array and an (N, 3) or (3,) array.
 type Pair<'py, B> = (Bound<'py, PyArray1<f64>>, Bound<'py, B>);
@@ -55,10 +55,7 @@ pub fn steer(
         end_position: vec3(end_position, "end_position")?,
         end_velocity: vec3(end_velocity, "end_velocity")?,
         accel_max,
-        gravity: match gravity {
-            Some(g) => vec3(g, "gravity")?,
-            None => Vec3::new(0.0, 0.0, -9.81),
-        },
+        gravity: crate::convert::gravity_or_default(gravity)?,
     };
     let hint = hint.map(|h| h.get().inner);
     let inner = py

@@ -102,7 +102,7 @@ fn rows_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
 /// `stop` one of "converged", "no_descent", "max_iterations".
 #[pyfunction]
 #[pyo3(signature = (waypoints, start_velocity, end_velocity, *, accel_max, gravity, speed_caps,
-                    init = None, max_iterations = 200, tolerance = 1e-8))]
+                    init = None, max_iterations = None, tolerance = None))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn optimize_velocities<'py>(
     py: Python<'py>,
@@ -113,8 +113,8 @@ pub fn optimize_velocities<'py>(
     gravity: &Bound<'py, PyAny>,
     speed_caps: &Bound<'py, PyAny>,
     init: Option<&Bound<'py, PyAny>>,
-    max_iterations: usize,
-    tolerance: f64,
+    max_iterations: Option<usize>,
+    tolerance: Option<f64>,
 ) -> PyResult<(
     Bound<'py, PyArray2<f64>>,
     Vec<Segment>,
@@ -135,9 +135,10 @@ pub fn optimize_velocities<'py>(
         speed_caps: caps.as_array().to_vec(),
     };
     let start = init.map(|v| rows_of(v, "init")).transpose()?;
+    let defaults = OptimizerSettings::default();
     let settings = OptimizerSettings {
-        max_iterations,
-        tolerance,
+        max_iterations: max_iterations.unwrap_or(defaults.max_iterations),
+        tolerance: tolerance.unwrap_or(defaults.tolerance),
     };
     let run = interruptible(py, |cancel| match &start {
         Some(v) => optimize_velocities_cancellable(&problem, v, &settings, cancel),

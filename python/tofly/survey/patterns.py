@@ -32,8 +32,8 @@ from shapely import affinity
 from shapely.geometry import Polygon, box
 
 from .._validate import positive_float
+from ..defaults import MAX_WAYPOINTS
 from ..errors import InvalidInputError
-from ..plan import MAX_WAYPOINTS
 from .regions import Region
 
 __all__ = ["lawnmower", "spiral", "orbit", "layers", "facade", "MAX_CAPTURE_POINTS"]

@@ -1,0 +1,267 @@
+"""Through many waypoints: :func:`plan` (paper, section III, and the open problem it ends with).
+
+Three methods:
+
+- ``"optimal"`` (default): exact two-point segments (:func:`tofly.steer`) with the waypoint
+  velocities that minimise the total time. Newton's method in Rust on ``Σ T_i(v)`` with the exact
+  gradient (the velocity-costate jumps) and Hessian (``crates/tofly-core/src/waypoints/``). At a
+  smooth optimum the velocity costate, and with it the thrust direction, is continuous through every
+  waypoint (math.md, "Through many waypoints"). It starts from a cheap guess computed in Rust, or
+  from the NLP's velocities with ``init="nlp"``.
+- ``"pmp"``: the exact segments with the NLP's waypoint velocities ("PMP extension",
+  eq. (interpolate cont)). Each segment is then the fastest possible for its boundary velocities, so
+  the total is at most the NLP's up to the NLP's discretisation.
+- ``"nlp"``: the paper's NLP (Problem 2, :mod:`tofly.nlp`), its piecewise-constant thrust
+  integrated exactly ("direct interpolation", eq. (interpolate)).
+
+Every returned :class:`~tofly.Trajectory` has been verified (:mod:`tofly.verify`): it passes each
+waypoint to 1e-6 m, its thrust norm is at most ``accel_max (1 + 1e-9)``, its velocity is continuous
+and its waypoint speeds respect the caps. A failure raises :class:`~tofly.SolverError`; an IPOPT
+failure is reported with IPOPT's message, never returned as a plan.
+
+Bounded work (:mod:`tofly.defaults`): at most ``MAX_WAYPOINTS`` waypoints and
+``MAX_NEWTON_ITERATIONS`` Newton iterations; the NLP's own bounds (``MAX_PIECES``,
+``MAX_SWITCHING_POINTS``) apply wherever it runs; :meth:`Trajectory.sample` takes at most
+``MAX_SAMPLES`` times. Ctrl-C raises KeyboardInterrupt within a few milliseconds in the Rust optimiser
+and within an IPOPT iteration in the NLP, and nothing is returned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import _core
+from ._validate import is_integer, positive_float, waypoint_problem
+from .defaults import (
+    GRAVITY,
+    MAX_NEWTON_ITERATIONS,
+    MAX_PIECES,
+    MAX_WAYPOINTS,
+    NLP_MARGIN,
+    OPTIMIZER_MAX_ITERATIONS,
+    OPTIMIZER_TOLERANCE,
+)
+from .errors import InvalidInputError, SolverError
+from .nlp import NlpResult, NlpSettings, ProgressCallback, check_nlp_size, nlp_pieces, solve_waypoint_nlp
+from .trajectory import ExactTrajectory, OptimizerReport, PiecewiseThrustTrajectory, StopReason, Trajectory
+from .verify import verify
+
+__all__ = ["plan"]
+
+
+def plan(
+    waypoints: ArrayLike,
+    *,
+    accel_max: float,
+    gravity: ArrayLike = GRAVITY,
+    start_velocity: ArrayLike = (0.0, 0.0, 0.0),
+    end_velocity: ArrayLike = (0.0, 0.0, 0.0),
+    speed_cap: float | ArrayLike | None = None,
+    method: Literal["optimal", "pmp", "nlp"] = "optimal",
+    init: Literal["heuristic", "nlp"] = "heuristic",
+    switching_points: int = 1,
+    tolerance: float = OPTIMIZER_TOLERANCE,
+    max_iterations: int = OPTIMIZER_MAX_ITERATIONS,
+    progress: ProgressCallback | None = None,
+) -> Trajectory:
+    """Minimum-time flight through an ordered list of waypoints, without stopping at them.
+
+    Parameters
+    ----------
+    waypoints : array_like, shape (N, 3)
+        2 ≤ N ≤ :data:`~tofly.defaults.MAX_WAYPOINTS` waypoints, m. Consecutive duplicates raise
+        :class:`~tofly.InvalidInputError`.
+    accel_max : float
+        Bound on the specific thrust, m/s².
+    gravity : array_like, shape (3,)
+    start_velocity, end_velocity : array_like, shape (3,)
+        Velocities at the first and last waypoint (default: at rest).
+    speed_cap : float or array_like (N,), optional
+        Largest speed at each waypoint (the paper's motion-blur bound); ``inf`` for none.
+    method : {"optimal", "pmp", "nlp"}
+        ``"optimal"``: exact segments with the waypoint velocities that minimise the total time;
+        ``"pmp"``: exact segments with the NLP's waypoint velocities; ``"nlp"``: the NLP's
+        piecewise-constant thrust.
+    init : {"heuristic", "nlp"}
+        Start of the ``"optimal"`` method: Rust's cheap guess (real time) or the NLP's velocities. If
+        the cheap start does not converge, the NLP's velocities are tried too, when the NLP fits its
+        bound (``(N - 1)(K + 1) ≤`` :data:`~tofly.defaults.MAX_PIECES`); otherwise the plan from the cheap
+        start is returned, and its :attr:`Trajectory.optimizer` says how it stopped.
+    switching_points : int
+        K switching points per segment in the NLP (K + 1 constant-thrust pieces); the paper uses 1. At
+        most :data:`~tofly.defaults.MAX_SWITCHING_POINTS`, and ``(N - 1)(K + 1) ≤``
+        :data:`~tofly.defaults.MAX_PIECES`
+        for the methods that run the NLP (``"nlp"``, ``"pmp"``, ``init="nlp"``).
+    tolerance : float
+        ``"optimal"`` stops when the largest normalised costate jump ``accel_max ‖Δq‖`` (net of active
+        caps) is below this.
+    max_iterations : int
+        Newton iterations of ``"optimal"`` at most, 0 to :data:`~tofly.defaults.MAX_NEWTON_ITERATIONS`.
+        Each solves every segment at most 41 times (a line search of up to 40 trials, and the
+        Hessian), for each of the two cheap starts.
+    progress : callable, optional
+        ``progress(iteration, objective, inf_pr)`` per IPOPT iteration.
+
+    Raises
+    ------
+    InvalidInputError
+        Malformed input, or work beyond the bounds above.
+    SolverError
+        IPOPT failed (its message is included) or the result failed verification.
+    KeyboardInterrupt
+        On Ctrl-C (SIGINT), within milliseconds in the Rust optimiser and within an IPOPT iteration in
+        the NLP (after CasADi's build of a new NLP, up to about a second at the NLP's bound).
+    """
+    _check_options(method, init, max_iterations, switching_points, progress)
+    tol = positive_float("tolerance", tolerance)
+    wp, amax, g, v0, vf, caps = waypoint_problem(
+        waypoints, accel_max, gravity, start_velocity, end_velocity, speed_cap
+    )
+    n = len(wp)
+    if n > MAX_WAYPOINTS:
+        raise InvalidInputError(
+            f"{n:,} waypoints, more than the limit of {MAX_WAYPOINTS:,} of tofly.plan: split the path into "
+            f"plans of at most {MAX_WAYPOINTS:,} waypoints (for a survey, fewer capture points or several "
+            "flights)"
+        )
+    if method != "optimal" or init == "nlp":
+        check_nlp_size(n, switching_points)
+    problem = _Problem(wp, amax, g, v0, vf, caps, switching_points, progress)
+    if method == "optimal":
+        traj: Trajectory = _plan_optimal(problem, init, int(max_iterations), tol)
+    elif method == "pmp":
+        traj = _plan_pmp(problem)
+    else:
+        traj = _plan_nlp(problem)
+    verify(traj, caps)
+    return traj
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """A validated waypoint problem and the NLP options, as the three methods take it."""
+
+    waypoints: np.ndarray
+    accel_max: float
+    gravity: np.ndarray
+    start_velocity: np.ndarray
+    end_velocity: np.ndarray
+    caps: np.ndarray
+    switching_points: int
+    progress: ProgressCallback | None
+
+
+def _check_options(
+    method: object, init: object, max_iterations: object, switching_points: object, progress: object
+) -> None:
+    if method not in ("optimal", "pmp", "nlp"):
+        raise InvalidInputError(f"method must be 'optimal', 'pmp' or 'nlp', got {method!r}")
+    if init not in ("heuristic", "nlp"):
+        raise InvalidInputError(f"init must be 'heuristic' or 'nlp', got {init!r}")
+    if not is_integer(max_iterations) or not 0 <= max_iterations <= MAX_NEWTON_ITERATIONS:  # type: ignore[operator]
+        raise InvalidInputError(
+            f"max_iterations must be an integer in 0..{MAX_NEWTON_ITERATIONS}, got {max_iterations!r}"
+        )
+    NlpSettings(switching_points=switching_points)  # type: ignore[arg-type]  # checks K even when no NLP runs
+    if progress is not None and not callable(progress):
+        raise InvalidInputError("progress must be callable or None")
+
+
+def _nlp(p: _Problem) -> NlpResult:
+    res = solve_waypoint_nlp(
+        p.waypoints,
+        accel_max=p.accel_max * (1.0 - NLP_MARGIN),
+        gravity=p.gravity,
+        start_velocity=p.start_velocity,
+        end_velocity=p.end_velocity,
+        speed_cap=p.caps,
+        settings=NlpSettings(switching_points=p.switching_points),
+        progress=p.progress,
+    )
+    if not res.success:
+        raise SolverError(f"the waypoint NLP failed: IPOPT status {res.status}")
+    return res
+
+
+def _optimise(
+    p: _Problem, start: NlpResult | None, label: str, max_iterations: int, tol: float
+) -> ExactTrajectory:
+    """Newton in Rust on Σ T_i from ``start``'s velocities (or Rust's cheap starts)."""
+    vel, segs, iterations, evaluations, pg, stop = _core.optimize_velocities(
+        p.waypoints, p.start_velocity, p.end_velocity, accel_max=p.accel_max, gravity=p.gravity,
+        speed_caps=p.caps, init=None if start is None else start.waypoint_velocities,
+        max_iterations=max_iterations, tolerance=tol,
+    )
+    report = OptimizerReport(label, iterations, evaluations, pg, StopReason(stop), tol)
+    return ExactTrajectory(
+        method="optimal", waypoints=p.waypoints, segment_durations=np.array([seg.duration for seg in segs]),
+        waypoint_velocities=vel, accel_max=p.accel_max, gravity=p.gravity, nlp=start, segments=tuple(segs),
+        optimizer=report,
+    )
+
+
+def _plan_optimal(p: _Problem, init: str, max_iterations: int, tol: float) -> ExactTrajectory:
+    if init == "nlp":
+        return _optimise(p, _nlp(p), "nlp", max_iterations, tol)
+    traj = _optimise(p, None, "heuristic", max_iterations, tol)
+    fits = nlp_pieces(len(p.waypoints), p.switching_points) <= MAX_PIECES
+    if fits and traj.optimizer is not None and not traj.optimizer.converged:
+        # The cheap starts can lead Newton into a corner of Σ T (a segment whose end velocity is the
+        # fastest it can reach has a one-sided, unbounded gradient) that is not the optimum, as on
+        # collinear waypoints across gravity. Retry from the NLP's velocities; if IPOPT fails, or the
+        # NLP would exceed its bound, the plan from the cheap start stands (it is verified like any
+        # other; its report says how it stopped).
+        try:
+            start = _nlp(p)
+        except SolverError:
+            return traj
+        retry = _optimise(p, start, "nlp (fallback)", max_iterations, tol)
+        if retry.duration < traj.duration:
+            return retry
+    return traj
+
+
+def _plan_pmp(p: _Problem) -> ExactTrajectory:
+    """Exact segments at the NLP's waypoint velocities (the paper's PMP extension)."""
+    res = _nlp(p)
+    wp, vel = p.waypoints, res.waypoint_velocities
+    batch = _core.steer_many(wp[:-1], vel[:-1], wp[1:], vel[1:], accel_max=p.accel_max, gravity=p.gravity)
+    segments = _segments(batch, len(wp) - 1)
+    durations = np.array([s.duration for s in segments])
+    # Each PMP segment is the proven minimum for boundary velocities that the NLP's pieces also
+    # reach: if it is slower, those pieces broke the thrust bound beyond NLP_MARGIN.
+    slower = durations > res.segment_durations * (1 + 1e-7) + 1e-12
+    if np.any(slower):
+        i = int(np.argmax(durations - res.segment_durations))
+        raise SolverError(
+            f"segment {i}: the exact minimum ({durations[i]:.6g} s) exceeds the NLP's time "
+            f"({res.segment_durations[i]:.6g} s), so the NLP's pieces overstep the thrust bound"
+        )
+    return ExactTrajectory(
+        method="pmp", waypoints=wp, segment_durations=durations, waypoint_velocities=vel,
+        accel_max=p.accel_max, gravity=p.gravity, nlp=res, segments=segments,
+    )
+
+
+def _plan_nlp(p: _Problem) -> PiecewiseThrustTrajectory:
+    """The NLP's piecewise-constant thrust, integrated exactly (direct interpolation)."""
+    res = _nlp(p)
+    return PiecewiseThrustTrajectory(
+        method="nlp", waypoints=p.waypoints, segment_durations=res.segment_durations.copy(),
+        waypoint_velocities=res.waypoint_velocities, accel_max=p.accel_max, gravity=p.gravity, nlp=res,
+        piece_durations=res.piece_durations.copy(), piece_thrust=res.thrust.copy(),
+    )
+
+
+def _segments(batch: Any, n: int) -> tuple[Any, ...]:
+    segments = []
+    for i in range(n):
+        seg = batch.segment(i)
+        if seg is None:
+            raise SolverError(f"segment {i}: {batch.message(i)}")
+        segments.append(seg)
+    return tuple(segments)
