@@ -128,6 +128,14 @@ def as_float_array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np
     return a
 
 
+def finite_array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """:func:`as_float_array`, and every entry finite; or InvalidInputError naming ``name``."""
+    a = as_float_array(x, name, shape)
+    if not np.all(np.isfinite(a)):
+        raise InvalidInputError(f"{name} contains NaN or inf")
+    return a
+
+
 def waypoint_problem(
     waypoints: ArrayLike,
     accel_max: Any,
