@@ -91,7 +91,7 @@ def test_matches_minsnap_trajectories(seed, n):
 def test_snap_cost_matches_quadrature():
     waypoints, times = random_case(4, 5)
     traj = minimum_snap(waypoints, times)
-    knots = traj.knot_times
+    knots = traj.waypoint_times
     x, wq = np.polynomial.legendre.leggauss(8)  # exact for the degree-6 integrand
     total = 0.0
     for i, dt in enumerate(times):
@@ -109,7 +109,7 @@ def test_snap_cost_matches_quadrature():
 def test_passes_waypoints_continuous_and_at_rest():
     waypoints, times = random_case(5, 8)
     traj = minimum_snap(waypoints, times, gravity=G)
-    knots = traj.knot_times
+    knots = traj.waypoint_times
     assert np.max(np.abs(traj.sample(knots).position - waypoints)) <= 1e-9
     dense = np.linspace(0.0, traj.duration, 4001)
     interior = knots[1:-1]
@@ -136,7 +136,7 @@ def test_sample_fields():
     for arr in (s.position, s.velocity, s.acceleration, s.thrust):
         assert arr.shape == (50, 3) and arr.dtype == np.float64
     np.testing.assert_allclose(s.thrust, s.acceleration - G, rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(traj.segment_times, times)
+    np.testing.assert_array_equal(traj.segment_durations, times)
     assert traj.duration == pytest.approx(float(np.sum(times)), rel=1e-15)
 
 
@@ -147,7 +147,11 @@ def test_sample_fields():
 def peak_thrust_independent(traj: MinSnapTrajectory, gravity: np.ndarray, seed: int) -> float:
     rng = np.random.default_rng(seed)
     t = np.concatenate(
-        (np.linspace(0.0, traj.duration, 100_001), rng.uniform(0.0, traj.duration, 50_000), traj.knot_times)
+        (
+            np.linspace(0.0, traj.duration, 100_001),
+            rng.uniform(0.0, traj.duration, 50_000),
+            traj.waypoint_times,
+        )
     )
     a = traj.sample(t).acceleration
     return float(np.max(np.linalg.norm(a - gravity[None, :], axis=1)))
@@ -162,7 +166,7 @@ def test_fit_to_thrust_touches_bound(seed, time_factor):
     assert peak <= amax * (1 + 1e-6)
     assert peak >= amax * (1 - 1e-3)
     np.testing.assert_array_equal(traj.gravity, G)
-    np.testing.assert_allclose(traj.sample(traj.knot_times).position, waypoints, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(traj.sample(traj.waypoint_times).position, waypoints, rtol=0, atol=1e-9)
 
 
 def test_fit_to_thrust_scales_down_and_up():
@@ -213,7 +217,7 @@ def test_min_snap_plan():
     assert traj.duration <= last.duration * (1 + 1e-12)
     peak = peak_thrust_independent(traj, G, 12)
     assert 15.0 * (1 - 1e-3) <= peak <= 15.0 * (1 + 1e-6)
-    np.testing.assert_allclose(traj.sample(traj.knot_times).position, waypoints, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(traj.sample(traj.waypoint_times).position, waypoints, rtol=0, atol=1e-9)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -276,10 +280,10 @@ def test_snap_cost_gradient_matches_finite_differences():
 def test_min_snap_plan_meets_speed_caps_at_the_waypoints():
     waypoints = survey(2, 3)
     free, _ = min_snap_plan(waypoints, accel_max=15.0, gravity=G)
-    free_speed = float(np.max(np.linalg.norm(free.evaluate(free.knot_times, 1), axis=1)))
+    free_speed = float(np.max(np.linalg.norm(free.evaluate(free.waypoint_times, 1), axis=1)))
     cap = 0.5 * free_speed
     capped, note = min_snap_plan(waypoints, accel_max=15.0, gravity=G, speed_cap=cap)
-    speeds = np.linalg.norm(capped.evaluate(capped.knot_times, 1), axis=1)
+    speeds = np.linalg.norm(capped.evaluate(capped.waypoint_times, 1), axis=1)
     # Uniform slowing divides every speed by the same factor: the largest meets the cap to rounding.
     assert np.max(speeds) <= cap * (1 + 1e-12)
     assert "caps" in note and capped.duration > free.duration

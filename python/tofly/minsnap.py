@@ -19,6 +19,7 @@ Each segment is stored in its normalised time ``τ = (t − t_i) / T_i ∈ [0, 1
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
@@ -28,8 +29,10 @@ from scipy import sparse
 from scipy.sparse import linalg as splinalg
 
 from ._core import Sample
+from ._validate import finite_array, finite_float, is_integer
 from .defaults import GRAVITY
 from .errors import InvalidInputError, SolverError
+from .trajectory import sample_times
 
 __all__ = [
     "MinSnapTrajectory",
@@ -71,42 +74,15 @@ _H = _snap_hessian()
 # Validation
 
 
-def _array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    try:
-        a = np.array(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be an array of numbers: {exc}") from None
-    if a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape, strict=True)):
-        dims = ", ".join("N" if s is None else str(s) for s in shape)
-        raise InvalidInputError(
-            f"{name} must have shape ({dims}{',' if len(shape) == 1 else ''}), got {a.shape}"
-        )
-    if not np.all(np.isfinite(a)):
-        raise InvalidInputError(f"{name} contains NaN or inf")
-    return a
-
-
-def _scalar(x: object, name: str) -> float:
-    if isinstance(x, (bool, np.bool_)):
-        raise InvalidInputError(f"{name} must be a number, got {x!r}")
-    try:
-        v = float(x)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a number, got {x!r}") from None
-    if not np.isfinite(v):
-        raise InvalidInputError(f"{name} must be finite, got {x!r}")
-    return v
-
-
 def _waypoints(waypoints: ArrayLike) -> np.ndarray:
-    w = _array(waypoints, "waypoints", (None, 3))
+    w = finite_array(waypoints, "waypoints", (None, 3))
     if w.shape[0] < 2:
         raise InvalidInputError(f"need at least 2 waypoints, got {w.shape[0]}")
     return w
 
 
 def _segment_times(segment_times: ArrayLike, n_segments: int) -> np.ndarray:
-    t = _array(segment_times, "segment_times", (n_segments,))
+    t = finite_array(segment_times, "segment_times", (n_segments,))
     if np.any(t <= 0):
         raise InvalidInputError(f"segment_times must be positive, got min {t.min()!r}")
     return t
@@ -124,35 +100,51 @@ class MinSnapTrajectory:
     ----------
     waypoints : np.ndarray
         (N, 3) positions passed at the segment boundaries.
-    segment_times : np.ndarray
+    segment_durations : np.ndarray
         (N − 1,) durations of the segments (s).
     coefficients : np.ndarray
         (N − 1, 8, 3): ``coefficients[i, k, d]`` multiplies ``τ^k`` on axis ``d`` of segment ``i``, with
-        ``τ = (t − t_i) / segment_times[i]``.
+        ``τ = (t − t_i) / segment_durations[i]``.
+
+    It satisfies :class:`tofly.trajectory.Flight`.
     gravity : np.ndarray
         (3,) gravity (m/s²) used by :meth:`sample` for ``thrust = acceleration − gravity``.
     """
 
     waypoints: np.ndarray
-    segment_times: np.ndarray
+    segment_durations: np.ndarray
     coefficients: np.ndarray
     gravity: np.ndarray = field(default_factory=lambda: np.array(GRAVITY))
 
     @property
     def duration(self) -> float:
         """Total duration (s)."""
-        return float(np.sum(self.segment_times))
+        return float(np.sum(self.segment_durations))
+
+    @property
+    def waypoint_times(self) -> np.ndarray:
+        """(N,) times at which the waypoints are passed, from 0 to :attr:`duration`."""
+        return np.concatenate(([0.0], np.cumsum(self.segment_durations)))
+
+    @property
+    def segment_times(self) -> np.ndarray:
+        """Deprecated name of :attr:`segment_durations` (removed in the next release)."""
+        warnings.warn(
+            "MinSnapTrajectory.segment_times is now segment_durations", DeprecationWarning, stacklevel=2
+        )
+        return self.segment_durations
 
     @property
     def knot_times(self) -> np.ndarray:
-        """(N,) times at which the waypoints are passed, from 0 to :attr:`duration`."""
-        return np.concatenate(([0.0], np.cumsum(self.segment_times)))
+        """Deprecated name of :attr:`waypoint_times` (removed in the next release)."""
+        warnings.warn("MinSnapTrajectory.knot_times is now waypoint_times", DeprecationWarning, stacklevel=2)
+        return self.waypoint_times
 
     @property
     def snap_cost(self) -> float:
         """``∫ ‖d⁴r/dt⁴‖² dt`` over the whole trajectory (m²/s⁷)."""
         per_axis = np.einsum("ijd,jk,ikd->i", self.coefficients, _H, self.coefficients)
-        return float(np.sum(per_axis / self.segment_times**7))
+        return float(np.sum(per_axis / self.segment_durations**7))
 
     def evaluate(self, times: ArrayLike, order: int = 0) -> np.ndarray:
         """The ``order``-th time derivative (0 to 7) at ``times``.
@@ -160,8 +152,8 @@ class MinSnapTrajectory:
         Parameters
         ----------
         times : ArrayLike
-            (K,) times in ``[0, duration]``. A knot belongs to the segment that starts there (the last
-            knot to the last segment).
+            (K,) times in ``[0, duration]``, at most :data:`~tofly.defaults.MAX_SAMPLES`. A knot
+            belongs to the segment that starts there (the last knot to the last segment).
         order : int
             0 for position, 1 velocity, 2 acceleration, 3 jerk, 4 snap, up to 7.
 
@@ -170,16 +162,12 @@ class MinSnapTrajectory:
         np.ndarray
             (K, 3) values.
         """
-        if not isinstance(order, (int, np.integer)) or isinstance(order, bool) or not 0 <= order <= DEGREE:
+        if not is_integer(order) or not 0 <= order <= DEGREE:
             raise InvalidInputError(f"order must be an integer in [0, {DEGREE}], got {order!r}")
-        t = _array(np.atleast_1d(np.asarray(times, dtype=float)), "times", (None,))
-        total = self.duration
-        slack = 1e-12 * max(total, 1.0)
-        if t.size and (t.min() < -slack or t.max() > total + slack):
-            raise InvalidInputError(f"times must lie in [0, {total!r}], got [{t.min()!r}, {t.max()!r}]")
-        knots = self.knot_times
-        seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(self.segment_times) - 1)
-        dt = self.segment_times[seg]
+        t = sample_times(times, self.duration)
+        knots = self.waypoint_times
+        seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(self.segment_durations) - 1)
+        dt = self.segment_durations[seg]
         tau = np.clip((t - knots[seg]) / dt, 0.0, 1.0)
         powers = tau[:, None] ** np.maximum(np.arange(_NC) - order, 0)[None, :]
         basis = _FALL[order][None, :] * powers  # (K, 8)
@@ -199,7 +187,7 @@ class MinSnapTrajectory:
         tofly.Sample
             All arrays float64, the vectors (K, 3).
         """
-        t = np.ascontiguousarray(np.atleast_1d(np.asarray(times, dtype=float)))
+        t = sample_times(times, self.duration)
         p = self.evaluate(t, 0)
         v = self.evaluate(t, 1)
         a = self.evaluate(t, 2)
@@ -217,10 +205,10 @@ class MinSnapTrajectory:
 
         Velocity scales by ``1 / factor``, acceleration by ``1 / factor²``, snap cost by ``factor⁻⁷``.
         """
-        s = _scalar(factor, "factor")
+        s = finite_float("factor", factor)
         if s <= 0:
             raise InvalidInputError(f"factor must be positive, got {factor!r}")
-        return replace(self, segment_times=self.segment_times * s)
+        return replace(self, segment_durations=self.segment_durations * s)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -369,9 +357,9 @@ def minimum_snap(
     """
     w = _waypoints(waypoints)
     t = _segment_times(segment_times, w.shape[0] - 1)
-    g = _array(gravity, "gravity", (3,))
+    g = finite_array(gravity, "gravity", (3,))
     coeffs = _solve_coefficients(w, t)
-    return MinSnapTrajectory(waypoints=w, segment_times=t, coefficients=coeffs, gravity=g)
+    return MinSnapTrajectory(waypoints=w, segment_durations=t, coefficients=coeffs, gravity=g)
 
 
 def snap_cost(waypoints: ArrayLike, segment_times: ArrayLike) -> float:
@@ -441,7 +429,7 @@ def allocate_times(
     """
     w = _waypoints(waypoints)
     m = w.shape[0] - 1
-    if not isinstance(iterations, (int, np.integer)) or isinstance(iterations, bool) or iterations < 0:
+    if not is_integer(iterations) or iterations < 0:
         raise InvalidInputError(f"iterations must be a non-negative integer, got {iterations!r}")
     if initial is None:
         lengths = np.linalg.norm(np.diff(w, axis=0), axis=1)
@@ -518,7 +506,7 @@ def _peak_thrust(traj: MinSnapTrajectory, factor: float, g: np.ndarray) -> float
     from numpy.polynomial import polynomial as npoly
 
     best = 0.0
-    for i, dt in enumerate(traj.segment_times * factor):
+    for i, dt in enumerate(traj.segment_durations * factor):
         c = traj.coefficients[i]  # (8, 3)
         acc = _FALL[2, 2:, None] * c[2:]  # (6, 3): coefficients of A_i in τ^0..τ^5
         jerk = _FALL[1, 1:6, None] * acc[1:]  # (5, 3): coefficients of A_i'
@@ -566,13 +554,13 @@ def fit_to_thrust(traj: MinSnapTrajectory, accel_max: float, gravity: ArrayLike)
     """
     if not isinstance(traj, MinSnapTrajectory):
         raise InvalidInputError(f"traj must be a MinSnapTrajectory, got {type(traj).__name__}")
-    amax = _scalar(accel_max, "accel_max")
-    g = _array(gravity, "gravity", (3,))
+    amax = finite_float("accel_max", accel_max)
+    g = finite_array(gravity, "gravity", (3,))
     gn = float(np.linalg.norm(g))
     if amax <= gn:
         raise InvalidInputError(f"accel_max ({amax!r}) must exceed ‖gravity‖ ({gn!r})")
     tau = np.linspace(0.0, 1.0, _SAMPLES_PER_SEGMENT + 1)
-    times = (traj.knot_times[:-1, None] + traj.segment_times[:, None] * tau[None, :]).ravel()
+    times = (traj.waypoint_times[:-1, None] + traj.segment_durations[:, None] * tau[None, :]).ravel()
     times = np.minimum(times, traj.duration)
     acc = traj.evaluate(times, 2)
     # With u = 1/s², ‖u a − g‖ ≤ amax holds for u in [0, u_k] at every sample k, where u_k is the
@@ -601,7 +589,7 @@ def fit_to_thrust(traj: MinSnapTrajectory, accel_max: float, gravity: ArrayLike)
             else:
                 lo = mid
         s = hi
-    return replace(traj, segment_times=traj.segment_times * s, gravity=g)
+    return replace(traj, segment_durations=traj.segment_durations * s, gravity=g)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -639,8 +627,8 @@ def min_snap_plan(
         segment times were allocated.
     """
     w = _waypoints(waypoints)
-    g = _array(gravity, "gravity", (3,))
-    amax = _scalar(accel_max, "accel_max")
+    g = finite_array(gravity, "gravity", (3,))
+    amax = finite_float("accel_max", accel_max)
     caps = None if speed_cap is None else np.broadcast_to(np.asarray(speed_cap, dtype=float), (len(w),))
     if caps is not None and (np.any(np.isnan(caps)) or np.any(caps <= 0)):
         raise InvalidInputError("speed_cap must be > 0 (np.inf for none) at every waypoint")
@@ -649,12 +637,12 @@ def min_snap_plan(
         """The smallest uniform time scaling that meets the thrust bound and the waypoint caps."""
         fitted = fit_to_thrust(minimum_snap(w, times, gravity=g), amax, g)
         if caps is not None:
-            speeds = np.linalg.norm(fitted.evaluate(fitted.knot_times, 1), axis=1)
+            speeds = np.linalg.norm(fitted.evaluate(fitted.waypoint_times, 1), axis=1)
             ratio = float(np.max(speeds / caps))
             if ratio > 1.0:
                 # Slower in time by `ratio`: speeds fall by it, and ‖a/ratio² − g‖ stays within the
                 # bound (the feasible set of 1/scale² is an interval containing 0, as ‖g‖ < accel_max).
-                fitted = replace(fitted, segment_times=fitted.segment_times * ratio)
+                fitted = replace(fitted, segment_durations=fitted.segment_durations * ratio)
         return fitted
 
     # Mellinger & Kumar minimise the snap cost over the relative times. Run to convergence, that
