@@ -539,7 +539,7 @@ def test_steer_many_agrees_with_steer_row_by_row(rows, g, scalar_accel):
         single = _steer(r)
         seg, msg = call(batch.segment, i).value, call(batch.message, i).value
         if single.ok:
-            assert batch.status[i] == tofly.SteerStatus.SOLVED, (i, batch.message(i))
+            assert batch.status[i] == tofly.BatchStatus.SOLVED, (i, batch.message(i))
             assert seg is not None and msg is None
             # The same certified solve: equal up to the stopping rule (1e-12 of T), usually bitwise.
             assert batch.duration[i] == pytest.approx(single.value.duration, rel=1e-12, abs=0)

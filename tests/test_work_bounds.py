@@ -158,7 +158,7 @@ def test_batch_indices_that_are_not_integers_are_invalid_input(batch, i):
 
 def test_batch_arrays_are_read_only_and_stay_in_step_with_the_segments(batch):
     assert batch.segment(np.int64(0)).duration == batch.duration[0]
-    assert batch.segment(1) is None and batch.status[1] == tofly.SteerStatus.INVALID_INPUT
+    assert batch.segment(1) is None and batch.status[1] == tofly.BatchStatus.INVALID_INPUT
     for arr, value in ((batch.duration, 1.0), (batch.status, 0)):
         with pytest.raises(ValueError, match="read-only"):
             arr[0] = value

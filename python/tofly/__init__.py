@@ -7,7 +7,7 @@ The drone is a point mass with specific thrust ``‖u‖ ≤ accel_max`` in cons
 from __future__ import annotations
 
 from ._core import BatchResult, Sample, Segment, Sensitivities, steer
-from .batch import SteerStatus, steer_many
+from .batch import BatchStatus, SteerStatus, steer_many
 from .errors import InfeasibleError, InvalidInputError, OutputError, PrecisionError, SolverError, ToflyError
 from .planner import plan
 from .trajectory import (
@@ -21,6 +21,7 @@ from .trajectory import (
 
 __all__ = [
     "BatchResult",
+    "BatchStatus",
     "ExactTrajectory",
     "Flight",
     "InfeasibleError",

@@ -13,17 +13,26 @@ from . import _core
 from .defaults import GRAVITY, MAX_ROWS
 from .errors import InvalidInputError
 
-__all__ = ["MAX_ROWS", "SteerStatus", "steer_many"]
+__all__ = ["MAX_ROWS", "BatchStatus", "SteerStatus", "steer_many"]
 
 
 
-class SteerStatus(enum.IntEnum):
-    """Per-problem outcome in :attr:`BatchResult.status`."""
+class BatchStatus(enum.IntEnum):
+    """Per-problem outcome in :attr:`BatchResult.status`: Rust's ``tofly_core::BatchStatus``, member
+    for member (``tofly._core.BATCH_STATUS`` lists the Rust variants; a test checks they agree)."""
 
+    #: Solved and verified.
     SOLVED = 0
+    #: The goal cannot be reached (``accel_max ≤ |g|`` and the goal is out of reach).
     INFEASIBLE = 1
+    #: Bad input in this row (NaN, inf, ``accel_max ≤ 0``, magnitudes beyond the accepted range).
     INVALID_INPUT = 2
+    #: The solver or its verification failed (a :class:`~tofly.PrecisionError` near hover included).
     SOLVER_FAILURE = 3
+
+
+#: Former name of :class:`BatchStatus` (the Rust name is BatchStatus), kept for one release.
+SteerStatus = BatchStatus
 
 
 def _text_bar(done: int, total: int) -> None:
@@ -61,7 +70,7 @@ def steer_many(
     Returns
     -------
     BatchResult
-        ``duration`` (B,) with NaN where unsolved, ``status`` (B,) of :class:`SteerStatus`
+        ``duration`` (B,) with NaN where unsolved, ``status`` (B,) of :class:`BatchStatus`
         codes, both read-only arrays (writing raises ValueError: they describe the segments),
         ``segment(i)`` and ``message(i)`` (an ``i`` that is not an integer in ``0..B-1`` raises
         :class:`~tofly.InvalidInputError`). One bad row never spoils the others; only a
