@@ -89,6 +89,9 @@ _SPLITS = (1.0, 4.0, 0.25, 20.0, 0.05)
 # 1e4), which keeps the iterates near the feasible set. It is not the default because it converges
 # more slowly on large surveys (4x the iterations on 100 waypoints) and to slightly worse local optima.
 _ATTEMPTS = ((1.0, False), (1.0, True), (0.5, False), (0.5, True), (0.0, True))
+#: Largest relative waypoint miss (of the segment's length, and of its square root for velocities, in
+#: scaled units) of a converged IPOPT run's re-integrated pieces, unless 10 × the tolerance is larger.
+_ACCEPT_MISS = 1e-6
 _CAUTIOUS_OPTIONS: dict[str, Any] = {"theta_max_fact": 1.0}
 
 
@@ -668,44 +671,8 @@ def solve_waypoint_nlp(
     )
     n = w.shape[0]
     p = settings.switching_points + 1
-    seg_len = np.linalg.norm(np.diff(w, axis=0), axis=1)
-
-    # Non-dimensionalise: accel_max -> 1, typical segment length -> 1.
-    length = float(np.exp(np.mean(np.log(seg_len))))
-    tau = np.sqrt(length / amax)
-    vel_scale = np.sqrt(length * amax)
-    ws = (w - w[0]) / length
-    gs = g / amax
-    caps_s = cap / vel_scale
-    d_s = seg_len / length
-
-    interior_caps = caps_s[1:-1]
-    has_caps = bool(np.any(np.isfinite(interior_caps) & (interior_caps > 0)))
-    params = np.concatenate([ws.ravel(), gs, 1.0 / d_s, 1.0 / np.sqrt(d_s)])
-
-    # Bounds: durations >= _DT_MIN; thrust components in [-1, 1] (implied by the norm, but it keeps IPOPT's
-    # steps sane); waypoint velocities free except the fixed ends and the stops (cap 0), which are fixed
-    # by bounds rather than by a degenerate ||v||^2 <= 0.
-    m = n - 1
-    vlo = np.full((n, 3), -np.inf)
-    vhi = np.full((n, 3), np.inf)
-    vlo[0] = vhi[0] = v_start / vel_scale
-    vlo[-1] = vhi[-1] = v_end / vel_scale
-    stop = np.flatnonzero(caps_s == 0)
-    stop = stop[(stop > 0) & (stop < n - 1)]
-    vlo[stop] = vhi[stop] = 0.0
-    lay = _Layout(n, p, has_caps)
-    lbx = lay.join_x(np.full((m, p), _DT_MIN), -np.ones((m, p, 3)), vlo)
-    ubx = lay.join_x(np.full((m, p), np.inf), np.ones((m, p, 3)), vhi)
-    lbg = np.concatenate([np.zeros(6 * m), np.full(m * p, -np.inf)])
-    ubg = np.concatenate([np.zeros(6 * m), np.ones(m * p)])
-    if has_caps:
-        capped = np.isfinite(caps_s) & (caps_s > 0)
-        capped[0] = capped[-1] = False  # the ends are fixed by bounds
-        inv_cap2 = np.where(capped, 1.0 / np.where(capped, caps_s, 1.0) ** 2, 0.0)
-        params = np.concatenate([params, inv_cap2])
-        lbg = np.concatenate([lbg, np.full(n, -np.inf)])
-        ubg = np.concatenate([ubg, np.where(capped, 1.0, np.inf)])
+    sc = _Scaled.of(w, amax, g, cap)
+    box = _Box.of(sc, p, v_start / sc.vel_scale, v_end / sc.vel_scale)
 
     iterations = 0
     status = "not run"
@@ -713,49 +680,21 @@ def solve_waypoint_nlp(
     counter = [0]  # progress iterations, counted across attempts
     for factor, cautious in _ATTEMPTS:
         lay, solver, cb = _solver(
-            n,
-            p,
-            has_caps,
-            float(settings.tol),
-            int(settings.max_iter),
-            int(settings.print_level),
+            n, p, box.has_caps, float(settings.tol), int(settings.max_iter), int(settings.print_level),
             cautious,
         )
-        dt0, u0, v0 = _initial_guess(ws, gs, v_start / vel_scale, v_end / vel_scale, caps_s, p, factor)
-        while True:
-            with _SigintDuringSolve() as sigint:
-                cb.arm(progress, counter, lbg, ubg, tau, sigint)
-                try:
-                    sol = solver(x0=lay.join_x(dt0, u0, v0), p=params, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-                finally:
-                    error = cb.disarm()
-            if error is not None:
-                raise error
-            if not sigint.requested:
-                break
-            # Ctrl-C during the run: the default handler raises KeyboardInterrupt here, and no result
-            # is returned. A handler that returns did not ask for an interruption: run the attempt again.
-            sigint.reraise()
+        guess = _initial_guess(sc.ws, sc.gs, v_start / sc.vel_scale, v_end / sc.vel_scale, sc.caps, p, factor)
+        sol = _run_interruptibly(solver, cb, lay.join_x(*guess), box, progress, counter, sc.tau)
         stats = solver.stats()
         iterations += int(stats.get("iter_count", 0))
         status = str(stats.get("return_status", "unknown"))
-        x_opt = np.asarray(sol["x"]).ravel()
-        dt_s, u_s, v_s = lay.split_x(x_opt)
+        dt_s, u_s, v_s = lay.split_x(np.asarray(sol["x"]).ravel())
         dt_s = np.maximum(dt_s, 0.0)  # rounding in the relaxed bound can leave -1e-24
-        ok = status in _CONVERGED
-        if ok:  # never trust a converged flag blindly: re-integrate the pieces
-            pos_miss, vel_miss = _segment_residuals(ws, gs, dt_s, u_s, v_s)
-            worst_pos = float(np.max(pos_miss / d_s))
-            worst_vel = float(np.max(vel_miss / np.sqrt(d_s)))
-            if max(worst_pos, worst_vel) > max(1e-6, 10 * float(settings.tol)):
-                ok = False
-                status += f"; rejected: relative waypoint miss {worst_pos:.3g}, velocity miss {worst_vel:.3g}"
+        ok, status = _accept(status, sc, dt_s, u_s, v_s, float(settings.tol))
         if ok:
             break
 
-    piece_durations = dt_s * tau
-    thrust = u_s * amax
-    velocities = v_s * vel_scale
+    piece_durations = dt_s * sc.tau
     seg_t = piece_durations.sum(axis=1)
     return NlpResult(
         success=ok,
@@ -763,9 +702,123 @@ def solve_waypoint_nlp(
         iterations=iterations,
         segment_durations=seg_t,
         piece_durations=piece_durations,
-        thrust=thrust,
-        waypoint_velocities=velocities,
+        thrust=u_s * amax,
+        waypoint_velocities=v_s * sc.vel_scale,
         waypoints=w,
         total_time=float(seg_t.sum()),
         solve_seconds=time.perf_counter() - t_start,
     )
+
+
+@dataclass(frozen=True)
+class _Scaled:
+    """The problem non-dimensionalised: accel_max → 1 and the typical (geometric-mean) segment
+    length → 1, so that times scale by ``tau``, speeds by ``vel_scale``."""
+
+    tau: float
+    vel_scale: float
+    ws: np.ndarray  # waypoints relative to the first
+    gs: np.ndarray  # gravity
+    caps: np.ndarray  # speed caps
+    d: np.ndarray  # segment lengths
+
+    @staticmethod
+    def of(w: np.ndarray, amax: float, g: np.ndarray, cap: np.ndarray) -> _Scaled:
+        seg_len = np.linalg.norm(np.diff(w, axis=0), axis=1)
+        length = float(np.exp(np.mean(np.log(seg_len))))
+        vel_scale = np.sqrt(length * amax)
+        return _Scaled(
+            tau=np.sqrt(length / amax),
+            vel_scale=vel_scale,
+            ws=(w - w[0]) / length,
+            gs=g / amax,
+            caps=cap / vel_scale,
+            d=seg_len / length,
+        )
+
+
+@dataclass(frozen=True)
+class _Box:
+    """The NLP's parameters and bounds on its variables and constraints.
+
+    Durations ≥ ``_DT_MIN``; thrust components in [-1, 1] (implied by the norm, but it keeps IPOPT's
+    steps sane); waypoint velocities free except the fixed ends and the stops (cap 0), which are fixed
+    by bounds rather than by a degenerate ``‖v‖² ≤ 0``.
+    """
+
+    has_caps: bool
+    params: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+    @staticmethod
+    def of(sc: _Scaled, p: int, v_start: np.ndarray, v_end: np.ndarray) -> _Box:
+        n = len(sc.ws)
+        m = n - 1
+        interior_caps = sc.caps[1:-1]
+        has_caps = bool(np.any(np.isfinite(interior_caps) & (interior_caps > 0)))
+        params = np.concatenate([sc.ws.ravel(), sc.gs, 1.0 / sc.d, 1.0 / np.sqrt(sc.d)])
+        vlo = np.full((n, 3), -np.inf)
+        vhi = np.full((n, 3), np.inf)
+        vlo[0] = vhi[0] = v_start
+        vlo[-1] = vhi[-1] = v_end
+        stop = np.flatnonzero(sc.caps == 0)
+        stop = stop[(stop > 0) & (stop < n - 1)]
+        vlo[stop] = vhi[stop] = 0.0
+        lay = _Layout(n, p, has_caps)
+        lbx = lay.join_x(np.full((m, p), _DT_MIN), -np.ones((m, p, 3)), vlo)
+        ubx = lay.join_x(np.full((m, p), np.inf), np.ones((m, p, 3)), vhi)
+        lbg = np.concatenate([np.zeros(6 * m), np.full(m * p, -np.inf)])
+        ubg = np.concatenate([np.zeros(6 * m), np.ones(m * p)])
+        if has_caps:
+            capped = np.isfinite(sc.caps) & (sc.caps > 0)
+            capped[0] = capped[-1] = False  # the ends are fixed by bounds
+            inv_cap2 = np.where(capped, 1.0 / np.where(capped, sc.caps, 1.0) ** 2, 0.0)
+            params = np.concatenate([params, inv_cap2])
+            lbg = np.concatenate([lbg, np.full(n, -np.inf)])
+            ubg = np.concatenate([ubg, np.where(capped, 1.0, np.inf)])
+        return _Box(has_caps, params, lbx, ubx, lbg, ubg)
+
+
+def _run_interruptibly(
+    solver: Any,
+    cb: _Progress,
+    x0: np.ndarray,
+    box: _Box,
+    progress: ProgressCallback | None,
+    counter: list[int],
+    tau: float,
+) -> Any:
+    """One IPOPT run from ``x0``, with the progress callback armed and Ctrl-C honoured."""
+    while True:
+        with _SigintDuringSolve() as sigint:
+            cb.arm(progress, counter, box.lbg, box.ubg, tau, sigint)
+            try:
+                sol = solver(x0=x0, p=box.params, lbx=box.lbx, ubx=box.ubx, lbg=box.lbg, ubg=box.ubg)
+            finally:
+                error = cb.disarm()
+        if error is not None:
+            raise error
+        if not sigint.requested:
+            return sol
+        # Ctrl-C during the run: the default handler raises KeyboardInterrupt here, and no result is
+        # returned. A handler that returns did not ask for an interruption: run the attempt again.
+        sigint.reraise()
+
+
+def _accept(
+    status: str, sc: _Scaled, dt_s: np.ndarray, u_s: np.ndarray, v_s: np.ndarray, tol: float
+) -> tuple[bool, str]:
+    """Whether IPOPT converged and its pieces, re-integrated, meet the waypoints (never trust a
+    converged flag blindly): relative misses at most ``max(_ACCEPT_MISS, 10 tol)``."""
+    if status not in _CONVERGED:
+        return False, status
+    pos_miss, vel_miss = _segment_residuals(sc.ws, sc.gs, dt_s, u_s, v_s)
+    worst_pos = float(np.max(pos_miss / sc.d))
+    worst_vel = float(np.max(vel_miss / np.sqrt(sc.d)))
+    if max(worst_pos, worst_vel) > max(_ACCEPT_MISS, 10 * tol):
+        rejected = f"; rejected: relative waypoint miss {worst_pos:.3g}, velocity miss {worst_vel:.3g}"
+        return False, status + rejected
+    return True, status
