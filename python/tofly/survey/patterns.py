@@ -31,7 +31,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import Polygon, box
 
-from .._validate import positive_float
+from .._validate import finite_array, finite_float, positive_float
 from ..defaults import MAX_WAYPOINTS
 from ..errors import InvalidInputError
 from .regions import Region
@@ -177,26 +177,6 @@ def lawnmower(
 
 
 # ------------------------------------------------------------------------------------------ helpers
-def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be a number, got {value!r}") from exc
-    if not math.isfinite(v):
-        raise InvalidInputError(f"{name} must be finite, got {value!r}")
-    return v
-
-
-def _xy(name: str, value: object) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float).ravel()
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be an (x, y) pair of numbers, got {value!r}") from exc
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{name} must be a finite (x, y) pair, got {value!r}")
-    return arr
-
-
 def _count(n: int, what: str) -> int:
     """``n``, or the error that says it exceeds :data:`MAX_CAPTURE_POINTS` and what to change."""
     if n > MAX_CAPTURE_POINTS:
@@ -352,46 +332,76 @@ def spiral(region: Region, lane_spacing: float, trigger_distance: float, altitud
     # The laps are lane_spacing apart with shots at most trigger_distance apart, so the area bounds
     # their number and length: past this check the laps are computed in full and counted at the end.
     _estimate(region, spacing, step)
-    half = 0.5 * spacing
-    out: list[np.ndarray] = []
-    total = 0
-    here: np.ndarray | None = None
+    return _with_z(_Spiral(0.5 * spacing, step).laps(region.geometry), z)
 
-    def fly(poly: Polygon) -> None:
+
+class _Spiral:
+    """The laps of :func:`spiral`, flown depth first: the points so far and where the drone is."""
+
+    def __init__(self, half: float, step: float) -> None:
+        self.half = half  # half the lane spacing, m
+        self.step = step  # trigger distance, m
+        self.out: list[np.ndarray] = []
+        self.total = 0
+        self.here: np.ndarray | None = None
+
+    def laps(self, geometry: object) -> np.ndarray:
+        """Every lap over ``geometry``, in flight order, as (M, 2) points."""
+        # Depth first without recursion (a large region has many laps): a task is an area to survey or
+        # a lap to fly.
+        tasks: list[tuple[str, Polygon, bool]] = [
+            ("survey", p, False) for p in reversed(_nearest_first(_polygons(geometry), _exterior, None))
+        ]
+        while tasks:
+            kind, poly, is_piece = tasks.pop()
+            if kind == "survey":
+                tasks.extend(("lap", p, full) for p, full in reversed(self.survey(poly)))
+                continue
+            self.fly(poly)
+            if is_piece:
+                inside = _nearest_first(self.inner(poly), _exterior, self.here)
+                tasks.extend(("survey", p, False) for p in reversed(inside))
+        _count(self.total, _FEWER)
+        return np.concatenate(self.out)
+
+    def fly(self, poly: Polygon) -> None:
         """Fly the rings of one lap polygon, exterior then holes nearest first."""
-        nonlocal here, total
         poly = shapely.geometry.polygon.orient(poly, 1.0)
-        exterior = _start_near(_sample_ring(np.asarray(poly.exterior.coords)[:, :2], step, 0.5 * step), here)
+        ring = np.asarray(poly.exterior.coords)[:, :2]
+        exterior = _start_near(_sample_ring(ring, self.step, 0.5 * self.step), self.here)
         laps = [exterior]
         if len(exterior):
-            here = exterior[-1]
-        holes = [_sample_ring(np.asarray(r.coords)[:, :2], step, 0.5 * step) for r in poly.interiors]
-        for h in _nearest_first(holes, lambda p: p, here):
-            h = _start_near(h, here)
+            self.here = exterior[-1]
+        rings = [np.asarray(r.coords)[:, :2] for r in poly.interiors]
+        holes = [_sample_ring(r, self.step, 0.5 * self.step) for r in rings]
+        for h in _nearest_first(holes, lambda p: p, self.here):
+            h = _start_near(h, self.here)
             if len(h):
-                here = h[-1]
+                self.here = h[-1]
             laps.append(h)
         for lap in laps:
-            total += len(lap)
-            out.append(lap)
+            self.total += len(lap)
+            self.out.append(lap)
 
-    def inner(poly: Polygon) -> list[Polygon]:
-        return _polygons(poly.buffer(-half))
+    def inner(self, poly: Polygon) -> list[Polygon]:
+        """The next lap inside ``poly``: half a lane further in."""
+        return _polygons(poly.buffer(-self.half))
 
-    def thin_lap(part: Polygon) -> list[Polygon]:
+    def thin_lap(self, part: Polygon) -> list[Polygon]:
         """The lap of an area thinner than a lane: half-way to its deepest offset (by bisection)."""
-        lo, hi = 0.0, half
-        for _ in range(40):
+        lo, hi = 0.0, self.half
+        for _ in range(_BISECTIONS):
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if _polygons(part.buffer(-mid)) else (lo, mid)
         return _polygons(part.buffer(-0.5 * lo)) or [part]
 
-    def survey(remaining: Polygon) -> list[tuple[Polygon, bool]]:
+    def survey(self, remaining: Polygon) -> list[tuple[Polygon, bool]]:
         """The next laps over ``remaining`` (the area no lap flown so far covers), nearest first.
 
         Each lap comes with whether it is a full lap (with more area inside) or a thin one.
         """
-        pieces = inner(remaining)
+        half = self.half
+        pieces = self.inner(remaining)
         # Parts of the remaining area the laps do not reach (narrower than a lane: thin arms, the core),
         # apart from the corner wedges the laps cover from their vertices, get a lap of their own.
         if pieces:
@@ -401,24 +411,12 @@ def spiral(region: Region, lane_spacing: float, trigger_distance: float, altitud
             residue = [r for r in residue if _farthest(r, laps, 0.25 * half) > reach]
         else:
             residue = [remaining]
-        items = [(p, True) for p in pieces] + [(q, False) for r in residue for q in thin_lap(r)]
-        return _nearest_first(items, lambda it: _exterior(it[0]), here)
+        items = [(p, True) for p in pieces] + [(q, False) for r in residue for q in self.thin_lap(r)]
+        return _nearest_first(items, lambda it: _exterior(it[0]), self.here)
 
-    # Depth first without recursion (a large region has many laps): a task is an area to survey or a
-    # lap to fly.
-    tasks: list[tuple[str, Polygon, bool]] = [
-        ("survey", p, False) for p in reversed(_nearest_first(_polygons(region.geometry), _exterior, None))
-    ]
-    while tasks:
-        kind, poly, is_piece = tasks.pop()
-        if kind == "survey":
-            tasks.extend(("lap", p, full) for p, full in reversed(survey(poly)))
-            continue
-        fly(poly)
-        if is_piece:
-            tasks.extend(("survey", p, False) for p in reversed(_nearest_first(inner(poly), _exterior, here)))
-    _count(total, _FEWER)
-    return _with_z(np.concatenate(out), z)
+
+#: Bisection steps for a thin area's deepest offset: 2^-40 of half a lane, far below a millimetre.
+_BISECTIONS = 40
 
 
 # -------------------------------------------------------------------------------------------- orbit
@@ -466,10 +464,10 @@ def orbit(
         >= 3, ``trigger_distance`` is not positive and finite, the angle is not finite, or there would
         be more than :data:`MAX_CAPTURE_POINTS` points.
     """
-    c = _xy("center_xy", center_xy)
+    c = finite_array(center_xy, "center_xy", (2,))
     r = positive_float("radius", radius)
     z = positive_float("altitude", altitude)
-    start = _finite("start_angle_deg", start_angle_deg)
+    start = finite_float("start_angle_deg", start_angle_deg)
     if (n_points is None) == (trigger_distance is None):
         raise InvalidInputError("give exactly one of n_points and trigger_distance")
     if n_points is not None:
@@ -582,8 +580,8 @@ def facade(
         ``0 < height_min <= height_max``, a spacing or the standoff is not positive and finite, or
         more than :data:`MAX_CAPTURE_POINTS` points would be produced.
     """
-    a = _xy("start_xy", start_xy)
-    b = _xy("end_xy", end_xy)
+    a = finite_array(start_xy, "start_xy", (2,))
+    b = finite_array(end_xy, "end_xy", (2,))
     h0 = positive_float("height_min", height_min)
     h1 = positive_float("height_max", height_max)
     if h1 < h0:
