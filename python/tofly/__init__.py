@@ -9,6 +9,7 @@ from __future__ import annotations
 from ._core import BatchResult, Sample, Segment, Sensitivities, steer
 from .batch import BatchStatus, SteerStatus, steer_many
 from .errors import InfeasibleError, InvalidInputError, OutputError, PrecisionError, SolverError, ToflyError
+from .nlp import NlpResult, NlpSettings
 from .planner import plan
 from .trajectory import (
     ExactTrajectory,
@@ -26,6 +27,8 @@ __all__ = [
     "Flight",
     "InfeasibleError",
     "InvalidInputError",
+    "NlpResult",
+    "NlpSettings",
     "OptimizerReport",
     "OutputError",
     "PiecewiseThrustTrajectory",
