@@ -646,8 +646,8 @@ def min_snap_plan(
         return fitted
 
     # Mellinger & Kumar minimise the snap cost over the relative times. Run to convergence, that
-    # allocation is a poor one for flight time (on the built-in survey it flies 59 % slower than
-    # tofly), and the iterates on the way are better: the baseline gets its best shot, the iterate
+    # allocation is a poor one for flight time (docs/benchmarks.md, "Minimum snap"), and the iterates
+    # on the way are better: the baseline gets its best shot, the iterate
     # whose flyable trajectory is fastest (checked every 5th iteration up to 200 and every 50th after;
     # the descent stops 300 iterations after the best one, which has come early on every case tried).
     best: list[tuple[float, int, MinSnapTrajectory]] = []
