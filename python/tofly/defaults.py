@@ -79,7 +79,7 @@ THRUST_TOL = 1e-9
 #: The NLP runs with ``accel_max (1 − NLP_MARGIN)``. Its optimum drives segments to the edge of
 #: reachability (the goal velocity is often reachable only tangentially, at one instant), and IPOPT
 #: relaxes bounds by ~1e-8, so at the full bound a PMP segment could find that instant out of reach
-#: and fall back to a much slower extremal (docs/benchmarks.md, "NLP margin"). With the margin the
+#: and fall back to a much slower extremal (docs/benchmarks.md, "Through waypoints"). With the margin the
 #: NLP's pieces are strictly feasible at the full bound, so every PMP segment is at least as fast as
 #: its NLP segment. It costs ~5e-8 of the total time.
 NLP_MARGIN = 1e-7

@@ -646,9 +646,9 @@ def min_snap_plan(
         return fitted
 
     # Mellinger & Kumar minimise the snap cost over the relative times. Run to convergence, that
-    # allocation is a poor one for flight time (docs/benchmarks.md, "Minimum snap"), and the iterates
-    # on the way are better: the baseline gets its best shot, the iterate
-    # whose flyable trajectory is fastest (checked every 5th iteration up to 200 and every 50th after;
+    # allocation is a poor one for flight time (docs/benchmarks.md, "The paper's comparison"), and
+    # the iterates on the way are better: the baseline gets its best shot, the iterate whose flyable
+    # trajectory is fastest (checked every 5th iteration up to 200 and every 50th after;
     # the descent stops 300 iterations after the best one, which has come early on every case tried).
     best: list[tuple[float, int, MinSnapTrajectory]] = []
 
