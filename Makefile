@@ -28,7 +28,7 @@ rust-checks: $(VENV)/.deps
 	RUSTDOCFLAGS="-D warnings" cargo doc -p tofly-core --no-deps --quiet
 
 python-checks: setup
-	$(VENV)/bin/ruff check python tests benches
+	$(VENV)/bin/ruff check python tests benches examples
 	$(PY) -m pytest -q
 
 test: rust-checks python-checks
