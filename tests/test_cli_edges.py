@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from tofly import InvalidInputError, OutputError, ToflyError
-from tofly.cli import _read_waypoints, main
-from tofly.formats import write_qgc_plan, write_trajectory_csv, write_wpl
+from tofly.cli import main
+from tofly.io import read_waypoints, write_qgc_plan, write_trajectory_csv, write_wpl
 from tofly.survey import Camera
 
 # A 40 m square field near Austin (a few capture points at 40 m altitude: fast).
@@ -62,7 +62,7 @@ def test_a_real_header_or_none_reads_every_row(tmp_path, text, header):
     path = tmp_path / "wp.csv"
     body = "\n".join(",".join(f"{v:g}" for v in row) for row in ROWS) + "\n"
     path.write_text(text + body)
-    got = _read_waypoints(str(path))
+    got = read_waypoints(str(path))
     # Independent count: the csv module's rows, less the header and comment lines.
     rows = [r for r in _csv_rows(text + body) if not r[0].startswith("#")]
     assert len(got) == len(rows) - header == 3
@@ -77,9 +77,9 @@ def test_a_bom_is_dropped_not_taken_for_a_header(tmp_path):
     first = _csv_rows(path.read_text(encoding="utf-8"))[0][0]
     with pytest.raises(ValueError):
         float(first)
-    np.testing.assert_array_equal(_read_waypoints(str(path)), ROWS)
+    np.testing.assert_array_equal(read_waypoints(str(path)), ROWS)
     path.write_bytes(b"\xef\xbb\xbfx,y,z\n0,0,10\n10,0,10\n20,5,12\n")  # a BOM then a real header
-    np.testing.assert_array_equal(_read_waypoints(str(path)), ROWS)
+    np.testing.assert_array_equal(read_waypoints(str(path)), ROWS)
 
 
 @pytest.mark.parametrize(
@@ -101,7 +101,7 @@ def test_a_malformed_row_names_its_line(tmp_path, capsys, text, line):
     path = tmp_path / "bad.csv"
     path.write_text(text)
     with pytest.raises(InvalidInputError, match=rf"line {line}:"):
-        _read_waypoints(str(path))
+        read_waypoints(str(path))
     assert main(["plan", str(path), "--quiet"]) == 2
     assert f"line {line}:" in _error_line(capsys.readouterr().err)
 
@@ -156,7 +156,7 @@ def test_hostile_geojson_exits_2_with_one_line(tmp_path, capsys, text):
 
 
 def test_huge_numbers_from_python_are_invalid_input():
-    from tofly.formats import read_qgc_plan
+    from tofly.io import read_qgc_plan
 
     plan = json.loads(HOSTILE["big"])  # the stdlib reads 10**400 as an int
     assert plan["mission"]["plannedHomePosition"][0] == 10**400
@@ -386,13 +386,13 @@ def test_every_cli_error_is_a_tofly_error_or_os_error(tmp_path, capsys):
 def test_a_failure_while_staging_names_the_output_and_writes_nothing(tmp_path, capsys, monkeypatch):
     import errno
 
-    import tofly.survey_cli as survey_cli
+    import tofly.cli.survey as survey_command
 
     def full_disk(region: object, points: object, sample: object, png: Path) -> None:
         png.write_bytes(b"\x89PNG half")  # a partial file in the staging directory
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(png))
 
-    monkeypatch.setattr(survey_cli, "_plot", full_disk)
+    monkeypatch.setattr(survey_command, "plot_survey", full_disk)
     out = tmp_path / "out"
     assert _survey(tmp_path, out) == 2
     line = _error_line(capsys.readouterr().err)

@@ -10,7 +10,7 @@ import pymap3d
 import pytest
 import tofly
 from tofly.errors import InvalidInputError
-from tofly.formats import (
+from tofly.io import (
     SurveySpec,
     read_qgc_plan,
     read_wpl,

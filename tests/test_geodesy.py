@@ -1,6 +1,6 @@
 """ENU <-> geodetic in the mission writers and readers, far from the origin (issue 13).
 
-The frame (``tofly.formats``): ``x, y`` are the ENU east/north (``pymap3d.geodetic2enu``) of the
+The frame (``tofly.io.geodesy``): ``x, y`` are the ENU east/north (``pymap3d.geodetic2enu``) of the
 waypoint's geodetic position at height ``origin_alt + z``. The writers used to invert this by a
 fixed-point iteration that missed by 70 m at 3,000 km and by 3,700 km at 10,000 km. These tests check
 the written latitudes and longitudes against pymap3d directly and against a closed form, and that
@@ -18,12 +18,12 @@ import pytest
 from pymap3d.lox import meridian_arc
 from pymap3d.vincenty import vdist, vreckon
 from tofly.errors import InvalidInputError
-from tofly.formats import SurveySpec, read_qgc_plan, read_wpl, write_qgc_plan, write_wpl
+from tofly.io import SurveySpec, read_qgc_plan, read_wpl, write_qgc_plan, write_wpl
 from tofly.survey import Camera, Region
 from tofly.survey.regions import MAX_ARC_DEG
 
 ORIGIN = (47.397742, 8.545594, 488.0)
-#: The writers check every written position by reading it back to this bound (formats._ROUND_TRIP_TOL);
+#: The writers check every written position by reading it back to this bound (io.geodesy._ROUND_TRIP_TOL);
 #: they reach about 2e-9 m, the float64 rounding of ECEF coordinates of 6.4e6 m being about 1e-9 m.
 #: The old writer's error at 3,000 km was 70 m, ten orders of magnitude above.
 TOL_M = 1e-7

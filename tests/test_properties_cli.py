@@ -27,8 +27,8 @@ import tofly
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_properties_common import log_uniform, must, norm, scaled_vectors, unit_vectors
-from tofly import formats
 from tofly.cli import main
+from tofly.io import qgc
 
 
 def file_settings(**kwargs: object) -> settings:
@@ -100,10 +100,10 @@ def waypoint_files(draw: st.DrawFn, wp: np.ndarray) -> tuple[bytes, str, int]:
     (optional header, BOM, CRLF, blank lines, odd number formats), or as a QGC .plan or WPL mission."""
     kind = draw(st.sampled_from(["csv", "csv", "ws", "plan", "wpl"]))
     if kind == "plan":
-        text = json.dumps(formats.write_qgc_plan(None, wp, (47.0, 8.0, 400.0), cruise_speed=5.0))
+        text = json.dumps(qgc.write_qgc_plan(None, wp, (47.0, 8.0, 400.0), cruise_speed=5.0))
         return text.encode(), ".plan", len(wp)
     if kind == "wpl":
-        return formats.write_wpl(None, wp, (47.0, 8.0, 400.0)).encode(), ".waypoints", len(wp)
+        return qgc.write_wpl(None, wp, (47.0, 8.0, 400.0)).encode(), ".waypoints", len(wp)
     sep = "," if kind == "csv" else draw(st.sampled_from([" ", "\t", "  "]))
     fmt = draw(st.sampled_from(["{!r}", "{:.17g}", "{:.17e}", "+{!r}"]))
 
@@ -189,7 +189,7 @@ def test_cli_plan_writes_a_complete_trajectory(tmp_path, wp, data, dt, speed_cap
 
 
 def _read_back(src: Path) -> np.ndarray:
-    return (formats.read_qgc_plan if src.suffix == ".plan" else formats.read_wpl)(src)[0]
+    return (qgc.read_qgc_plan if src.suffix == ".plan" else qgc.read_wpl)(src)[0]
 
 
 _BAD_WAYPOINT_TEXT = [
@@ -393,8 +393,8 @@ def test_cli_survey_writes_every_output(tmp_path, region, altitude, pattern):
     assert {p.name for p in out.iterdir()} == SURVEY_OUTPUTS
     summary = json.loads(stdout)
     assert json.loads((out / "summary.json").read_text()) == summary
-    wp, _ = must(formats.read_qgc_plan, out / "survey.plan")
-    wp2, _ = must(formats.read_wpl, out / "survey.waypoints")
+    wp, _ = must(qgc.read_qgc_plan, out / "survey.plan")
+    wp2, _ = must(qgc.read_wpl, out / "survey.waypoints")
     assert len(wp) == len(wp2) == summary["capture_points"]
     # The two missions store the same points (each to its documented 1e-6 m).
     assert float(np.max(np.abs(wp - wp2))) <= 2e-6

@@ -1,10 +1,10 @@
 """Property tests of the file readers and writers: QGC ``.plan`` and ``QGC WPL 110`` missions, sampled
-trajectories as CSV and JSON (``tofly.formats``) and survey regions from GeoJSON, KML and ``.plan``
+trajectories as CSV and JSON (``tofly.io``) and survey regions from GeoJSON, KML and ``.plan``
 (``tofly.survey.Region``). The contract: a verified result or a typed error, and a failed write leaves
 no file behind (``test_properties_common``).
 
 Round trips are checked against the documented accuracy ("writing then reading gives the same
-coordinates to well below a micrometre", formats.py); region vertices against pymap3d's own
+coordinates to well below a micrometre", tofly.io.geodesy); region vertices against pymap3d's own
 ``geodetic2enu`` of the coordinates written into the file (the documented conversion, regions.py).
 """
 
@@ -33,7 +33,7 @@ from test_properties_common import (
     must,
     no_new_files,
 )
-from tofly import formats
+from tofly import io as tio
 from tofly.survey import Camera, Region
 
 #: The documented round-trip accuracy of the mission formats, m ("well below a micrometre").
@@ -121,7 +121,7 @@ def _exterior(region: Region) -> np.ndarray:
 def test_qgc_plan_round_trip(tmp_path, wp, origin, speed, how):
     _clear(tmp_path)
     path = tmp_path / "m.plan"
-    out = call(formats.write_qgc_plan, path, wp, origin, cruise_speed=speed)
+    out = call(tio.write_qgc_plan, path, wp, origin, cruise_speed=speed)
     if not out.ok:
         # Only waypoints beyond the pole or the antimeridian of the geodetic range may be refused.
         assert isinstance(out.error, tofly.InvalidInputError), out.error
@@ -131,7 +131,7 @@ def test_qgc_plan_round_trip(tmp_path, wp, origin, speed, how):
     source = {"path": path, "str": str(path), "dict": out.value, "text": path.read_text(encoding="utf-8")}[
         how
     ]
-    back, o = must(formats.read_qgc_plan, source)
+    back, o = must(tio.read_qgc_plan, source)
     assert o == tuple(float(x) for x in origin)
     assert back.shape == wp.shape
     err = float(np.max(np.abs(back - wp)))
@@ -143,13 +143,13 @@ def test_qgc_plan_round_trip(tmp_path, wp, origin, speed, how):
 def test_wpl_round_trip(tmp_path, wp, origin, how):
     _clear(tmp_path)
     path = tmp_path / "m.waypoints"
-    out = call(formats.write_wpl, path, wp, origin)
+    out = call(tio.write_wpl, path, wp, origin)
     if not out.ok:
         assert isinstance(out.error, tofly.InvalidInputError), out.error
         assert not any(tmp_path.iterdir()), "a refused write left a file"
         return
     assert path.read_text(encoding="utf-8") == out.value
-    back, o = must(formats.read_wpl, path if how == "path" else out.value)
+    back, o = must(tio.read_wpl, path if how == "path" else out.value)
     assert o == tuple(float(x) for x in origin)
     err = float(np.max(np.abs(back - wp)))
     assert err <= ROUND_TRIP_TOL, f"read back {err:.3e} m from what was written (origin {origin})"
@@ -184,30 +184,30 @@ def test_mission_writers_reject_malformed_input_and_write_nothing(tmp_path, bad_
         cases += [
             (
                 f"write_qgc_plan(waypoints={w!r:.50})",
-                lambda w=w: formats.write_qgc_plan(plan_path, w, origin, cruise_speed=5.0),
+                lambda w=w: tio.write_qgc_plan(plan_path, w, origin, cruise_speed=5.0),
             ),
-            (f"write_wpl(waypoints={w!r:.50})", lambda w=w: formats.write_wpl(wpl_path, w, origin)),
+            (f"write_wpl(waypoints={w!r:.50})", lambda w=w: tio.write_wpl(wpl_path, w, origin)),
         ]
     for o in bad_origins:
         cases += [
             (
                 f"write_qgc_plan(origin={o!r:.50})",
-                lambda o=o: formats.write_qgc_plan(plan_path, wp, o, cruise_speed=5.0),
+                lambda o=o: tio.write_qgc_plan(plan_path, wp, o, cruise_speed=5.0),
             ),
-            (f"write_wpl(origin={o!r:.50})", lambda o=o: formats.write_wpl(wpl_path, wp, o)),
+            (f"write_wpl(origin={o!r:.50})", lambda o=o: tio.write_wpl(wpl_path, wp, o)),
         ]
     for v in NOT_A_NUMBER + NOT_POSITIVE:
         cases.append(
             (
                 f"write_qgc_plan(cruise_speed={v!r})",
-                lambda v=v: formats.write_qgc_plan(plan_path, wp, origin, cruise_speed=v),
+                lambda v=v: tio.write_qgc_plan(plan_path, wp, origin, cruise_speed=v),
             )
         )
         if v is not None:  # hover_speed=None is the documented default (the cruise speed)
             cases.append(
                 (
                     f"write_qgc_plan(hover_speed={v!r})",
-                    lambda v=v: formats.write_qgc_plan(
+                    lambda v=v: tio.write_qgc_plan(
                         plan_path, wp, origin, cruise_speed=5.0, hover_speed=v
                     ),
                 )
@@ -216,7 +216,7 @@ def test_mission_writers_reject_malformed_input_and_write_nothing(tmp_path, bad_
         cases.append(
             (
                 f"write_qgc_plan(survey={v!r:.50})",
-                lambda v=v: formats.write_qgc_plan(plan_path, wp, origin, cruise_speed=5.0, survey=v),
+                lambda v=v: tio.write_qgc_plan(plan_path, wp, origin, cruise_speed=5.0, survey=v),
             )
         )
     found = []
@@ -240,10 +240,10 @@ def test_writers_to_an_impossible_path_raise_a_typed_error_and_write_nothing(tmp
     with no_new_files(tmp_path):
         out = call(
             {
-                "plan": lambda: formats.write_qgc_plan(path, wp, (47.0, 8.0, 0.0), cruise_speed=5.0),
-                "wpl": lambda: formats.write_wpl(path, wp, (47.0, 8.0, 0.0)),
-                "csv": lambda: formats.write_trajectory_csv(path, sample, thrust=True),
-                "json": lambda: formats.write_trajectory_json(path, sample),
+                "plan": lambda: tio.write_qgc_plan(path, wp, (47.0, 8.0, 0.0), cruise_speed=5.0),
+                "wpl": lambda: tio.write_wpl(path, wp, (47.0, 8.0, 0.0)),
+                "csv": lambda: tio.write_trajectory_csv(path, sample, thrust=True),
+                "json": lambda: tio.write_trajectory_json(path, sample),
             }[fmt]
         )
     assert not out.ok, f"writing to {path!r} succeeded"
@@ -256,14 +256,14 @@ def test_writers_to_an_impossible_path_raise_a_typed_error_and_write_nothing(tmp
 
 def _valid_plan_text() -> str:
     return json.dumps(
-        formats.write_qgc_plan(
+        tio.write_qgc_plan(
             None, [[0.0, 0.0, 10.0], [50.0, 20.0, 12.0]], (47.0, 8.0, 400.0), cruise_speed=5.0
         )
     )
 
 
 def _valid_wpl_text() -> str:
-    return formats.write_wpl(None, [[0.0, 0.0, 10.0], [50.0, 20.0, 12.0]], (47.0, 8.0, 400.0))
+    return tio.write_wpl(None, [[0.0, 0.0, 10.0], [50.0, 20.0, 12.0]], (47.0, 8.0, 400.0))
 
 
 _GEOJSON = json.dumps(
@@ -366,7 +366,7 @@ def test_mission_readers_on_hostile_bytes(tmp_path, data, fmt):
     raw = data.draw(hostile_bytes(_valid_plan_text() if fmt == "plan" else _valid_wpl_text()))
     path = tmp_path / ("m.plan" if fmt == "plan" else "m.waypoints")
     path.write_bytes(raw)
-    reader = formats.read_qgc_plan if fmt == "plan" else formats.read_wpl
+    reader = tio.read_qgc_plan if fmt == "plan" else tio.read_wpl
     sources: list[Any] = [path, str(path)]
     try:
         text = raw.decode("utf-8")
@@ -448,7 +448,7 @@ def _qgc_survey_text(
     poly: np.ndarray | None = None, origin: tuple[float, float, float] = (47.0, 8.0, 400.0)
 ) -> str:
     poly = np.array([[0.0, 0.0], [50.0, 0.0], [50.0, 40.0], [0.0, 40.0]]) if poly is None else poly
-    spec = formats.SurveySpec(
+    spec = tio.SurveySpec(
         polygon_enu=poly,
         camera=QX1,
         distance_to_surface=50.0,
@@ -457,7 +457,7 @@ def _qgc_survey_text(
         angle_deg=0.0,
         entry_location=0,
     )
-    return json.dumps(formats.write_qgc_plan(None, [[0.0, 0.0, 50.0]], origin, cruise_speed=5.0, survey=spec))
+    return json.dumps(tio.write_qgc_plan(None, [[0.0, 0.0, 50.0]], origin, cruise_speed=5.0, survey=spec))
 
 
 @given(
@@ -525,7 +525,7 @@ def test_qgc_plan_region_reads_the_written_survey_polygon(poly, origin):
         assert isinstance(out.error, tofly.InvalidInputError)
         return
     region = must(Region.from_qgc_plan, out.value)
-    # formats.py: "the survey polygon ... reads back with Region.from_qgc_plan to the same x, y".
+    # tofly.io.geodesy: "the survey polygon ... reads back with Region.from_qgc_plan to the same x, y".
     assert np.max(np.abs(_exterior(region) - poly)) <= ROUND_TRIP_TOL
 
 
@@ -556,7 +556,7 @@ def samples(draw: st.DrawFn) -> SimpleNamespace:
 def test_trajectory_csv_round_trips_exactly(tmp_path, s, thrust):
     _clear(tmp_path)
     path = tmp_path / "t.csv"
-    must(formats.write_trajectory_csv, path, s, thrust=thrust)
+    must(tio.write_trajectory_csv, path, s, thrust=thrust)
     lines = path.read_text(encoding="utf-8").splitlines()
     cols = ["t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"] + (
         ["ux", "uy", "uz"] if thrust else []
@@ -564,7 +564,7 @@ def test_trajectory_csv_round_trips_exactly(tmp_path, s, thrust):
     assert lines[0] == ",".join(cols)
     table = np.array([[float(x) for x in ln.split(",")] for ln in lines[1:]])
     want = np.column_stack([s.time, s.position, s.velocity, s.acceleration] + ([s.thrust] if thrust else []))
-    # %.17g reads back exactly (formats.py): bitwise equality, signed zeros aside.
+    # %.17g reads back exactly (tofly.io.samples): bitwise equality, signed zeros aside.
     assert table.shape == want.shape and np.array_equal(table, want)
 
 
@@ -573,7 +573,7 @@ def test_trajectory_csv_round_trips_exactly(tmp_path, s, thrust):
 def test_trajectory_json_round_trips_exactly(tmp_path, s):
     _clear(tmp_path)
     path = tmp_path / "t.json"
-    must(formats.write_trajectory_json, path, s)
+    must(tio.write_trajectory_json, path, s)
     obj = json.loads(path.read_text(encoding="utf-8"))
     assert np.array_equal(np.array(obj["t"]), s.time)
     for name in ("position", "velocity", "acceleration", "thrust"):
@@ -610,8 +610,8 @@ def test_trajectory_writers_reject_malformed_samples_and_write_nothing(tmp_path,
             else:
                 setattr(spoiled, name, value)
             for fmt, write in (
-                ("csv", lambda x: formats.write_trajectory_csv(tmp_path / "t.csv", x, thrust=True)),
-                ("json", lambda x: formats.write_trajectory_json(tmp_path / "t.json", x)),
+                ("csv", lambda x: tio.write_trajectory_csv(tmp_path / "t.csv", x, thrust=True)),
+                ("json", lambda x: tio.write_trajectory_json(tmp_path / "t.json", x)),
             ):
                 label = f"write_trajectory_{fmt}(sample with {name} {how})"
                 found += _breaches_and_leftovers(label, lambda w=write, x=spoiled: w(x), tmp_path)

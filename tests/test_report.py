@@ -11,14 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from tofly.cli import main
-from tofly.report import FIGURES, build_report, default_waypoints, plan_methods, write_report
+from tofly.report import FIGURES, build_report, plan_methods, write_report
+from tofly.survey import zigzag
 
 PAPER = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 SMALL = np.array([[0.0, 0.0, 10.0], [10.0, 0.0, 10.0], [10.0, 8.0, 10.0], [0.0, 8.0, 12.0]])
 # The sample time of the NLP is rounded by IPOPT's 1e-9 tolerance on its objective, and the PMP
 # extension's segments can be shorter than the NLP's only by what the NLP's margin of 1e-7 on the
-# thrust bound gives back (plan.NLP_MARGIN): the orderings below hold with no slack at all.
+# thrust bound gives back (tofly.defaults.NLP_MARGIN): the orderings below hold with no slack at all.
 
 
 def _check_outputs(out: Path) -> dict:
@@ -97,14 +98,14 @@ def test_bad_waypoint_file_returns_2_and_writes_nothing(tmp_path, capsys):
 
 
 def test_a_failure_while_writing_leaves_no_partial_report(tmp_path, monkeypatch):
-    import tofly.report as report
+    import tofly.report.figures as figures
 
     plans = plan_methods(SMALL, **PAPER, switching_points=(1, 4))
 
     def broken(*args: object) -> None:
         raise OSError("disk full")
 
-    monkeypatch.setattr(report, "_fig_costate_jumps", broken)  # the last figure: the others are written
+    monkeypatch.setattr(figures, "_fig_costate_jumps", broken)  # the last figure: the others are written
     out = tmp_path / "rep"
     with pytest.raises(OSError, match="disk full"):
         write_report(plans, out)
@@ -126,7 +127,7 @@ def test_report_overwrites_its_own_files_in_an_existing_directory(tmp_path):
 def test_default_report(tmp_path):
     """The built-in 5 x 4 survey; ~8 s on an idle 2-core machine, several times that when it is shared."""
     plans = plan_methods(**PAPER)
-    np.testing.assert_array_equal(plans.waypoints, default_waypoints())
+    np.testing.assert_array_equal(plans.waypoints, zigzag())
     summary = write_report(plans, tmp_path / "rep", default=True)
     assert _check_outputs(tmp_path / "rep") == summary
     _check_order(summary)

@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 import pytest
-from tofly import formats
 from tofly.cli import main
+from tofly.io import read_qgc_plan
 from tofly.survey import Region
 
 FIELD = {
@@ -31,7 +31,7 @@ def test_survey_writes_exports_that_read_back(tmp_path, capsys):
     # The minimum-time flight beats QGC's constant-speed estimate at 5 m/s on this field.
     assert summary["flight_time_s"] < summary["constant_speed_estimate_s"]
     assert summary["caps_respected"]
-    wp, origin = formats.read_qgc_plan(out / "survey.plan")
+    wp, origin = read_qgc_plan(out / "survey.plan")
     assert len(wp) == summary["capture_points"]
     table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
     # The CSV starts at the first capture point and ends at the last one; the trajectory passes

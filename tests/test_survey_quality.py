@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import tofly
+from tofly.analysis import survey_quality
 from tofly.survey import Region, lawnmower
-from tofly.survey.quality import survey_quality
 
 PAPER = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
 

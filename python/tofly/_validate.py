@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -71,6 +73,14 @@ def positive_float(name: str, value: Any) -> float:
     return v
 
 
+def non_negative_float(name: str, value: Any) -> float:
+    """``value`` as a finite float >= 0, or InvalidInputError naming ``name``."""
+    v = finite_float(name, value)
+    if v < 0.0:
+        raise InvalidInputError(f"{name} must be finite and >= 0, got {show(value)}")
+    return v
+
+
 def is_real(x: object) -> bool:
     """Whether ``x`` is a real number: an int or float (numpy's included), not a bool or a time."""
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
@@ -133,6 +143,14 @@ def finite_array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np.n
     a = as_float_array(x, name, shape)
     if not np.all(np.isfinite(a)):
         raise InvalidInputError(f"{name} contains NaN or inf")
+    return a
+
+
+def finite_rows(x: ArrayLike, name: str, shape: tuple[int | None, ...], min_rows: int = 1) -> np.ndarray:
+    """:func:`finite_array` with at least ``min_rows`` rows; or InvalidInputError naming ``name``."""
+    a = finite_array(x, name, shape)
+    if a.shape[0] < min_rows:
+        raise InvalidInputError(f"{name} needs at least {min_rows} row(s), got {a.shape[0]}")
     return a
 
 
@@ -208,3 +226,91 @@ def waypoint_problem(
             "time that its thrust moves it by less than the rounding of the positions."
         )
     return w, amax, g, v0, vf, cap
+
+
+# --- Geodetic input: the checks of every latitude and longitude (regions and mission files) -------
+
+#: Largest arc between a geodetic point and the local frame's origin (the angle between their
+#: verticals), degrees. The east/north coordinates of a point at a given height pin it down with a
+#: sensitivity of 1/cos of this angle, and not at all at 90°, where the near and the far point share
+#: them; 60° (about 6,700 km of arc, east/north up to about 5,500 km) keeps that factor at 2 or less and
+#: covers any drone flight with a wide margin.
+MAX_ARC_DEG = 60.0
+
+
+def check_latlon(lat: ArrayLike, lon: ArrayLike, what: str) -> None:
+    """InvalidInputError naming ``what`` unless every latitude is finite and in [-90, 90] and every
+    longitude finite and in [-180, 180], degrees."""
+    lat, lon = np.atleast_1d(np.asarray(lat, dtype=float)), np.atleast_1d(np.asarray(lon, dtype=float))
+    if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
+        raise InvalidInputError(f"{what}: latitude and longitude must be finite")
+    if np.any(np.abs(lat) > 90.0):
+        raise InvalidInputError(f"{what}: latitude outside [-90, 90]: {show(lat[np.abs(lat) > 90.0][0])}")
+    if np.any(np.abs(lon) > 180.0):
+        bad = show(lon[np.abs(lon) > 180.0][0])
+        raise InvalidInputError(f"{what}: longitude outside [-180, 180]: {bad}")
+
+
+def _vertical(lat: ArrayLike, lon: ArrayLike) -> np.ndarray:
+    """Unit ellipsoid normals (ECEF) at geodetic ``lat, lon`` (degrees), shape ``(..., 3)``."""
+    la, lo = np.radians(lat), np.radians(lon)
+    return np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1)
+
+
+def arc_cosine(lat: ArrayLike, lon: ArrayLike, origin: Sequence[float]) -> np.ndarray:
+    """Cosine of the angle between the verticals at the points and at ``origin`` (lat, lon, ...)."""
+    return _vertical(lat, lon) @ _vertical(origin[0], origin[1])
+
+
+def check_near_origin(lat: ArrayLike, lon: ArrayLike, origin: Sequence[float], what: str) -> None:
+    """InvalidInputError unless every point is within :data:`MAX_ARC_DEG` of arc of the origin."""
+    lat, lon = np.atleast_1d(lat), np.atleast_1d(lon)
+    cos = np.atleast_1d(arc_cosine(lat, lon, origin))
+    bad = np.flatnonzero(~(cos >= math.cos(math.radians(MAX_ARC_DEG))))
+    if bad.size:
+        k = int(bad[0])
+        arc = math.degrees(math.acos(min(1.0, max(-1.0, float(cos[k])))))
+        raise InvalidInputError(
+            f"{what} {k} (lat {show(lat[k])}, lon {show(lon[k])}) is {arc:.4g}° of arc from the "
+            f"origin (lat {show(origin[0])}, lon {show(origin[1])}); the local east-north frame covers "
+            f"at most {MAX_ARC_DEG:g}° (farther away, east and north no longer pin a point down): choose "
+            "an origin nearer to the points"
+        )
+
+
+# --- JSON input --------------------------------------------------------------------------------
+
+
+def parse_json(text: str, what: str) -> Any:
+    """``json.loads(text)``, with every way it fails as InvalidInputError naming ``what``.
+
+    Integers beyond the float range (``10**400``; ``int`` refuses more than 4300 digits) and nesting
+    deeper than the recursion limit would otherwise escape as ValueError, OverflowError or
+    RecursionError.
+    """
+
+    label = what if "JSON" in what else f"{what} JSON"  # not "GeoJSON JSON"
+
+    def integer(s: str) -> int:
+        digits = len(s.lstrip("-"))
+        if digits <= 308:  # below 1e308: float() of it is finite
+            return int(s)
+        raise InvalidInputError(
+            f"{label} has an integer of {digits} digits ({s[:8]}...), beyond the float range (±1.8e308)"
+        )
+
+    try:
+        return json.loads(text, parse_int=integer)
+    except json.JSONDecodeError as exc:
+        raise InvalidInputError(f"cannot parse {label}: {exc}") from exc
+    except RecursionError:
+        raise InvalidInputError(f"cannot parse {label}: nested too deeply") from None
+
+
+def json_object(data: dict | str, what: str) -> dict:
+    """``data`` (a dict, or JSON text of an object) as a dict, or InvalidInputError naming ``what``."""
+    if isinstance(data, str):
+        data = parse_json(data, what)
+    if not isinstance(data, dict):
+        raise InvalidInputError(f"{what} must be a JSON object")
+    return data

@@ -9,6 +9,7 @@ __all__ = [
     "SolverError",
     "PrecisionError",
     "OutputError",
+    "PlotUnavailableError",
 ]
 
 
@@ -46,4 +47,11 @@ class OutputError(ToflyError, OSError):
 
     Also an :class:`OSError` with the operating system's ``errno``, and it names the user's path,
     never a temporary file. Nothing partial is left behind.
+    """
+
+
+class PlotUnavailableError(ToflyError):
+    """matplotlib, which the figures need, is not installed (``pip install 'tofly[plot]'``).
+
+    ``tofly demo``, ``survey`` and ``report`` raise it before any work, so that nothing is written.
     """

@@ -5,17 +5,27 @@
 - :class:`Region`: a validated polygon in local ENU metres, from ENU, GeoJSON, KML or a QGC ``.plan``;
 - :func:`lawnmower`: zig-zag capture points over a region; :func:`spiral`: inward offset laps;
   :func:`layers`: stacked lawnmower layers; :func:`orbit`: a circle around a point of interest;
-  :func:`facade`: a vertical wall scan.
+  :func:`facade`: a vertical wall scan;
+- :func:`plan_survey`: all of it and :func:`tofly.plan`, a :class:`SurveyPlan` (``tofly survey``'s
+  library half); :func:`zigzag`: the paper's survey grid of waypoints.
+
+The survey's quality figures are :func:`tofly.analysis.survey_quality`.
 """
 
 from __future__ import annotations
 
-from .camera import Camera, blur_speed_cap, trigger_speed_cap
+from .camera import CAMERAS, Camera, blur_speed_cap, trigger_speed_cap
+from .mission import PATTERNS, SurveyPlan, plan_survey, zigzag
 from .patterns import MAX_CAPTURE_POINTS, facade, lawnmower, layers, orbit, spiral
 from .regions import Region
 
 __all__ = [
+    "CAMERAS",
+    "PATTERNS",
     "Camera",
+    "SurveyPlan",
+    "plan_survey",
+    "zigzag",
     "blur_speed_cap",
     "trigger_speed_cap",
     "Region",

@@ -24,17 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import number, positive_float, show
+from .._validate import non_negative_float, number, positive_float, show
 from ..errors import InvalidInputError
 
-__all__ = ["Camera", "blur_speed_cap", "trigger_speed_cap"]
-
-
-def _interval(value: float) -> float:
-    v = number("min_trigger_interval_s", value)
-    if not math.isfinite(v) or v < 0.0:
-        raise InvalidInputError(f"min_trigger_interval_s must be finite and >= 0, got {show(value)}")
-    return v
+__all__ = ["CAMERAS", "Camera", "blur_speed_cap", "trigger_speed_cap"]
 
 
 def _overlap(name: str, value: float) -> float:
@@ -94,7 +87,8 @@ class Camera:
             if not ok:
                 raise InvalidInputError(f"{field_name} must be a positive integer, got {show(value)}")
             object.__setattr__(self, field_name, int(value))
-        object.__setattr__(self, "min_trigger_interval_s", _interval(self.min_trigger_interval_s))
+        interval = non_negative_float("min_trigger_interval_s", self.min_trigger_interval_s)
+        object.__setattr__(self, "min_trigger_interval_s", interval)
         if not isinstance(self.landscape, (bool, np.bool_)):
             raise InvalidInputError(f"landscape must be True or False, got {show(self.landscape)}")
         object.__setattr__(self, "landscape", bool(self.landscape))
@@ -207,7 +201,14 @@ def trigger_speed_cap(trigger_distance_m: float, min_trigger_interval_s: float) 
         If the distance is not positive and finite or the interval is negative or not finite.
     """
     d = positive_float("trigger_distance_m", trigger_distance_m)
-    interval = _interval(min_trigger_interval_s)
+    interval = non_negative_float("min_trigger_interval_s", min_trigger_interval_s)
     if interval == 0.0:
         return math.inf
     return d / interval
+
+
+#: Cameras known by name, as ``tofly survey --camera NAME`` takes them (QGC's figures for the same
+#: models).
+CAMERAS: dict[str, Camera] = {
+    "sony-ilce-qx1": Camera(23.2, 15.4, 5456, 3632, 16.0, name="Sony ILCE-QX1"),
+}

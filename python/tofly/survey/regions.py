@@ -15,8 +15,6 @@ verticals at the two points), else InvalidInputError.
 
 from __future__ import annotations
 
-import json
-import math
 import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -29,56 +27,13 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.validation import explain_validity
 
-from .._validate import show
+from .._validate import MAX_ARC_DEG, check_latlon, check_near_origin, json_object, show
 from ..errors import InvalidInputError
 
 __all__ = ["MAX_ARC_DEG", "Region"]
 
 #: A ring given as (x, y) or (lat, lon) pairs.
 Ring = Sequence[Sequence[float]]
-
-#: Largest arc between a geodetic point and the origin (the angle between their verticals), degrees.
-#: The east/north coordinates of a point at a given height pin it down with a sensitivity of 1/cos of
-#: this angle, and not at all at 90°, where the near and the far point share them; 60° (about
-#: 6,700 km of arc, east/north up to about 5,500 km) keeps that factor at 2 or less and covers any
-#: drone flight with a wide margin.
-MAX_ARC_DEG = 60.0
-
-
-def _check_geodetic(lat: np.ndarray, lon: np.ndarray) -> None:
-    if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
-        raise InvalidInputError("latitude and longitude must be finite")
-    if np.any(np.abs(lat) > 90.0):
-        raise InvalidInputError(f"latitude outside [-90, 90]: {show(lat[np.abs(lat) > 90.0][0])}")
-    if np.any(np.abs(lon) > 180.0):
-        raise InvalidInputError(f"longitude outside [-180, 180]: {show(lon[np.abs(lon) > 180.0][0])}")
-
-
-def _vertical(lat: Any, lon: Any) -> np.ndarray:
-    """Unit ellipsoid normals (ECEF) at geodetic ``lat, lon`` (degrees), shape ``(..., 3)``."""
-    la, lo = np.radians(lat), np.radians(lon)
-    return np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1)
-
-
-def _arc_cosine(lat: Any, lon: Any, origin: Sequence[float]) -> np.ndarray:
-    """Cosine of the angle between the verticals at the points and at the origin."""
-    return _vertical(lat, lon) @ _vertical(origin[0], origin[1])
-
-
-def _check_near_origin(lat: np.ndarray, lon: np.ndarray, origin: Sequence[float], what: str) -> None:
-    """InvalidInputError unless every point is within :data:`MAX_ARC_DEG` of arc of the origin."""
-    lat, lon = np.atleast_1d(lat), np.atleast_1d(lon)
-    cos = np.atleast_1d(_arc_cosine(lat, lon, origin))
-    bad = np.flatnonzero(~(cos >= math.cos(math.radians(MAX_ARC_DEG))))
-    if bad.size:
-        k = int(bad[0])
-        arc = math.degrees(math.acos(min(1.0, max(-1.0, float(cos[k])))))
-        raise InvalidInputError(
-            f"{what} {k} (lat {show(lat[k])}, lon {show(lon[k])}) is {arc:.4g}° of arc from the "
-            f"origin (lat {show(origin[0])}, lon {show(origin[1])}); the local east-north frame covers "
-            f"at most {MAX_ARC_DEG:g}° (farther away, east and north no longer pin a point down): choose "
-            "an origin nearer to the points"
-        )
 
 
 def _as_ring(points: Any, what: str) -> np.ndarray:
@@ -116,7 +71,7 @@ def _resolve_origin(origin: Sequence[float] | None, first_latlon: np.ndarray) ->
         raise InvalidInputError(f"origin must be (lat, lon) or (lat, lon, alt), got {show(origin)}")
     if not np.all(np.isfinite(o)):
         raise InvalidInputError(f"origin must be finite, got {show(origin)}")
-    _check_geodetic(o[:1], o[1:2])
+    check_latlon(o[:1], o[1:2], "origin")
     return float(o[0]), float(o[1]), float(o[2]) if o.size == 3 else 0.0
 
 
@@ -152,11 +107,11 @@ def _geodetic_polygons(
         raise InvalidInputError(f"{what}: no polygon found")
     for shell, holes in polygons:
         for ring in (shell, *holes):
-            _check_geodetic(ring[:, 0], ring[:, 1])
+            check_latlon(ring[:, 0], ring[:, 1], what)
     o = _resolve_origin(origin, polygons[0][0][0])
 
     def enu(ring: np.ndarray) -> np.ndarray:
-        _check_near_origin(ring[:, 0], ring[:, 1], o, f"{what} vertex")
+        check_near_origin(ring[:, 0], ring[:, 1], o, f"{what} vertex")
         e, n, _ = pymap3d.geodetic2enu(ring[:, 0], ring[:, 1], np.full(len(ring), o[2]), *o)
         return np.column_stack([e, n])
 
@@ -241,7 +196,7 @@ class Region:
         origin : (lat, lon) or (lat, lon, alt), optional
             ENU origin; default the first vertex of the first exterior ring, altitude 0.
         """
-        obj = _load_json(data, "GeoJSON")
+        obj = json_object(data, "GeoJSON")
         polygons: list[tuple[np.ndarray, list[np.ndarray]]] = []
 
         def lonlat(ring: Any, what: str) -> np.ndarray:
@@ -359,7 +314,7 @@ class Region:
         origin : (lat, lon) or (lat, lon, alt), optional
             ENU origin; default the plan's ``plannedHomePosition``, else the first polygon vertex.
         """
-        obj = _load_json(data, "QGC plan")
+        obj = json_object(data, "QGC plan")
         items = obj.get("mission", {}).get("items") if isinstance(obj.get("mission"), dict) else None
         if not isinstance(items, list):
             raise InvalidInputError("QGC plan has no mission.items list")
@@ -372,37 +327,3 @@ class Region:
                 geom, o = _geodetic_polygons([(ring, [])], origin, "QGC survey polygon")
                 return cls(geom, o)
         raise InvalidInputError('QGC plan has no item with complexItemType "survey"')
-
-
-def _parse_json(text: str, what: str) -> Any:
-    """``json.loads(text)``, with every way it fails as InvalidInputError naming ``what``.
-
-    Integers beyond the float range (``10**400``; ``int`` refuses more than 4300 digits) and nesting
-    deeper than the recursion limit would otherwise escape as ValueError, OverflowError or
-    RecursionError.
-    """
-
-    label = what if "JSON" in what else f"{what} JSON"  # not "GeoJSON JSON"
-
-    def integer(s: str) -> int:
-        digits = len(s.lstrip("-"))
-        if digits <= 308:  # below 1e308: float() of it is finite
-            return int(s)
-        raise InvalidInputError(
-            f"{label} has an integer of {digits} digits ({s[:8]}...), beyond the float range (±1.8e308)"
-        )
-
-    try:
-        return json.loads(text, parse_int=integer)
-    except json.JSONDecodeError as exc:
-        raise InvalidInputError(f"cannot parse {label}: {exc}") from exc
-    except RecursionError:
-        raise InvalidInputError(f"cannot parse {label}: nested too deeply") from None
-
-
-def _load_json(data: dict | str, what: str) -> dict:
-    if isinstance(data, str):
-        data = _parse_json(data, what)
-    if not isinstance(data, dict):
-        raise InvalidInputError(f"{what} must be a JSON object")
-    return data

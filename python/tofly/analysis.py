@@ -1,18 +1,34 @@
-"""How good is a planned survey flight: time against QGC's estimate, excursions, speed caps."""
+"""How good is a planned survey flight: time against QGC's estimate, excursions, speed caps.
+
+An analysis of a stage's output (a :class:`~tofly.trajectory.Flight`) against its input (a region):
+:func:`survey_quality` takes any flight, tofly's plans and the minimum-snap baseline alike, and any
+region with a shapely ``geometry`` (a :class:`tofly.survey.Region`).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import shapely
 from numpy.typing import ArrayLike
+from shapely.geometry import MultiPolygon, Polygon
 
-from .._validate import finite_float, positive_float
-from ..errors import InvalidInputError
-from .regions import Region
+from ._validate import finite_float, is_integer, positive_float
+from .errors import InvalidInputError
+from .trajectory import Flight
 
-__all__ = ["SurveyQuality", "survey_quality"]
+__all__ = ["Area", "SurveyQuality", "survey_quality"]
+
+
+class Area(Protocol):
+    """A surveyed area, such as :class:`tofly.survey.Region`: a polygon in local ENU metres."""
+
+    @property
+    def geometry(self) -> Polygon | MultiPolygon:
+        """The area, x east and y north in m."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -56,8 +72,8 @@ class SurveyQuality:
 
 
 def survey_quality(
-    trajectory: object,
-    region: Region,
+    trajectory: Flight,
+    region: Area,
     *,
     cruise_speed: float,
     trigger_distance: float,
@@ -69,9 +85,9 @@ def survey_quality(
 
     Parameters
     ----------
-    trajectory : tofly.Trajectory
+    trajectory : tofly.Flight
         A plan through the capture points, in order.
-    region : Region
+    region : tofly.survey.Region
         The surveyed region (ENU metres).
     cruise_speed : float
         The constant speed a QGC-style estimate assumes, m/s.
@@ -89,9 +105,9 @@ def survey_quality(
     """
     cruise_speed = positive_float("cruise_speed", cruise_speed)
     trigger_distance = positive_float("trigger_distance", trigger_distance)
-    if not isinstance(region, Region):
+    if not isinstance(getattr(region, "geometry", None), (Polygon, MultiPolygon)):
         raise InvalidInputError(f"region must be a tofly.survey.Region, got {type(region).__name__}")
-    if not isinstance(samples_per_segment, (int, np.integer)) or samples_per_segment < 2:
+    if not is_integer(samples_per_segment) or samples_per_segment < 2:
         raise InvalidInputError(f"samples_per_segment must be an integer >= 2, got {samples_per_segment!r}")
     wp = np.asarray(trajectory.waypoints, dtype=float)
     m = len(wp)
