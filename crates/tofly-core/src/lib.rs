@@ -9,27 +9,56 @@
 //! with `d(t) = η − ξ t` (the paper's navigation formula).
 //!
 //! The solver does not run Newton on the paper's three scalar equations. It uses
-//! the support function of the reachable set (see [`reachable`]) and a monotone
-//! certified iteration on the final time (see [`mod@steer`]): every iterate is a
-//! proven lower bound on the minimum time, so the root it converges to is the
-//! smallest one.
+//! the support function of the reachable set and a monotone certified iteration on the
+//! final time (see [`fn@steer`]): every iterate is a proven lower bound on the minimum
+//! time, so the root it converges to is the smallest one.
+//!
+//! ## The API
+//!
+//! A [`Problem`] goes to [`fn@steer`] (or [`steer_with_hint`], or many at once to
+//! [`steer_many`], with a [`BatchStatus`] each) and comes back as a verified [`Segment`],
+//! sampled as [`Sample`]s, with its [`Sensitivities`] and [`VelocityHessian`]; a
+//! [`Trajectory`] samples many segments. Through waypoints, a [`WaypointProblem`] goes to
+//! [`optimize_velocities`] or [`optimize_velocities_from_cheap_starts`] with
+//! [`OptimizerSettings`] and comes back as an [`OptimizedPlan`] with its [`StopReason`]
+//! (module [`waypoints`], which also holds the work bounds and the cancellable variants).
+//! Bad input and infeasibility are an [`Error`].
+//!
+//! ## The modules, from the bottom up
+//!
+//! | module | holds | paper / math.md |
+//! |---|---|---|
+//! | `linalg` | plane basis, 4×4 `L D Lᵀ`, block-tridiagonal Cholesky, the Levenberg–Marquardt shift schedule | — |
+//! | `parallel` | how batches are split across threads | — |
+//! | `problem`, `error` | the two-point problem, its validation, the errors | — |
+//! | `line_integrals` | closed forms of the navigation formula's integrals | eq. "optim integrals"; "Form of the optimal control" |
+//! | `reachable` | the reachable set's support function and gauge | "A certificate of minimality" |
+//! | `steer` | the certified solve: `scaling`, `bounds` (`T₀`), `certificate` (φ and its root), `continuation` (the next costate), `verify` | "A certificate of minimality" |
+//! | `segment` | a solved segment: state, costates, Hamiltonian, sensitivities, velocity Hessian | eqs. "solution form", "costate"; "Costate, Hamiltonian, sensitivities" |
+//! | `trajectory` | consecutive segments sampled together | — |
+//! | `batch` | parallel batch solves | — |
+//! | `waypoints` | Newton on `Σ T_i` over the waypoint velocities: `starts`, `newton` | "Through many waypoints" |
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
-pub mod batch;
-pub mod error;
-pub mod line_integrals;
-pub mod problem;
-pub mod reachable;
-pub mod segment;
-pub mod steer;
+mod batch;
+mod error;
+mod linalg;
+mod line_integrals;
+mod parallel;
+mod problem;
+mod reachable;
+mod segment;
+mod steer;
+mod trajectory;
 pub mod waypoints;
 
 pub use batch::{steer_many, BatchStatus};
 pub use error::Error;
-pub use problem::Problem;
+pub use problem::{Problem, MAX_MAGNITUDE};
 pub use segment::{Sample, Segment, Sensitivities, VelocityHessian};
 pub use steer::{steer, steer_with_hint, PRECISION_MARGIN};
+pub use trajectory::Trajectory;
 pub use waypoints::{
     optimize_velocities, optimize_velocities_from_cheap_starts, OptimizedPlan, OptimizerSettings,
     StopReason, WaypointProblem,

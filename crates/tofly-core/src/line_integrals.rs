@@ -7,7 +7,8 @@
 //! integral over a line `w(σ) = w0 + σ w1`, `σ ∈ [0, len]`:
 //!
 //! * `m0 = ∫ w/‖w‖ dσ`, `m1 = ∫ σ w/‖w‖ dσ`, `norm = ∫ ‖w‖ dσ` ([`line_moments`]);
-//! * `Q_k = ∫ σ^k u⊥u⊥ᵀ/‖w‖ dσ` in a plane ([`plane_hessian_moments`]).
+//! * `Q_k = ∫ σ^k u⊥u⊥ᵀ/‖w‖ dσ` in a plane, with the support function's moments
+//!   ([`plane_support_moments`]).
 //!
 //! Write `w = w_c + y ê/…` about the point of closest approach: `ê = w1/A` with
 //! `A = ‖w1‖`, `y = w·ê`, `δ = ‖w_c‖`, `ρ = ‖w‖ = √(δ² + y²)`. In these variables
@@ -287,11 +288,13 @@ fn gauss_legendre<const D: usize>(
 /// the line passes exactly through the origin the transverse entries diverge
 /// like `ln(1/δ)`; `δ` is floored at `1e-14` of the line's size there, which
 /// keeps them finite for a Newton direction.
-pub fn plane_hessian_moments(w0: &Vector2<f64>, w1: &Vector2<f64>, len: f64) -> [Matrix2<f64>; 3] {
+/// (The solver takes them from [`plane_support_moments`]; the tests check them alone.)
+#[cfg(test)]
+fn plane_hessian_moments(w0: &Vector2<f64>, w1: &Vector2<f64>, len: f64) -> [Matrix2<f64>; 3] {
     plane_support_moments(w0, w1, len).1
 }
 
-/// [`line_moments`] and [`plane_hessian_moments`] of one line in the plane, from one
+/// [`line_moments`] and the Hessian moments `Q_k` of one line in the plane, from one
 /// closest-approach setup: the support function with its gradient and Hessian.
 pub fn plane_support_moments(
     w0: &Vector2<f64>,

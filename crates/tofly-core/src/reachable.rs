@@ -16,14 +16,17 @@
 //! By the reflection symmetry of `K(T)`, the maximising `λ` lies in the plane of
 //! `Δr` and `Δv`; the solve works there, in two dimensions.
 
-use crate::line_integrals::{line_moments, line_norm_integral, plane_support_moments};
+use crate::linalg::{ldl_solve, ShiftSchedule, ARMIJO_FRACTION};
+#[cfg(test)]
+use crate::line_integrals::line_moments;
+use crate::line_integrals::{line_norm_integral, plane_support_moments};
 use nalgebra::{Matrix4, Vector2, Vector4};
 
 /// The support function of `K(T)` in the plane, with its gradient and Hessian.
 ///
 /// `λ = (a₁, a₂, b₁, b₂)`; `grad = (∫τu, ∫u)` is the boundary point with normal `λ`.
 #[derive(Debug, Clone, Copy)]
-pub struct Support {
+pub(crate) struct Support {
     /// `h(λ) = ∫₀ᵀ ‖a τ + b‖ dτ`.
     pub h: f64,
     /// `∇h(λ)`.
@@ -36,15 +39,16 @@ fn split(l: &Vector4<f64>) -> (Vector2<f64>, Vector2<f64>) {
     (Vector2::new(l[0], l[1]), Vector2::new(l[2], l[3]))
 }
 
-/// `h(λ)` and `∇h(λ)` only.
-pub fn support_value(l: &Vector4<f64>, t: f64) -> (f64, Vector4<f64>) {
+/// `h(λ)` and `∇h(λ)` only (for the tests: the solver always needs the Hessian too).
+#[cfg(test)]
+fn support_value(l: &Vector4<f64>, t: f64) -> (f64, Vector4<f64>) {
     let (a, b) = split(l);
     let m = line_moments(&b, &a, t);
     (m.norm, Vector4::new(m.m1[0], m.m1[1], m.m0[0], m.m0[1]))
 }
 
 /// `h(λ)`, `∇h(λ)` and `∇²h(λ)`.
-pub fn support(l: &Vector4<f64>, t: f64) -> Support {
+pub(crate) fn support(l: &Vector4<f64>, t: f64) -> Support {
     let (a, b) = split(l);
     let (m, [q0, q1, q2]) = plane_support_moments(&b, &a, t);
     let grad = Vector4::new(m.m1[0], m.m1[1], m.m0[0], m.m0[1]);
@@ -61,30 +65,65 @@ pub fn support(l: &Vector4<f64>, t: f64) -> Support {
 }
 
 /// The minimum-energy (L2) costate for the same boundary data: a good start for [`gauge`].
-pub fn energy_optimal_normal(delta: &Vector4<f64>, t: f64) -> Vector4<f64> {
+pub(crate) fn energy_optimal_normal(delta: &Vector4<f64>, t: f64) -> Vector4<f64> {
     let (dr, dv) = split(delta);
     let a = dr * (12.0 / (t * t * t)) - dv * (6.0 / (t * t));
     let b = dr * (-6.0 / (t * t)) + dv * (4.0 / t);
     Vector4::new(a[0], a[1], b[0], b[1])
 }
 
+/// Why [`gauge`] stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum GaugeStop {
+    /// `λ` is the minimiser to rounding: the gradient of `F` vanished, or the Newton
+    /// decrement did.
+    Minimised,
+    /// No shifted Newton step decreases `F` at rounding level: `λ` is the minimiser as far
+    /// as f64 can tell.
+    NoDescent,
+    /// The step limit came first (any `λ` gives a valid lower bound all the same).
+    StepLimit,
+}
+
+impl GaugeStop {
+    /// Whether `λ` is the minimiser to rounding.
+    pub(crate) fn converged(self) -> bool {
+        !matches!(self, GaugeStop::StepLimit)
+    }
+}
+
 /// Result of [`gauge`].
 #[derive(Debug, Clone, Copy)]
-pub struct Gauge {
+pub(crate) struct Gauge {
     /// The best normal found, scaled so that `h(λ) ≈ m`.
     pub normal: Vector4<f64>,
     /// `m = λ·Δ / h(λ)`: a lower bound on the gauge for any `λ`, exact at the optimum.
     pub m: f64,
     /// `h(λ)` at the returned normal.
     pub h: f64,
-    /// Newton iterations used.
-    pub iterations: usize,
-    /// Whether `λ` is the minimiser to rounding.
-    pub converged: bool,
+    /// Why the Newton iteration stopped.
+    pub stop: GaugeStop,
     /// The last normal at which the full support (with its Hessian) was evaluated, and
     /// that support: a local model of `K(T)` for the caller.
     pub model: Option<(Vector4<f64>, Support)>,
 }
+
+/// The gradient of `F` at or below this fraction of `‖Δ‖` is rounding: `λ` is the minimiser.
+const GRADIENT_TOL: f64 = 1e-15;
+/// A Newton decrement below this fraction of `|F|` is below the rounding of `F`, where Armijo
+/// cannot see the decrease: the step is taken whole.
+const WHOLE_STEP_DECREMENT: f64 = 1e-13;
+/// A whole step with a decrement below this fraction of `|F|` reaches the minimiser.
+const MINIMISED_DECREMENT: f64 = 1e-20;
+/// Levenberg–Marquardt shifts tried per Newton step before giving up on descent.
+const MAX_SHIFTS: usize = 40;
+/// Halvings of one backtracking line search.
+const MAX_HALVINGS: usize = 30;
+/// The shift schedule, in units of the largest diagonal entry of the Newton matrix.
+const SHIFT: ShiftSchedule = ShiftSchedule {
+    floor: 1e-14,
+    cut: 1e-16,
+};
 
 /// Gauge of `Δ = (Δr, Δv)` (plane coordinates) with respect to `K(T)`.
 ///
@@ -95,149 +134,178 @@ pub struct Gauge {
 /// thrust) where the Hessian is singular. At most `max_iter` Newton steps; the
 /// caller may stop early because any `λ` gives a valid lower bound `m`.
 /// Returns `None` if `Δ = 0` or `T ≤ 0`.
-pub fn gauge(delta: &Vector4<f64>, t: f64, start: &Vector4<f64>, max_iter: usize) -> Option<Gauge> {
-    let dn = delta.norm();
-    if dn == 0.0 || t.is_nan() || t <= 0.0 {
-        return None;
+pub(crate) fn gauge(
+    delta: &Vector4<f64>,
+    t: f64,
+    start: &Vector4<f64>,
+    max_iter: usize,
+) -> Option<Gauge> {
+    let mut run = GaugeNewton::start(delta, t, start)?;
+    while run.iterations < max_iter && run.stop.is_none() {
+        run.step(max_iter);
     }
-    let h_of = |l: &Vector4<f64>| {
-        let (a, b) = split(l);
-        line_norm_integral(&b, &a, t)
-    };
-    // The best multiple of the start (F is quadratic along a ray), taken from one
-    // evaluation: h is 1-homogeneous, so ∇h is unchanged and ∇²h scales by 1/c.
-    let rescaled = |l: Vector4<f64>| {
-        let mut s = support(&l, t);
-        let dot = l.dot(delta);
-        (s.h > 0.0 && dot > 0.0).then(|| {
-            let c = dot / (s.h * s.h);
-            s.h *= c;
-            s.hess /= c;
-            (l * c, s)
+    run.finish()
+}
+
+/// The damped Newton iteration of [`gauge`] between steps.
+struct GaugeNewton<'a> {
+    delta: &'a Vector4<f64>,
+    /// `‖Δ‖`.
+    size: f64,
+    t: f64,
+    /// The iterate `λ`.
+    x: Vector4<f64>,
+    /// The support at `x` when already known.
+    known: Option<Support>,
+    /// `h(x)` when known (alone).
+    hx: Option<f64>,
+    /// The Levenberg–Marquardt shift.
+    nu: f64,
+    iterations: usize,
+    stop: Option<GaugeStop>,
+    model: Option<(Vector4<f64>, Support)>,
+}
+
+impl<'a> GaugeNewton<'a> {
+    /// The best multiple of `start` (else of the minimum-energy normal), or `None` if
+    /// `Δ = 0`, `T ≤ 0` or neither start has `λ·Δ > 0`.
+    fn start(delta: &'a Vector4<f64>, t: f64, start: &Vector4<f64>) -> Option<Self> {
+        let size = delta.norm();
+        if size == 0.0 || t.is_nan() || t <= 0.0 {
+            return None;
+        }
+        // The best multiple of the start (F is quadratic along a ray), taken from one
+        // evaluation: h is 1-homogeneous, so ∇h is unchanged and ∇²h scales by 1/c.
+        let rescaled = |l: Vector4<f64>| {
+            let mut s = support(&l, t);
+            let dot = l.dot(delta);
+            (s.h > 0.0 && dot > 0.0).then(|| {
+                let c = dot / (s.h * s.h);
+                s.h *= c;
+                s.hess /= c;
+                (l * c, s)
+            })
+        };
+        let (x, s0) = rescaled(*start).or_else(|| rescaled(energy_optimal_normal(delta, t)))?;
+        Some(Self {
+            delta,
+            size,
+            t,
+            x,
+            known: Some(s0),
+            hx: Some(s0.h),
+            nu: 0.0,
+            iterations: 0,
+            stop: None,
+            model: None,
         })
-    };
-    let (mut x, s0) = rescaled(*start).or_else(|| rescaled(energy_optimal_normal(delta, t)))?;
-    // The support at `x` when already known, and `h(x)` alone when only that is.
-    let mut known = Some(s0);
-    let mut hx = Some(s0.h);
-    let mut nu = 0.0;
-    let mut iterations = 0;
-    let mut converged = false;
-    let mut model = None;
-    while iterations < max_iter && !converged {
-        iterations += 1;
-        let s = known.take().unwrap_or_else(|| support(&x, t));
-        model = Some((x, s));
-        hx = Some(s.h);
-        let g = s.grad * s.h - delta;
-        if g.norm() <= 1e-15 * dn {
-            converged = true;
-            break;
+    }
+
+    /// `h(λ)` alone.
+    fn h_of(&self, l: &Vector4<f64>) -> f64 {
+        let (a, b) = split(l);
+        line_norm_integral(&b, &a, self.t)
+    }
+
+    /// One Newton iteration; sets `stop` once `x` is the minimiser to rounding.
+    fn step(&mut self, max_iter: usize) {
+        self.iterations += 1;
+        let s = self
+            .known
+            .take()
+            .unwrap_or_else(|| support(&self.x, self.t));
+        self.model = Some((self.x, s));
+        self.hx = Some(s.h);
+        let g = s.grad * s.h - self.delta;
+        if g.norm() <= GRADIENT_TOL * self.size {
+            self.stop = Some(GaugeStop::Minimised);
+            return;
         }
         let hm = s.grad * s.grad.transpose() + s.hess * s.h;
-        let scale = hm.diagonal().max().max(f64::MIN_POSITIVE);
-        let f0 = 0.5 * s.h * s.h - x.dot(delta);
+        let f0 = 0.5 * s.h * s.h - self.x.dot(self.delta);
         // Another Newton step follows this one: the full support at the trial point
         // of the whole step, which is usually accepted, serves it too.
-        let more = iterations < max_iter;
-        let mut accepted = false;
-        for _ in 0..40 {
-            let shifted = hm + Matrix4::identity() * (nu * scale);
-            let Some(p) = ldl_solve(&shifted, &g) else {
-                nu = (nu * 10.0).max(1e-14);
+        let more = self.iterations < max_iter;
+        if !self.shifted_step(&hm, &g, f0, more) {
+            self.stop = Some(GaugeStop::NoDescent);
+        }
+    }
+
+    /// The Newton step on `F` (value `f0`, gradient `g`, Hessian `hm`), shifted until a
+    /// backtracking line search accepts it; whether one was.
+    fn shifted_step(&mut self, hm: &Matrix4<f64>, g: &Vector4<f64>, f0: f64, more: bool) -> bool {
+        let scale = hm.diagonal().max().max(f64::MIN_POSITIVE);
+        for _ in 0..MAX_SHIFTS {
+            let shifted = hm + Matrix4::identity() * (self.nu * scale);
+            let Some(p) = ldl_solve(&shifted, g) else {
+                self.nu = SHIFT.raise(self.nu);
                 continue;
             };
             let p = -p;
             // The Newton decrement, about twice the distance to the minimum of F.
             let decrement = -g.dot(&p);
-            // Close to the minimum the decrease of F is below its rounding, and
-            // Armijo cannot see it: there a Newton step is taken whole.
-            if decrement <= 1e-13 * f0.abs() {
-                x += p;
-                hx = None;
-                accepted = true;
-                converged = decrement <= 1e-20 * f0.abs();
-                break;
-            }
-            let mut step = 1.0;
-            let mut halvings = 0;
-            for _ in 0..30 {
-                let xn = x + p * step;
-                let (hn, sn) = if more && halvings == 0 {
-                    let sn = support(&xn, t);
-                    (sn.h, Some(sn))
-                } else {
-                    (h_of(&xn), None)
-                };
-                if 0.5 * hn * hn - xn.dot(delta) <= f0 - 1e-4 * step * decrement {
-                    x = xn;
-                    hx = Some(hn);
-                    known = sn;
-                    accepted = true;
-                    break;
+            if decrement <= WHOLE_STEP_DECREMENT * f0.abs() {
+                self.x += p;
+                self.hx = None;
+                if decrement <= MINIMISED_DECREMENT * f0.abs() {
+                    self.stop = Some(GaugeStop::Minimised);
                 }
-                step *= 0.5;
-                halvings += 1;
+                return true;
             }
-            if accepted {
-                nu = if halvings == 0 {
-                    nu * 0.1
+            if let Some(halvings) = self.backtrack(&p, f0, decrement, more) {
+                self.nu = if halvings == 0 {
+                    SHIFT.lower(self.nu)
                 } else {
-                    (nu * 10.0).max(1e-14)
+                    SHIFT.raise(self.nu)
                 };
-                if nu < 1e-16 {
-                    nu = 0.0;
-                }
-                break;
+                return true;
             }
-            nu = (nu * 10.0).max(1e-14);
+            self.nu = SHIFT.raise(self.nu);
         }
-        if !accepted {
-            // No descent at rounding level: x is the minimiser as far as f64 can tell.
-            converged = true;
-        }
+        false
     }
-    let h = hx.unwrap_or_else(|| h_of(&x));
-    if !(h.is_finite() && h > 0.0) {
-        return None;
-    }
-    Some(Gauge {
-        normal: x,
-        m: x.dot(delta) / h,
-        h,
-        iterations,
-        converged,
-        model,
-    })
-}
 
-/// Solves `m x = g` by the square-root-free Cholesky factorisation `m = L D Lᵀ`
-/// (unit lower `L`), reading the lower triangle of the symmetric `m`; `None` unless
-/// `m` is positive definite (every pivot of `D` positive). Unrolled for 4×4: the
-/// Newton steps of [`gauge`] take one or more per iteration.
-pub(crate) fn ldl_solve(m: &Matrix4<f64>, g: &Vector4<f64>) -> Option<Vector4<f64>> {
-    // Written out: `v_ij = l_ij d_j` before the division, `i_j = 1/d_j`.
-    let pivot = |d: f64| (d > 0.0).then(|| 1.0 / d); // also refuses NaN
-    let i0 = pivot(m[(0, 0)])?;
-    let (v10, v20, v30) = (m[(1, 0)], m[(2, 0)], m[(3, 0)]);
-    let (l10, l20, l30) = (v10 * i0, v20 * i0, v30 * i0);
-    let i1 = pivot(m[(1, 1)] - v10 * l10)?;
-    let (v21, v31) = (m[(2, 1)] - v20 * l10, m[(3, 1)] - v30 * l10);
-    let (l21, l31) = (v21 * i1, v31 * i1);
-    let i2 = pivot(m[(2, 2)] - v20 * l20 - v21 * l21)?;
-    let v32 = m[(3, 2)] - v30 * l20 - v31 * l21;
-    let l32 = v32 * i2;
-    let i3 = pivot(m[(3, 3)] - v30 * l30 - v31 * l31 - v32 * l32)?;
-    // L y = g, then Lᵀ x = D⁻¹ y.
-    let y0 = g[0];
-    let y1 = g[1] - l10 * y0;
-    let y2 = g[2] - l20 * y0 - l21 * y1;
-    let y3 = g[3] - l30 * y0 - l31 * y1 - l32 * y2;
-    let x3 = y3 * i3;
-    let x2 = y2 * i2 - l32 * x3;
-    let x1 = y1 * i1 - l21 * x2 - l31 * x3;
-    let x0 = y0 * i0 - l10 * x1 - l20 * x2 - l30 * x3;
-    Some(Vector4::new(x0, x1, x2, x3))
+    /// Armijo backtracking along `p` from `x`; the number of halvings of the accepted step.
+    fn backtrack(
+        &mut self,
+        p: &Vector4<f64>,
+        f0: f64,
+        decrement: f64,
+        more: bool,
+    ) -> Option<usize> {
+        let mut step = 1.0;
+        for halvings in 0..MAX_HALVINGS {
+            let xn = self.x + p * step;
+            let (hn, sn) = if more && halvings == 0 {
+                let sn = support(&xn, self.t);
+                (sn.h, Some(sn))
+            } else {
+                (self.h_of(&xn), None)
+            };
+            if 0.5 * hn * hn - xn.dot(self.delta) <= f0 - ARMIJO_FRACTION * step * decrement {
+                self.x = xn;
+                self.hx = Some(hn);
+                self.known = sn;
+                return Some(halvings);
+            }
+            step *= 0.5;
+        }
+        None
+    }
+
+    fn finish(self) -> Option<Gauge> {
+        let h = self.hx.unwrap_or_else(|| self.h_of(&self.x));
+        if !(h.is_finite() && h > 0.0) {
+            return None;
+        }
+        Some(Gauge {
+            normal: self.x,
+            m: self.x.dot(self.delta) / h,
+            h,
+            stop: self.stop.unwrap_or(GaugeStop::StepLimit),
+            model: self.model,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -270,34 +338,6 @@ mod tests {
     }
 
     #[test]
-    fn ldl_solve_matches_nalgebra_and_refuses_indefinite() {
-        // Against nalgebra's Cholesky on SPD matrices BᵀB + εI of condition up to ~1e8:
-        // both are backward stable, so the solutions agree to ~cond · 1e-16 ≤ 1e-7 relative.
-        let mut seed = 0x5EEDu64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
-        for k in 0..200 {
-            let b = Matrix4::from_fn(|_, _| next());
-            let m = b.transpose() * b + Matrix4::identity() * 10f64.powi(-(k % 8));
-            let g = Vector4::from_fn(|_, _| next());
-            let x = ldl_solve(&m, &g).unwrap();
-            let reference = m.cholesky().unwrap().solve(&g);
-            assert!(
-                (x - reference).norm() <= 1e-7 * reference.norm(),
-                "{x:?} vs {reference:?}"
-            );
-        }
-        let indefinite = Matrix4::from_diagonal(&Vector4::new(1.0, 2.0, -1e-3, 4.0));
-        assert!(ldl_solve(&indefinite, &Vector4::repeat(1.0)).is_none());
-        let nan = Matrix4::from_element(f64::NAN);
-        assert!(ldl_solve(&nan, &Vector4::repeat(1.0)).is_none());
-    }
-
-    #[test]
     fn gauge_of_a_boundary_point_is_one() {
         // The boundary point of K(T) with a chosen normal has gauge exactly one.
         let l = Vector4::new(0.9, 0.1, -0.5, 0.4);
@@ -305,7 +345,7 @@ mod tests {
         let (_, p) = support_value(&l, t);
         for scale in [0.5, 1.0, 3.0] {
             let g = gauge(&(p * scale), t, &Vector4::new(1.0, 0.0, 0.0, 1.0), 80).unwrap();
-            assert!(g.converged);
+            assert!(g.stop.converged());
             // The gauge is 1-homogeneous; Newton converges to rounding.
             assert!((g.m - scale).abs() <= 1e-13 * scale, "{} vs {scale}", g.m);
             let dir = g.normal.normalize();

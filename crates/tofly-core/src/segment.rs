@@ -2,9 +2,9 @@
 //! sensitivities (paper, eqs. "solution form" and "costate"; math.md,
 //! "Costate, Hamiltonian, sensitivities").
 
+use crate::linalg::plane_basis;
 use crate::line_integrals::{line_moments, line_norm_integral};
 use crate::reachable::support;
-use crate::steer::plane_basis;
 use crate::{Problem, Vec3};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector4};
 
@@ -191,10 +191,11 @@ impl Segment {
     ///
     /// with `u_T` the thrust direction at `t = 0`. Differentiating the gradient
     /// `(−κ d(0), κ b)` ([`Self::sensitivities`]) along the solution gives the Hessian.
-    /// `∇²h` comes from [`crate::line_integrals::plane_hessian_moments`] in the plane of
-    /// `(a, b)`, and its trace out of the plane. Where the costate line passes through
-    /// the origin the exact Hessian degenerates (the thrust flips sign there); the floor
-    /// of `plane_hessian_moments` keeps it finite, which is what a Newton model needs.
+    /// `∇²h` comes from the closed-form moments `Q_k = ∫ τ^k u⊥u⊥ᵀ/‖w‖ dτ` in the plane of
+    /// `(a, b)` (`line_integrals.rs`), and its trace out of the plane. Where the costate line
+    /// passes through the origin the exact Hessian degenerates (the thrust flips sign there);
+    /// the floor on the line's distance from the origin in those moments keeps it finite,
+    /// which is what a Newton model needs.
     /// `None` for a zero-duration segment or a singular system.
     pub fn velocity_hessian(&self) -> Option<VelocityHessian> {
         let t = self.duration;

@@ -30,7 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_WAYPOINTS", tofly_core::waypoints::MAX_WAYPOINTS)?;
     m.add("MAX_ITERATIONS", tofly_core::waypoints::MAX_ITERATIONS)?;
     m.add("MIN_SEPARATION", tofly_core::waypoints::MIN_SEPARATION)?;
-    m.add("MAX_MAGNITUDE", tofly_core::problem::MAX_MAGNITUDE)?;
+    m.add("MAX_MAGNITUDE", tofly_core::MAX_MAGNITUDE)?;
     m.add("PRECISION_MARGIN", tofly_core::PRECISION_MARGIN)?;
     m.add("MAX_ROWS", batch::MAX_ROWS)?;
     Ok(())

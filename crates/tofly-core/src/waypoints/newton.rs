@@ -1,0 +1,419 @@
+//! Newton's method on the total flight time `Σ T_i` over the interior waypoint velocities
+//! (math.md, "Through many waypoints").
+//!
+//! The model is exact: the gradient is the jump of the velocity costate at each waypoint
+//! ([`crate::Segment::sensitivities`]) and the Hessian is block tridiagonal, one 6×6 block
+//! per segment ([`crate::Segment::velocity_hessian`]). One iteration ([`Newton::step`])
+//! reduces the model to the free directions ([`Newton::reduced_model`]: Bertsekas'
+//! ε-active set on the speed caps), solves it with a Levenberg–Marquardt shift
+//! ([`Newton::newton_direction`]), backtracks on the projected path
+//! ([`Newton::line_search`]) and adapts the shift ([`Newton::accept`]).
+
+use super::{cancelled, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
+use super::{CAP_ROUNDING, MAX_TRIALS};
+use crate::linalg::{solve_block_tridiagonal, ShiftSchedule, ARMIJO_FRACTION};
+use crate::parallel::MIN_PER_TASK;
+use crate::{steer, steer_with_hint, Error, Problem, Segment, Vec3, VelocityHessian};
+use nalgebra::Matrix3;
+use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
+
+/// Largest entry of a segment's velocity Hessian, in units of `1 / (accel_max² T)`, taken
+/// as genuine: far above the entries of genuine Hessians, far below those of near-singular
+/// implicit solves, on which Newton stalls (docs/benchmarks.md, "Layout of the core").
+const HESSIAN_BOUND: f64 = 1e12;
+/// Widest band below a cap (m/s) in which a waypoint pushed outwards counts as on the cap.
+const MAX_ACTIVE_BAND: f64 = 0.01;
+/// Levenberg–Marquardt shifts tried per iteration before the model counts as never
+/// positive definite.
+const MAX_SHIFTS: usize = 60;
+/// The shift schedule, in units of the mean diagonal curvature of the model.
+const SHIFT: ShiftSchedule = ShiftSchedule {
+    floor: 1e-8,
+    cut: 1e-12,
+};
+/// The noise of the total time relative to itself: each segment's time is certified to a
+/// gauge of 1 ± 1e-13, and cold and warm solves differ by that much.
+const TOTAL_TIME_NOISE: f64 = 1e-12;
+
+impl WaypointProblem {
+    /// Segments and total time for the full velocity list, each segment warm-started from
+    /// the matching segment of `near` if given ([`steer_with_hint`]: still certified).
+    /// Once `cancel` is set the remaining segments fail unsolved (the caller checks
+    /// `cancel`).
+    pub(super) fn evaluate(
+        &self,
+        v: &[Vec3],
+        near: Option<&[Segment]>,
+        cancel: &AtomicBool,
+    ) -> Result<(f64, Vec<Segment>), Error> {
+        let solve = |i: usize| {
+            if cancelled(cancel) {
+                return Err(Error::Solver("cancelled".into()));
+            }
+            let problem = Problem {
+                start_position: self.waypoints[i],
+                start_velocity: v[i],
+                end_position: self.waypoints[i + 1],
+                end_velocity: v[i + 1],
+                accel_max: self.accel_max,
+                gravity: self.gravity,
+            };
+            match near {
+                Some(segs) => steer_with_hint(&problem, &segs[i]),
+                None => steer(&problem),
+            }
+        };
+        let segments = (0..self.waypoints.len() - 1)
+            .into_par_iter()
+            .with_min_len(MIN_PER_TASK)
+            .map(solve)
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok((segments.iter().map(|s| s.duration()).sum(), segments))
+    }
+
+    /// `accel_max · max_i ‖P(v − g) − v‖_i` over the interior waypoints.
+    fn projected_gradient(&self, v: &[Vec3], g: &[Vec3]) -> f64 {
+        let n = v.len();
+        let mut trial: Vec<Vec3> = v.iter().zip(g).map(|(x, d)| x - d).collect();
+        self.project(&mut trial);
+        (1..n.saturating_sub(1))
+            .map(|i| (trial[i] - v[i]).norm())
+            .fold(0.0, f64::max)
+            * self.accel_max
+    }
+
+    /// Clips the interior velocities to their caps (the end velocities are the user's).
+    fn project(&self, v: &mut [Vec3]) {
+        let n = v.len();
+        for (x, &c) in v
+            .iter_mut()
+            .zip(&self.speed_caps)
+            .take(n.saturating_sub(1))
+            .skip(1)
+        {
+            let s = x.norm();
+            if s > c {
+                *x *= c / s;
+            }
+        }
+    }
+}
+
+/// The Newton model of the total time: gradient and block-tridiagonal Hessian over all
+/// waypoint velocities (blocks for the fixed end velocities are computed and ignored).
+struct Model {
+    grad: Vec<Vec3>,
+    /// `∂²/∂v_i²`.
+    diag: Vec<Matrix3<f64>>,
+    /// `∂²/∂v_i∂v_{i+1}`.
+    upper: Vec<Matrix3<f64>>,
+}
+
+impl Model {
+    /// The model at `segs`; once `cancel` is set the remaining Hessians are skipped (zero),
+    /// and the caller, which checks `cancel`, discards the model.
+    fn at(segs: &[Segment], cancel: &AtomicBool) -> Model {
+        let n = segs.len() + 1;
+        let hessians: Vec<VelocityHessian> = segs
+            .par_iter()
+            .with_min_len(MIN_PER_TASK)
+            // A segment whose Hessian is undefined (singular implicit system) contributes
+            // none; the Levenberg–Marquardt shift then supplies the curvature. So does one
+            // from a numerically singular system, which comes out finite but absurd.
+            .map(|s| {
+                if cancelled(cancel) {
+                    return VelocityHessian::zeros();
+                }
+                s.velocity_hessian()
+                    .filter(|h| {
+                        let a = s.problem().accel_max;
+                        h.abs().max() * a * a * s.duration() <= HESSIAN_BOUND
+                    })
+                    .unwrap_or_else(VelocityHessian::zeros)
+            })
+            .collect();
+        let mut m = Model {
+            grad: vec![Vec3::zeros(); n],
+            diag: vec![Matrix3::zeros(); n],
+            upper: vec![Matrix3::zeros(); n - 1],
+        };
+        for (i, (s, h)) in segs.iter().zip(&hessians).enumerate() {
+            let sens = s.sensitivities();
+            m.grad[i] += sens.start_velocity;
+            m.grad[i + 1] += sens.end_velocity;
+            m.diag[i] += h.fixed_view::<3, 3>(0, 0);
+            m.diag[i + 1] += h.fixed_view::<3, 3>(3, 3);
+            // Symmetrise: the implicit solve is symmetric only to rounding.
+            m.upper[i] =
+                (h.fixed_view::<3, 3>(0, 3) + h.fixed_view::<3, 3>(3, 0).transpose()) * 0.5;
+        }
+        m
+    }
+}
+
+/// The model on the interior velocities only, with the active caps held.
+struct Reduced {
+    diag: Vec<Matrix3<f64>>,
+    upper: Vec<Matrix3<f64>>,
+    grad: Vec<Vec3>,
+    /// The mean curvature `tr(∂²/∂v_i²)/3`, the unit of the shift (one if undefined).
+    scale: f64,
+}
+
+/// An accepted trial point of a line search.
+struct Trial {
+    velocities: Vec<Vec3>,
+    total_time: f64,
+    segments: Vec<Segment>,
+    /// The accepted step length.
+    step: f64,
+    /// Whether the first trial step was accepted.
+    first: bool,
+}
+
+/// How a line search ended.
+enum Search {
+    Accepted(Trial),
+    /// No trial step decreased the total time.
+    NoDescent,
+    /// `cancel` was set.
+    Cancelled,
+}
+
+/// One Newton run on the total time: its iterate and its state between steps.
+pub(super) struct Newton {
+    velocities: Vec<Vec3>,
+    pub(super) total_time: f64,
+    segments: Vec<Segment>,
+    model: Model,
+    projected_gradient: f64,
+    /// The Levenberg–Marquardt shift, in units of [`Reduced::scale`].
+    shift: f64,
+    /// The first trial step of the next line search: twice the last accepted one, capped at
+    /// the full step. A run whose Newton steps are all too long (caps, cliffs) then does not
+    /// pay for the same halvings again at every iteration.
+    first_step: f64,
+    iterations: usize,
+    evaluations: usize,
+    pub(super) stop: Option<StopReason>,
+}
+
+impl Newton {
+    /// The run at `init`, with the end velocities set to the user's and the interior ones
+    /// clipped to their caps.
+    pub(super) fn start(
+        p: &WaypointProblem,
+        init: &[Vec3],
+        cancel: &AtomicBool,
+    ) -> Result<Self, Error> {
+        let n = p.waypoints.len();
+        let mut v = init.to_vec();
+        v[0] = p.start_velocity;
+        v[n - 1] = p.end_velocity;
+        p.project(&mut v);
+        let (f, segs) = p.evaluate(&v, None, cancel)?;
+        let m = Model::at(&segs, cancel);
+        let pg = p.projected_gradient(&v, &m.grad);
+        Ok(Self {
+            velocities: v,
+            total_time: f,
+            segments: segs,
+            model: m,
+            projected_gradient: pg,
+            shift: 0.0,
+            first_step: 1.0,
+            iterations: 0,
+            evaluations: 1,
+            stop: None,
+        })
+    }
+
+    /// Steps until the run stops or `cancel` is set.
+    pub(super) fn run(
+        mut self,
+        p: &WaypointProblem,
+        settings: &OptimizerSettings,
+        cancel: &AtomicBool,
+    ) -> OptimizedPlan {
+        while self.stop.is_none() && !cancelled(cancel) {
+            self.step(p, settings, cancel);
+        }
+        self.finish()
+    }
+
+    /// One Newton iteration; sets `stop` when the run is over. Returns early, with the
+    /// iterate unchanged, once `cancel` is set.
+    pub(super) fn step(
+        &mut self,
+        p: &WaypointProblem,
+        settings: &OptimizerSettings,
+        cancel: &AtomicBool,
+    ) {
+        let n = p.waypoints.len();
+        if self.projected_gradient <= settings.tolerance || n <= 2 {
+            self.stop = Some(StopReason::Converged);
+            return;
+        }
+        if self.iterations >= settings.max_iterations {
+            self.stop = Some(StopReason::MaxIterations);
+            return;
+        }
+        self.iterations += 1;
+        let reduced = self.reduced_model(p);
+        let Some(direction) = self.newton_direction(&reduced) else {
+            // The shifted model never became positive definite.
+            self.stop = Some(StopReason::NoDescent);
+            return;
+        };
+        match self.line_search(p, &direction, cancel) {
+            Search::Accepted(trial) => self.accept(p, trial, cancel),
+            Search::NoDescent => self.stop = Some(StopReason::NoDescent),
+            Search::Cancelled => {}
+        }
+    }
+
+    /// The model on the interior velocities, with the active caps held.
+    ///
+    /// Bertsekas' ε-active set: a waypoint within ε of its cap, with the gradient pushing
+    /// outwards, is held at its radius, so that the Newton step of the free ones is not
+    /// clipped by the projection. ε shrinks with the projected gradient (m/s).
+    fn reduced_model(&self, p: &WaypointProblem) -> Reduced {
+        let n = p.waypoints.len();
+        let (v, m) = (&self.velocities, &self.model);
+        let mut diag = m.diag[1..n - 1].to_vec();
+        let mut upper = m.upper[1..n - 2].to_vec();
+        let mut g = m.grad[1..n - 1].to_vec();
+        let scale = diag.iter().map(|d| d.trace().abs() / 3.0).sum::<f64>() / diag.len() as f64;
+        let scale = if scale.is_finite() && scale > 0.0 {
+            scale
+        } else {
+            1.0
+        };
+        let eps = (self.projected_gradient / p.accel_max).min(MAX_ACTIVE_BAND);
+        for k in 0..diag.len() {
+            let (cap, vi) = (p.speed_caps[k + 1], v[k + 1]);
+            let near = vi.norm() >= cap * (1.0 - CAP_ROUNDING) - eps * cap;
+            let held = if cap == 0.0 {
+                Some(Matrix3::zeros())
+            } else if near && vi.norm() > 0.0 && g[k].dot(&vi) < 0.0 {
+                let u = vi.normalize();
+                Some(Matrix3::identity() - u * u.transpose())
+            } else {
+                None
+            };
+            if let Some(proj) = held {
+                // On the sphere ‖v‖ = c the second-order model gains the curvature of the
+                // constraint, (−∇T·u/c) P, positive when the gradient pushes outwards.
+                let curv = if cap > 0.0 && vi.norm() > 0.0 {
+                    (-g[k].dot(&vi) / vi.norm()).max(0.0) / cap
+                } else {
+                    0.0
+                };
+                diag[k] =
+                    proj * diag[k] * proj + proj * curv + (Matrix3::identity() - proj) * scale;
+                g[k] = proj * g[k];
+                if k > 0 {
+                    upper[k - 1] *= proj;
+                }
+                if k + 1 < diag.len() {
+                    upper[k] = proj * upper[k];
+                }
+            }
+        }
+        Reduced {
+            diag,
+            upper,
+            grad: g,
+            scale,
+        }
+    }
+
+    /// The Newton step of the reduced model, shifted until the model is positive definite;
+    /// `None` if it never is.
+    fn newton_direction(&mut self, r: &Reduced) -> Option<Vec<Vec3>> {
+        let rhs: Vec<Vec3> = r.grad.iter().map(|x| -x).collect();
+        for _ in 0..MAX_SHIFTS {
+            if let Some(d) = solve_block_tridiagonal(&r.diag, &r.upper, self.shift * r.scale, &rhs)
+            {
+                return Some(d);
+            }
+            self.shift = SHIFT.raise(self.shift);
+        }
+        None
+    }
+
+    /// Backtracking along `direction`, projected onto the caps, from the current first step.
+    fn line_search(
+        &mut self,
+        p: &WaypointProblem,
+        direction: &[Vec3],
+        cancel: &AtomicBool,
+    ) -> Search {
+        let n = p.waypoints.len();
+        let (v, grad) = (&self.velocities, &self.model.grad);
+        let mut step = self.first_step;
+        for trial_index in 0..MAX_TRIALS {
+            if cancelled(cancel) {
+                return Search::Cancelled;
+            }
+            let mut trial = v.clone();
+            for (k, d) in direction.iter().enumerate() {
+                trial[k + 1] += d * step;
+            }
+            p.project(&mut trial);
+            let decrease: f64 = (1..n - 1).map(|i| grad[i].dot(&(trial[i] - v[i]))).sum();
+            if decrease < 0.0 {
+                self.evaluations += 1;
+                if let Ok((ft, st)) = p.evaluate(&trial, Some(&self.segments), cancel) {
+                    // Near the optimum the decrease is below the noise of the total. There a
+                    // step that does not raise the total beyond the noise is taken, and the
+                    // gradient decides convergence. A step over a cliff (a segment falling
+                    // onto a slower extremal) raises it far more.
+                    let noise = TOTAL_TIME_NOISE * self.total_time;
+                    if ft <= self.total_time + ARMIJO_FRACTION * decrease
+                        || (-decrease <= noise && ft <= self.total_time + noise)
+                    {
+                        return Search::Accepted(Trial {
+                            velocities: trial,
+                            total_time: ft,
+                            segments: st,
+                            step,
+                            first: trial_index == 0,
+                        });
+                    }
+                }
+            }
+            step *= 0.5;
+        }
+        Search::NoDescent
+    }
+
+    /// Moves to an accepted trial point: a shift that shrinks after a whole first step and
+    /// grows after halvings, and the model at the new iterate.
+    fn accept(&mut self, p: &WaypointProblem, trial: Trial, cancel: &AtomicBool) {
+        self.shift = if trial.first {
+            SHIFT.lower(self.shift)
+        } else {
+            SHIFT.raise(self.shift)
+        };
+        self.first_step = (2.0 * trial.step).min(1.0);
+        self.velocities = trial.velocities;
+        self.total_time = trial.total_time;
+        self.segments = trial.segments;
+        self.model = Model::at(&self.segments, cancel);
+        self.projected_gradient = p.projected_gradient(&self.velocities, &self.model.grad);
+    }
+
+    /// The plan at the current iterate.
+    pub(super) fn finish(self) -> OptimizedPlan {
+        OptimizedPlan {
+            velocities: self.velocities,
+            segments: self.segments,
+            iterations: self.iterations,
+            evaluations: self.evaluations,
+            projected_gradient: self.projected_gradient,
+            stop: self.stop.unwrap_or(StopReason::MaxIterations),
+        }
+    }
+}
