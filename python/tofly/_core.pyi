@@ -30,30 +30,39 @@ class Sensitivities:
     accel_max: float  # ∂T/∂accel_max, s³/m
 
 class Segment:
-    """A minimum-time two-point trajectory, sampled in closed form."""
+    """A minimum-time two-point trajectory, sampled in closed form; read-only (each array getter
+    returns a new array)."""
 
     @property
     def duration(self) -> float:
         """Minimum time (s); every shorter time was proven unreachable."""
     @property
-    def iterations(self) -> int: ...
+    def iterations(self) -> int:
+        """Outer iterations of the certified solve (a diagnostic; 0 for a zero-length move)."""
     @property
-    def start_position(self) -> F64: ...
+    def start_position(self) -> F64:
+        """(3,) start position (m)."""
     @property
-    def start_velocity(self) -> F64: ...
+    def start_velocity(self) -> F64:
+        """(3,) start velocity (m/s)."""
     @property
-    def end_position(self) -> F64: ...
+    def end_position(self) -> F64:
+        """(3,) end position (m), reached at ``duration``."""
     @property
-    def end_velocity(self) -> F64: ...
+    def end_velocity(self) -> F64:
+        """(3,) end velocity (m/s), reached at ``duration``."""
     @property
-    def accel_max(self) -> float: ...
+    def accel_max(self) -> float:
+        """Bound on the norm of the specific thrust (m/s²)."""
     @property
-    def gravity(self) -> F64: ...
+    def gravity(self) -> F64:
+        """(3,) gravity (m/s²)."""
     @property
     def navigation_vectors(self) -> tuple[F64, F64] | None:
-        """The paper's (η, ξ) with ‖η‖ = 1: thrust ∝ η − ξ t."""
+        """The paper's (η, ξ) with ‖η‖ = 1: thrust ∝ η − ξ t; None for a zero-duration segment."""
     @property
-    def sensitivities(self) -> Sensitivities: ...
+    def sensitivities(self) -> Sensitivities:
+        """Exact gradients of the duration with respect to the problem data."""
     def sample(self, times: float | npt.ArrayLike) -> Sample:
         """State and thrust at times in [0, duration]."""
     def costates(self, times: float | npt.ArrayLike) -> tuple[F64, F64]:
@@ -62,13 +71,58 @@ class Segment:
         """H = 1 + p·v + q·(u + g) at the times; zero along the optimal arc."""
 
 class BatchResult:
-    duration: F64  # (B,), NaN where unsolved; read-only
-    status: npt.NDArray[np.uint8]  # (B,), SteerStatus codes; read-only
+    """The results of ``steer_many``, one per problem in the order of the inputs; ``len()`` is the
+    number of problems B."""
+
+    duration: F64  # (B,) s, NaN where unsolved; read-only
+    status: npt.NDArray[np.uint8]  # (B,) codes of BATCH_STATUS (tofly.BatchStatus); read-only
     def __len__(self) -> int: ...
     def segment(self, i: int) -> Segment | None:
-        """InvalidInputError unless ``i`` is an integer in 0..B-1."""
+        """The segment of problem ``i``, or None if it was not solved. InvalidInputError unless
+        ``i`` is an integer in 0..B-1."""
     def message(self, i: int) -> str | None:
-        """InvalidInputError unless ``i`` is an integer in 0..B-1."""
+        """Why problem ``i`` was not solved, or None if it was. InvalidInputError unless ``i`` is
+        an integer in 0..B-1."""
+
+class OptimizedPlan:
+    """The result of ``optimize_velocities`` (Rust ``tofly_core::OptimizedPlan``); read-only."""
+
+    @property
+    def velocities(self) -> F64:
+        """(N, 3) velocity at every waypoint (m/s); a new array at each access."""
+    @property
+    def segments(self) -> list[Segment]:
+        """The N - 1 exact segments between consecutive waypoints."""
+    @property
+    def iterations(self) -> int:
+        """Newton iterations."""
+    @property
+    def evaluations(self) -> int:
+        """Evaluations of the total time (each solves every segment)."""
+    @property
+    def projected_gradient(self) -> float:
+        """accel_max times the largest costate jump net of active caps; zero at a stationary
+        point."""
+    @property
+    def stop(self) -> str:
+        """Why the optimiser stopped: one of STOP_REASONS."""
+
+#: Rust ``tofly_core::BatchStatus`` as (name, code) pairs in declaration order: the codes of
+#: ``BatchResult.status`` (("SOLVED", 0), ("INFEASIBLE", 1), ("INVALID_INPUT", 2), ("SOLVER_FAILURE", 3)).
+BATCH_STATUS: tuple[tuple[str, int], ...]
+#: Rust ``tofly_core::StopReason`` codes in declaration order ("converged", "no_descent",
+#: "max_iterations"): the values of ``OptimizedPlan.stop``.
+STOP_REASONS: tuple[str, ...]
+#: Gravity when a caller gives none (m/s²), [0, 0, -9.81].
+DEFAULT_GRAVITY: list[float]
+OPTIMIZER_MAX_ITERATIONS: int
+OPTIMIZER_TOLERANCE: float
+MAX_WAYPOINTS: int
+MAX_ITERATIONS: int
+MIN_SEPARATION: float
+MAX_MAGNITUDE: float
+PRECISION_MARGIN: float
+MAX_ROWS: int
 
 def steer(
     start_position: Vec3Like,
@@ -106,11 +160,9 @@ def optimize_velocities(
     init: npt.ArrayLike | None = ...,
     max_iterations: int = ...,
     tolerance: float = ...,
-) -> tuple[F64, list[Segment], int, int, float, str]:
+) -> OptimizedPlan:
     """Newton's method on the interior waypoint velocities, minimising the sum of exact two-point
     times (gradient = costate jumps, exact block-tridiagonal Hessian). `init=None` starts from the
-    cheap Rust guess. Returns (velocities, segments, iterations, evaluations, projected_gradient,
-    stop) with stop "converged", "no_descent" or "max_iterations". At most 10,000 waypoints and
-    10,000 iterations (InvalidInputError beyond). Runs on a thread of its own while the caller
-    checks for signals every 10 ms: Ctrl-C raises KeyboardInterrupt within milliseconds and returns
-    nothing. Used by `tofly.plan`."""
+    cheap Rust guesses. At most 10,000 waypoints and 10,000 iterations (InvalidInputError beyond).
+    Runs on a thread of its own while the caller checks for signals every 10 ms: Ctrl-C raises
+    KeyboardInterrupt within milliseconds and returns nothing. Used by `tofly.plan`."""

@@ -191,16 +191,19 @@ def _optimise(
     p: _Problem, start: NlpResult | None, label: str, max_iterations: int, tol: float
 ) -> ExactTrajectory:
     """Newton in Rust on Σ T_i from ``start``'s velocities (or Rust's cheap starts)."""
-    vel, segs, iterations, evaluations, pg, stop = _core.optimize_velocities(
+    plan = _core.optimize_velocities(
         p.waypoints, p.start_velocity, p.end_velocity, accel_max=p.accel_max, gravity=p.gravity,
         speed_caps=p.caps, init=None if start is None else start.waypoint_velocities,
         max_iterations=max_iterations, tolerance=tol,
     )
-    report = OptimizerReport(label, iterations, evaluations, pg, StopReason(stop), tol)
+    report = OptimizerReport(
+        label, plan.iterations, plan.evaluations, plan.projected_gradient, StopReason(plan.stop), tol
+    )
+    segs = plan.segments
     return ExactTrajectory(
         method="optimal", waypoints=p.waypoints, segment_durations=np.array([seg.duration for seg in segs]),
-        waypoint_velocities=vel, accel_max=p.accel_max, gravity=p.gravity, nlp=start, segments=tuple(segs),
-        optimizer=report,
+        waypoint_velocities=plan.velocities, accel_max=p.accel_max, gravity=p.gravity, nlp=start,
+        segments=tuple(segs), optimizer=report,
     )
 
 

@@ -5,13 +5,12 @@
 //! (tens of milliseconds apart), so Ctrl-C raises KeyboardInterrupt promptly and no
 //! partial result is returned.
 
-use crate::convert::{real, real_array, InvalidInputError};
+use crate::convert::{check_rows3, real, real_array, real_rows, row, InvalidInputError};
 use crate::segment::Segment;
-use numpy::ndarray::ArrayView2;
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tofly_core::{BatchStatus, Problem, Vec3};
+use tofly_core::{BatchStatus, Problem};
 
 /// Problems per chunk between progress callbacks.
 const CHUNK: usize = 1 << 16;
@@ -25,7 +24,11 @@ const SIGNAL_CHUNK: usize = 1 << 14;
 /// inputs, and ~15 s on two cores. Larger sweeps go in several calls.
 pub const MAX_ROWS: usize = 10_000_000;
 
-/// The results of `steer_many`.
+/// The results of `steer_many`, one per problem, in the order of the inputs.
+///
+/// `len(result)` is the number of problems B; `duration` and `status` are read-only (B,)
+/// arrays; `segment(i)` and `message(i)` give problem `i`'s segment or the reason it was
+/// not solved.
 #[pyclass(frozen, module = "tofly._core")]
 pub struct BatchResult {
     segments: Vec<Option<tofly_core::Segment>>,
@@ -33,8 +36,8 @@ pub struct BatchResult {
     /// (B,) durations (s), NaN where not solved; read-only.
     #[pyo3(get)]
     duration: Py<PyArray1<f64>>,
-    /// (B,) status codes: 0 solved, 1 infeasible, 2 invalid input, 3 solver failure;
-    /// read-only.
+    /// (B,) status codes, those of `BATCH_STATUS` (`tofly_core::BatchStatus`): 0 solved,
+    /// 1 infeasible, 2 invalid input, 3 solver failure; read-only.
     #[pyo3(get)]
     status: Py<PyArray1<u8>>,
 }
@@ -74,6 +77,7 @@ impl BatchResult {
 
 #[pymethods]
 impl BatchResult {
+    /// The number of problems B.
     fn __len__(&self) -> usize {
         self.segments.len()
     }
@@ -89,34 +93,6 @@ impl BatchResult {
         let k = self.index("message", i)?;
         Ok(self.messages[k].clone())
     }
-}
-
-/// A (B, 3) array-like; anything else is an InvalidInputError naming the argument.
-fn array2<'py>(
-    obj: &Bound<'py, PyAny>,
-    name: &str,
-) -> PyResult<PyArrayLike2<'py, f64, AllowTypeChange>> {
-    let wrong =
-        || InvalidInputError::new_err(format!("{name} must be a (B, 3) array of real numbers"));
-    real_array(obj)
-        .ok_or_else(wrong)?
-        .extract()
-        .map_err(|_| wrong())
-}
-
-/// Checks that `a` has shape (b, 3).
-fn check_rows3(a: &PyArrayLike2<'_, f64, AllowTypeChange>, name: &str, b: usize) -> PyResult<()> {
-    let shape = a.shape();
-    if shape != [b, 3] {
-        return Err(InvalidInputError::new_err(format!(
-            "{name} must have shape ({b}, 3), got {shape:?}"
-        )));
-    }
-    Ok(())
-}
-
-fn row(a: &ArrayView2<'_, f64>, i: usize) -> Vec3 {
-    Vec3::new(a[[i, 0]], a[[i, 1]], a[[i, 2]])
 }
 
 /// A numpy array that refuses writes (ValueError), so that it cannot drift from the segments.
@@ -146,7 +122,7 @@ pub fn steer_many(
     gravity: Option<&Bound<'_, PyAny>>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<BatchResult> {
-    let r0 = array2(start_positions, "start_positions")?;
+    let r0 = real_rows(start_positions, "start_positions", "B")?;
     let b = r0.shape()[0];
     if b > MAX_ROWS {
         return Err(InvalidInputError::new_err(format!(
@@ -154,13 +130,14 @@ pub fn steer_many(
              calls of at most {MAX_ROWS} rows"
         )));
     }
-    check_rows3(&r0, "start_positions", b)?;
-    let v0 = array2(start_velocities, "start_velocities")?;
-    check_rows3(&v0, "start_velocities", b)?;
-    let rf = array2(end_positions, "end_positions")?;
-    check_rows3(&rf, "end_positions", b)?;
-    let vf = array2(end_velocities, "end_velocities")?;
-    check_rows3(&vf, "end_velocities", b)?;
+    check_rows3(&r0, "start_positions", "B", Some(b))?;
+    let rows_of = |obj, name| {
+        let a = real_rows(obj, name, "B")?;
+        check_rows3(&a, name, "B", Some(b)).map(|()| a)
+    };
+    let v0 = rows_of(start_velocities, "start_velocities")?;
+    let rf = rows_of(end_positions, "end_positions")?;
+    let vf = rows_of(end_velocities, "end_velocities")?;
     let am: Vec<f64> = if let Ok(x) = real(accel_max, "accel_max") {
         vec![x; b]
     } else {
@@ -200,7 +177,7 @@ pub fn steer_many(
             .collect();
         let results = py.detach(|| tofly_core::steer_many(&problems));
         for r in results {
-            status.push(BatchStatus::of(&r) as u8);
+            status.push(BatchStatus::of(&r).code());
             duration.push(r.as_ref().map_or(f64::NAN, |s| s.duration()));
             messages.push(r.as_ref().err().map(|e| e.to_string()));
             segments.push(r.ok());

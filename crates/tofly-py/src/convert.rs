@@ -1,7 +1,10 @@
 //! Argument conversion and error mapping.
 
-use numpy::ndarray::Array2;
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
+use numpy::ndarray::{Array2, ArrayView2};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2,
+    PyUntypedArrayMethods,
+};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyByteArray, PyBytes, PyComplex, PyFloat, PyInt, PySequence, PyString};
@@ -163,6 +166,60 @@ pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         )));
     }
     Ok(values)
+}
+
+/// A 2-D array-like of real numbers, for an argument of shape `(dim, 3)` (`dim` names the
+/// number of rows in the message: "B" for a batch, "N" for waypoints). Its shape is checked
+/// by [`check_rows3`].
+pub fn real_rows<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    dim: &str,
+) -> PyResult<PyArrayLike2<'py, f64, AllowTypeChange>> {
+    let wrong =
+        || InvalidInputError::new_err(format!("{name} must be a ({dim}, 3) array of real numbers"));
+    real_array(obj)
+        .ok_or_else(wrong)?
+        .extract()
+        .map_err(|_| wrong())
+}
+
+/// Checks that `a` has shape `(rows, 3)`, or `(dim, 3)` for any number of rows.
+pub fn check_rows3(
+    a: &PyArrayLike2<'_, f64, AllowTypeChange>,
+    name: &str,
+    dim: &str,
+    rows: Option<usize>,
+) -> PyResult<()> {
+    let shape = a.shape();
+    let fits = match rows {
+        Some(b) => shape == [b, 3],
+        None => shape[1] == 3,
+    };
+    if fits {
+        return Ok(());
+    }
+    let want = rows.map_or_else(|| dim.to_string(), |b| b.to_string());
+    Err(InvalidInputError::new_err(format!(
+        "{name} must have shape ({want}, 3), got {shape:?}"
+    )))
+}
+
+/// Row `i` of an (N, 3) array.
+pub fn row(a: &ArrayView2<'_, f64>, i: usize) -> Vec3 {
+    Vec3::new(a[[i, 0]], a[[i, 1]], a[[i, 2]])
+}
+
+/// An (N, 3) array-like of finite real numbers as N vectors.
+pub fn vec3_rows(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
+    let a = real_rows(obj, name, "N")?;
+    check_rows3(&a, name, "N", None)?;
+    let v = a.as_array();
+    let out: Vec<Vec3> = (0..v.nrows()).map(|i| row(&v, i)).collect();
+    if out.iter().any(|x| !x.iter().all(|c| c.is_finite())) {
+        return Err(InvalidInputError::new_err(format!("{name} must be finite")));
+    }
+    Ok(out)
 }
 
 /// An (N, 3) array from N vectors.

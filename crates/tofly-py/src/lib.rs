@@ -1,13 +1,25 @@
 //! PyO3 bindings of `tofly-core`, built by maturin into `tofly._core`.
 //!
-//! A mirror of the core and nothing else: argument conversion, numpy arrays,
-//! errors mapped to the exceptions of `tofly.errors`, and the GIL released
-//! around core calls. The Python API and its documentation live in
-//! `python/tofly`; the stub is `python/tofly/_core.pyi`.
+//! A mirror of the core and nothing else: argument conversion (`convert`), numpy arrays,
+//! errors mapped to the exceptions of `tofly.errors`, and the GIL released around core
+//! calls. The Python package `python/tofly` re-exports some of these names as they are
+//! (`tofly.steer` *is* `_core.steer`, and `Segment`, `Sample` and `Sensitivities` are these
+//! classes), so their documentation is here, in the doc comments, which become the Python
+//! docstrings; the rest of the API and its documentation live in `python/tofly`. The stub
+//! is `python/tofly/_core.pyi`.
+//!
+//! | file | holds |
+//! |---|---|
+//! | `convert.rs` | argument conversion, the default gravity, error mapping |
+//! | `segment.rs` | `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments` |
+//! | `batch.rs` | `steer_many` and `BatchResult` |
+//! | `waypoints.rs` | `optimize_velocities` and `OptimizedPlan` |
+//! | `status.rs` | `BATCH_STATUS` and `STOP_REASONS`, the core's enums variant for variant |
 
 mod batch;
 mod convert;
 mod segment;
+mod status;
 mod waypoints;
 
 use pyo3::prelude::*;
@@ -22,6 +34,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<segment::Sample>()?;
     m.add_class::<segment::Sensitivities>()?;
     m.add_class::<batch::BatchResult>()?;
+    m.add_class::<waypoints::OptimizedPlan>()?;
+    status::add(m)?;
     // Defaults and bounds the core enforces, read by `tofly.defaults` (their one Python home).
     let optimizer = tofly_core::OptimizerSettings::default();
     m.add("DEFAULT_GRAVITY", convert::DEFAULT_GRAVITY)?;

@@ -1,9 +1,9 @@
-//! `steer`, `Segment`, `Sample` and `Sensitivities`.
+//! `steer`, `Segment`, `Sample`, `Sensitivities` and `sample_segments`.
 
 use crate::convert::{array3, real, repr, rows, times, to_py_err, vec3, InvalidInputError};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use tofly_core::Problem;
+use tofly_core::{Problem, Trajectory};
 
 /// A (3,) array and an (N, 3) or (3,) array.
 type Pair<'py, B> = (Bound<'py, PyArray1<f64>>, Bound<'py, B>);
@@ -67,7 +67,12 @@ pub fn steer(
     Ok(Segment { inner })
 }
 
-/// A minimum-time two-point trajectory.
+/// A minimum-time two-point trajectory, sampled in closed form.
+///
+/// Read-only: its problem (`start_position`, `start_velocity`, `end_position`,
+/// `end_velocity`, `accel_max`, `gravity`), its `duration`, the paper's
+/// `navigation_vectors` and the `sensitivities` of the duration; each array getter returns
+/// a new array.
 #[pyclass(frozen, module = "tofly._core")]
 #[derive(Clone)]
 pub struct Segment {
@@ -87,6 +92,19 @@ pub struct Sample {
     pub acceleration: Py<PyArray2<f64>>,
     /// (N, 3) specific thrust (m/s²).
     pub thrust: Py<PyArray2<f64>>,
+}
+
+impl Sample {
+    /// The arrays of `samples` taken at `time`.
+    fn of(py: Python<'_>, time: &[f64], samples: &[tofly_core::Sample]) -> Self {
+        Sample {
+            time: PyArray1::from_slice(py, time).unbind(),
+            position: rows(py, samples.iter().map(|x| x.position)).unbind(),
+            velocity: rows(py, samples.iter().map(|x| x.velocity)).unbind(),
+            acceleration: rows(py, samples.iter().map(|x| x.acceleration)).unbind(),
+            thrust: rows(py, samples.iter().map(|x| x.thrust)).unbind(),
+        }
+    }
 }
 
 #[pymethods]
@@ -144,43 +162,49 @@ impl Segment {
 
 #[pymethods]
 impl Segment {
-    /// Minimum time (s).
+    /// Minimum time (s); every shorter time was proven unreachable.
     #[getter]
     fn duration(&self) -> f64 {
         self.inner.duration()
     }
 
-    /// Iterations of the certified solve.
+    /// Outer iterations of the certified solve (a diagnostic; 0 for a zero-length move).
     #[getter]
     fn iterations(&self) -> usize {
         self.inner.iterations()
     }
 
+    /// (3,) start position (m).
     #[getter]
     fn start_position<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array3(py, &self.inner.problem().start_position)
     }
 
+    /// (3,) start velocity (m/s).
     #[getter]
     fn start_velocity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array3(py, &self.inner.problem().start_velocity)
     }
 
+    /// (3,) end position (m), reached at `duration`.
     #[getter]
     fn end_position<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array3(py, &self.inner.problem().end_position)
     }
 
+    /// (3,) end velocity (m/s), reached at `duration`.
     #[getter]
     fn end_velocity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array3(py, &self.inner.problem().end_velocity)
     }
 
+    /// Bound on the norm of the specific thrust (m/s²).
     #[getter]
     fn accel_max(&self) -> f64 {
         self.inner.problem().accel_max
     }
 
+    /// (3,) gravity (m/s²).
     #[getter]
     fn gravity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array3(py, &self.inner.problem().gravity)
@@ -194,17 +218,12 @@ impl Segment {
             .map(|(e, x)| (array3(py, &e), array3(py, &x)))
     }
 
-    /// State and thrust at the given times.
+    /// State and thrust at the given times, in closed form (the GIL released).
     fn sample(&self, py: Python<'_>, times: &Bound<'_, PyAny>) -> PyResult<Sample> {
         let ts = self.checked_times(times)?;
-        let s: Vec<_> = ts.iter().map(|&t| self.inner.sample(t)).collect();
-        Ok(Sample {
-            time: PyArray1::from_slice(py, &ts).unbind(),
-            position: rows(py, s.iter().map(|x| x.position)).unbind(),
-            velocity: rows(py, s.iter().map(|x| x.velocity)).unbind(),
-            acceleration: rows(py, s.iter().map(|x| x.acceleration)).unbind(),
-            thrust: rows(py, s.iter().map(|x| x.thrust)).unbind(),
-        })
+        let seg = self.inner;
+        let s: Vec<_> = py.detach(|| ts.iter().map(|&t| seg.sample(t)).collect());
+        Ok(Sample::of(py, &ts, &s))
     }
 
     /// (p, q): the constant position costate (3,) and the velocity costate (N, 3).
@@ -257,7 +276,8 @@ impl Segment {
 }
 
 /// Samples many segments at once: segment `index[j]` at its own time `local[j]`
-/// (clipped to `[0, duration]`). Returns a Sample whose `time` is `local`.
+/// (clipped to `[0, duration]`), with the GIL released ([`Trajectory::sample_segments`]).
+/// Returns a Sample whose `time` is `local`.
 #[pyfunction]
 pub fn sample_segments(
     py: Python<'_>,
@@ -265,37 +285,12 @@ pub fn sample_segments(
     index: numpy::PyReadonlyArray1<'_, i64>,
     local: numpy::PyReadonlyArray1<'_, f64>,
 ) -> PyResult<Sample> {
-    let (index, local) = (index.as_array(), local.as_array());
-    if index.len() != local.len() {
-        return Err(InvalidInputError::new_err(format!(
-            "index and local must have the same length, got {} and {}",
-            index.len(),
-            local.len()
-        )));
-    }
-    let inner: Vec<tofly_core::Segment> = segments.iter().map(|s| s.inner).collect();
-    let mut samples = Vec::with_capacity(index.len());
-    for (&i, &t) in index.iter().zip(local.iter()) {
-        let seg = usize::try_from(i)
-            .ok()
-            .and_then(|i| inner.get(i))
-            .ok_or_else(|| {
-                InvalidInputError::new_err(format!(
-                    "segment index {i} out of range for {} segments",
-                    inner.len()
-                ))
-            })?;
-        if !t.is_finite() {
-            return Err(InvalidInputError::new_err("local times must be finite"));
-        }
-        samples.push(seg.sample(t.clamp(0.0, seg.duration())));
-    }
-    let ts: Vec<f64> = local.iter().copied().collect();
-    Ok(Sample {
-        time: PyArray1::from_slice(py, &ts).unbind(),
-        position: rows(py, samples.iter().map(|x| x.position)).unbind(),
-        velocity: rows(py, samples.iter().map(|x| x.velocity)).unbind(),
-        acceleration: rows(py, samples.iter().map(|x| x.acceleration)).unbind(),
-        thrust: rows(py, samples.iter().map(|x| x.thrust)).unbind(),
-    })
+    // Copied while the GIL is held, so that Python threads cannot write to them meanwhile.
+    let index: Vec<i64> = index.as_array().iter().copied().collect();
+    let local: Vec<f64> = local.as_array().iter().copied().collect();
+    let trajectory = Trajectory::new(segments.iter().map(|s| s.inner).collect());
+    let samples = py
+        .detach(|| trajectory.sample_segments(&index, &local))
+        .map_err(to_py_err)?;
+    Ok(Sample::of(py, &local, &samples))
 }

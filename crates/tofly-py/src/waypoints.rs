@@ -1,13 +1,14 @@
-//! `optimize_velocities`: the costate-continuous waypoint-velocity optimiser.
+//! `optimize_velocities`: the costate-continuous waypoint-velocity optimiser, and its result
+//! `OptimizedPlan`.
 //!
 //! The optimiser runs on a thread of its own while the calling thread, without the GIL,
 //! wakes every [`SIGNAL_POLL`] to let Python handle signals: Ctrl-C (or any handler that
 //! raises) sets the core's cancellation flag, the run stops within a segment solve, and
 //! the exception propagates with no result.
 
-use crate::convert::{rows, to_py_err, vec3, InvalidInputError, SolverError};
+use crate::convert::{rows, to_py_err, vec3, vec3_rows, InvalidInputError, SolverError};
 use crate::segment::Segment;
-use numpy::{AllowTypeChange, PyArray2, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -15,7 +16,7 @@ use std::time::Duration;
 use tofly_core::waypoints::{
     optimize_velocities_cancellable, optimize_velocities_from_cheap_starts_cancellable,
 };
-use tofly_core::{OptimizerSettings, StopReason, Vec3, WaypointProblem};
+use tofly_core::{OptimizerSettings, WaypointProblem};
 
 /// How often the calling thread checks for signals while the optimiser works: the latency
 /// of Ctrl-C, with the core's own (one segment solve, microseconds).
@@ -71,26 +72,72 @@ fn interruptible<R: Send>(
     })
 }
 
-fn rows_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
-    let a: PyArrayLike2<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
-        InvalidInputError::new_err(format!("{name} must be an (N, 3) array of numbers"))
-    })?;
-    if a.shape()[1] != 3 {
-        return Err(InvalidInputError::new_err(format!(
-            "{name} must have shape (N, 3), got {:?}",
-            a.shape()
-        )));
+/// The result of `optimize_velocities`: the plan and how the optimiser got there.
+///
+/// Read-only: `velocities` ((N, 3) m/s, a new array at each access), `segments` (the N − 1
+/// exact segments), `iterations` (Newton iterations), `evaluations` (of the total time,
+/// each solving every segment), `projected_gradient` (`accel_max` times the largest costate
+/// jump net of active caps; zero at a stationary point) and `stop`, one of `STOP_REASONS`.
+#[pyclass(frozen, module = "tofly._core")]
+pub struct OptimizedPlan {
+    inner: tofly_core::OptimizedPlan,
+}
+
+#[pymethods]
+impl OptimizedPlan {
+    /// (N, 3) velocity at every waypoint (m/s).
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows(py, self.inner.velocities.iter().copied())
     }
-    let v = a.as_array();
-    let out: Vec<Vec3> = v
-        .rows()
-        .into_iter()
-        .map(|r| Vec3::new(r[0], r[1], r[2]))
-        .collect();
-    if out.iter().any(|x| !x.iter().all(|c| c.is_finite())) {
-        return Err(InvalidInputError::new_err(format!("{name} must be finite")));
+
+    /// The N − 1 exact segments between consecutive waypoints.
+    #[getter]
+    fn segments(&self) -> Vec<Segment> {
+        self.inner
+            .segments
+            .iter()
+            .map(|&inner| Segment { inner })
+            .collect()
     }
-    Ok(out)
+
+    /// Newton iterations.
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.inner.iterations
+    }
+
+    /// Evaluations of the total time (each solves every segment).
+    #[getter]
+    fn evaluations(&self) -> usize {
+        self.inner.evaluations
+    }
+
+    /// `accel_max · max_i ‖P(v − ∇T) − v‖_i`: zero at a stationary point.
+    #[getter]
+    fn projected_gradient(&self) -> f64 {
+        self.inner.projected_gradient
+    }
+
+    /// Why the optimiser stopped: "converged", "no_descent" or "max_iterations".
+    #[getter]
+    fn stop(&self) -> &'static str {
+        self.inner.stop.code()
+    }
+
+    fn __repr__(&self) -> String {
+        let p = &self.inner;
+        format!(
+            "OptimizedPlan(waypoints={}, duration={:.6} s, iterations={}, evaluations={}, \
+             projected_gradient={:.3e}, stop='{}')",
+            p.velocities.len(),
+            p.segments.iter().map(|s| s.duration()).sum::<f64>(),
+            p.iterations,
+            p.evaluations,
+            p.projected_gradient,
+            p.stop.code()
+        )
+    }
 }
 
 /// Minimise the total flight time over the interior waypoint velocities; see `tofly.plan`.
@@ -98,12 +145,11 @@ fn rows_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
 /// Ctrl-C stops it within [`SIGNAL_POLL`] and raises KeyboardInterrupt; at most
 /// `tofly_core::waypoints::MAX_WAYPOINTS` waypoints and `MAX_ITERATIONS` iterations.
 ///
-/// Returns (velocities (N, 3), segments, iterations, evaluations, projected_gradient, stop) with
-/// `stop` one of "converged", "no_descent", "max_iterations".
+/// Returns an `OptimizedPlan`.
 #[pyfunction]
 #[pyo3(signature = (waypoints, start_velocity, end_velocity, *, accel_max, gravity, speed_caps,
                     init = None, max_iterations = None, tolerance = None))]
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[allow(clippy::too_many_arguments)]
 pub fn optimize_velocities<'py>(
     py: Python<'py>,
     waypoints: &Bound<'py, PyAny>,
@@ -115,26 +161,19 @@ pub fn optimize_velocities<'py>(
     init: Option<&Bound<'py, PyAny>>,
     max_iterations: Option<usize>,
     tolerance: Option<f64>,
-) -> PyResult<(
-    Bound<'py, PyArray2<f64>>,
-    Vec<Segment>,
-    usize,
-    usize,
-    f64,
-    &'static str,
-)> {
+) -> PyResult<OptimizedPlan> {
     let caps: PyArrayLike1<'_, f64, AllowTypeChange> = speed_caps
         .extract()
         .map_err(|_| InvalidInputError::new_err("speed_caps must be an (N,) array of numbers"))?;
     let problem = WaypointProblem {
-        waypoints: rows_of(waypoints, "waypoints")?,
+        waypoints: vec3_rows(waypoints, "waypoints")?,
         start_velocity: vec3(start_velocity, "start_velocity")?,
         end_velocity: vec3(end_velocity, "end_velocity")?,
         accel_max,
         gravity: vec3(gravity, "gravity")?,
         speed_caps: caps.as_array().to_vec(),
     };
-    let start = init.map(|v| rows_of(v, "init")).transpose()?;
+    let start = init.map(|v| vec3_rows(v, "init")).transpose()?;
     let defaults = OptimizerSettings::default();
     let settings = OptimizerSettings {
         max_iterations: max_iterations.unwrap_or(defaults.max_iterations),
@@ -150,20 +189,6 @@ pub fn optimize_velocities<'py>(
             "the waypoint optimiser was cancelled",
         ));
     };
-    let plan = result.map_err(to_py_err)?;
-    Ok((
-        rows(py, plan.velocities.iter().copied()),
-        plan.segments
-            .into_iter()
-            .map(|inner| Segment { inner })
-            .collect(),
-        plan.iterations,
-        plan.evaluations,
-        plan.projected_gradient,
-        match plan.stop {
-            StopReason::Converged => "converged",
-            StopReason::NoDescent => "no_descent",
-            StopReason::MaxIterations => "max_iterations",
-        },
-    ))
+    let inner = result.map_err(to_py_err)?;
+    Ok(OptimizedPlan { inner })
 }
