@@ -8,7 +8,15 @@ from __future__ import annotations
 
 from ._core import BatchResult, Sample, Segment, Sensitivities, steer
 from .batch import BatchStatus, SteerStatus, steer_many
-from .errors import InfeasibleError, InvalidInputError, OutputError, PrecisionError, SolverError, ToflyError
+from .errors import (
+    InfeasibleError,
+    InvalidInputError,
+    OutputError,
+    PlotUnavailableError,
+    PrecisionError,
+    SolverError,
+    ToflyError,
+)
 from .nlp import NlpResult, NlpSettings
 from .planner import plan
 from .trajectory import (
@@ -32,6 +40,7 @@ __all__ = [
     "OptimizerReport",
     "OutputError",
     "PiecewiseThrustTrajectory",
+    "PlotUnavailableError",
     "PrecisionError",
     "Sample",
     "Segment",

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .defaults import MAX_MAGNITUDE, MIN_SEPARATION
+from .defaults import MAX_ARC_DEG, MAX_MAGNITUDE, MIN_SEPARATION
 from .errors import InvalidInputError
 
 
@@ -230,12 +230,6 @@ def waypoint_problem(
 
 # --- Geodetic input: the checks of every latitude and longitude (regions and mission files) -------
 
-#: Largest arc between a geodetic point and the local frame's origin (the angle between their
-#: verticals), degrees. The east/north coordinates of a point at a given height pin it down with a
-#: sensitivity of 1/cos of this angle, and not at all at 90°, where the near and the far point share
-#: them; 60° (about 6,700 km of arc, east/north up to about 5,500 km) keeps that factor at 2 or less and
-#: covers any drone flight with a wide margin.
-MAX_ARC_DEG = 60.0
 
 
 def check_latlon(lat: ArrayLike, lon: ArrayLike, what: str) -> None:

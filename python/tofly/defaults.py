@@ -13,6 +13,7 @@ from . import _core
 
 __all__ = [
     "GRAVITY",
+    "MAX_ARC_DEG",
     "MAX_IPOPT_ITERATIONS",
     "MAX_MAGNITUDE",
     "MAX_NEWTON_ITERATIONS",
@@ -97,6 +98,13 @@ MIN_SEPARATION: float = _core.MIN_SEPARATION
 #: Largest accepted magnitude of a coordinate or speed (SI units), as in the Rust core: squares
 #: and products of the data stay far from overflow.
 MAX_MAGNITUDE: float = _core.MAX_MAGNITUDE
+
+#: Largest arc between a geodetic point and the local frame's origin (the angle between their
+#: verticals), degrees. The east/north coordinates of a point at a given height pin it down with a
+#: sensitivity of 1/cos of this angle, and not at all at 90°, where the near and the far point share
+#: them; 60° (about 6,700 km of arc, east/north up to about 5,500 km) keeps that factor at 2 or less and
+#: covers any drone flight with a wide margin.
+MAX_ARC_DEG = 60.0
 
 # --- Bounds on the work of one call, each refused with InvalidInputError beyond it --------------
 

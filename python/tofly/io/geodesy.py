@@ -18,7 +18,7 @@ with :meth:`tofly.survey.Region.from_qgc_plan` to the same ``x, y``.
 Reading applies ``pymap3d.geodetic2enu`` (closed form); writing solves it exactly for the latitude and
 longitude, with Newton's method on ``pymap3d.enu2geodetic``, and checks the result by reading it back:
 writing then reading gives the same coordinates to well below a micrometre at any distance. The east
-and north coordinates pin a point down only within :data:`tofly.survey.regions.MAX_ARC_DEG` (60°) of
+and north coordinates pin a point down only within :data:`tofly.defaults.MAX_ARC_DEG` (60°) of
 arc of the origin; a waypoint farther away (or with east/north beyond the Earth's radius, which no
 point at its altitude has) is refused with InvalidInputError, by the writers and the readers alike.
 
@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 import pymap3d
 
-from .._validate import MAX_ARC_DEG, arc_cosine, check_latlon, check_near_origin, finite_array, show
+from .._validate import arc_cosine, check_latlon, check_near_origin, finite_array, show
+from ..defaults import MAX_ARC_DEG
 from ..errors import InvalidInputError, SolverError
 
 __all__ = ["Origin", "check_origin", "enu_to_latlon", "latlon_at_height", "latlon_to_enu"]

@@ -27,7 +27,8 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.validation import explain_validity
 
-from .._validate import MAX_ARC_DEG, check_latlon, check_near_origin, json_object, show
+from .._validate import check_latlon, check_near_origin, json_object, show
+from ..defaults import MAX_ARC_DEG
 from ..errors import InvalidInputError
 
 __all__ = ["MAX_ARC_DEG", "Region"]
