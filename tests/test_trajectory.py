@@ -81,3 +81,11 @@ def test_plan_is_the_function_and_planner_the_module():
 def test_sample_refuses_bad_times_in_every_representation(flights, name, bad):
     with pytest.raises(tofly.InvalidInputError, match="times"):
         flights[name].sample(bad)
+
+
+def test_python_enums_mirror_the_rust_enums_member_for_member():
+    # The Rust side lists its variants from the enums themselves (`ALL`), so a variant added in Rust
+    # and not here, or renumbered, fails this.
+    assert [(m.name, m.value) for m in tofly.BatchStatus] == list(tofly._core.BATCH_STATUS)
+    assert [m.value for m in tofly.StopReason] == list(tofly._core.STOP_REASONS)
+    assert tofly.SteerStatus is tofly.BatchStatus  # the former name, for one release
