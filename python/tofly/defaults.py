@@ -8,6 +8,7 @@ the two languages cannot disagree.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from . import _core
 
@@ -56,6 +57,11 @@ class Drone:
     name: str
     accel_max: float
     gravity: tuple[float, float, float]
+
+    @property
+    def kwargs(self) -> dict[str, Any]:
+        """``accel_max`` and ``gravity`` as keyword arguments: ``tofly.plan(wp, **drone.kwargs)``."""
+        return {"accel_max": self.accel_max, "gravity": self.gravity}
 
 
 #: The paper's drone (section IV): 1 kg, 10.5 N of thrust, g = 9.8 m/s². The command line flies it
