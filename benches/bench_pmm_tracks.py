@@ -25,7 +25,7 @@ import tofly
 from tofly import _core
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from test_nlp import PMM_TRACKS, load_pmm_track  # noqa: E402  (the track reader lives with its tests)
+from cases import PMM_TRACKS, load_pmm_track  # noqa: E402  (the track reader lives with the tests)
 
 PMM_PLAN_MS = {"race": 4.15, "slalom": 0.66, "eight": 1.38, "cuboid": 0.78, "hypotrochoid": 5.25}
 LIMITS = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}

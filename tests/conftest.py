@@ -5,11 +5,34 @@ every run, so a failure in CI reproduces locally), no deadline (a first call pay
 caches), no example database (nothing is written into the tree) and a modest number of examples per
 property, so that the property suite (``tests/test_properties_*.py``) stays well under 90 s on two
 cores. Choose another profile with ``pytest --hypothesis-profile=NAME``.
+
+The tests mirror the package: ``core/`` (two-point solves, batches, defaults, bounds), ``planner/``
+(plan, the NLP, the optimal method, min-snap, the trajectory interface), ``survey/``, ``io/``,
+``report/`` and ``cli/``. Beside them: ``reference.py`` (the independent oracle, which never imports
+tofly), ``properties.py`` (the property suite's shared pieces) and ``cases.py`` (shared data:
+the paper's drone, the pmm tracks), all on pytest's ``pythonpath``. The fixtures below offer the shared
+set-ups to tests that take them as arguments; module-level tables (``parametrize``) import ``cases``.
 """
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
+from cases import PAPER
 from hypothesis import settings
+from tofly.survey import zigzag
 
 settings.register_profile("tofly", derandomize=True, deadline=None, database=None, max_examples=50)
 settings.load_profile("tofly")
+
+
+@pytest.fixture(scope="session")
+def paper() -> dict[str, object]:
+    """The paper's drone as keyword arguments: ``accel_max`` 10.5 m/s², gravity (0, 0, −9.8)."""
+    return dict(PAPER)
+
+
+@pytest.fixture(scope="session")
+def survey_5x4() -> np.ndarray:
+    """The paper's 5 × 4 zig-zag survey (10 m by 8 m cells at 10 m), as ``tofly report`` flies it."""
+    return zigzag()

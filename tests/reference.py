@@ -33,6 +33,7 @@ import threading
 import warnings
 from collections.abc import Callable, Sequence
 from functools import lru_cache
+from typing import Any
 
 import clarabel
 import numpy as np
@@ -703,3 +704,25 @@ def closed_form_rest_to_rest_vertical(rise: float, accel_max: float, g: float) -
     """
     t1, t2 = vertical_rest_to_rest_phases(rise, accel_max, g)
     return t1 + t2
+
+
+def integrate_waypoints(traj: Any, per_segment: bool) -> list[tuple[np.ndarray, np.ndarray]]:
+    """End state of each segment of a planned trajectory by DOP853 on its sampled thrust, flown from the
+    start (``per_segment=False``) or from each segment's own waypoint and waypoint velocity."""
+    edges = traj.waypoint_times
+    r, v = traj.waypoints[0], traj.waypoint_velocities[0]
+    out = []
+    for i in range(len(traj.segment_durations)):
+        if per_segment:
+            r, v = traj.waypoints[i], traj.waypoint_velocities[i]
+        t0 = edges[i]
+
+        def thrust(t: float, t0: float = t0) -> np.ndarray:
+            return traj.sample(min(t0 + t, traj.duration)).thrust[0]
+
+        bps = ()
+        if traj.method == "nlp":
+            bps = tuple(np.cumsum(traj.nlp.piece_durations[i])[:-1])
+        r, v = integrate_thrust(thrust, r, v, traj.gravity, traj.segment_durations[i], breakpoints=bps)
+        out.append((r, v))
+    return out

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cases import PAPER
 from tofly.cli import main
 from tofly.report import FIGURES, build_report, plan_methods, write_report
 from tofly.survey import zigzag
 
-PAPER = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 SMALL = np.array([[0.0, 0.0, 10.0], [10.0, 0.0, 10.0], [10.0, 8.0, 10.0], [0.0, 8.0, 12.0]])
 # The sample time of the NLP is rounded by IPOPT's 1e-9 tolerance on its objective, and the PMP

@@ -9,44 +9,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import tofly
-from reference import integrate_thrust, min_time_reference
-
-PAPER = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
-
-
-def zigzag(nx: int = 5, ny: int = 4, dx: float = 10.0, dy: float = 8.0, z: float = 10.0) -> np.ndarray:
-    pts = []
-    for j in range(ny):
-        xs = np.arange(nx) * dx
-        pts += [(x, j * dy, z) for x in (xs if j % 2 == 0 else xs[::-1])]
-    return np.array(pts)
-
-
-def _integrate_through(traj: tofly.Trajectory, per_segment: bool) -> list[tuple[np.ndarray, np.ndarray]]:
-    """End state of each segment by DOP853 on the sampled thrust, from the start or per segment."""
-    edges = traj.waypoint_times
-    r, v = traj.waypoints[0], traj.waypoint_velocities[0]
-    out = []
-    for i in range(len(traj.segment_durations)):
-        if per_segment:
-            r, v = traj.waypoints[i], traj.waypoint_velocities[i]
-        t0 = edges[i]
-
-        def thrust(t: float, t0: float = t0) -> np.ndarray:
-            return traj.sample(min(t0 + t, traj.duration)).thrust[0]
-
-        bps = ()
-        if traj.method == "nlp":
-            bps = tuple(np.cumsum(traj.nlp.piece_durations[i])[:-1])
-        r, v = integrate_thrust(thrust, r, v, traj.gravity, traj.segment_durations[i], breakpoints=bps)
-        out.append((r, v))
-    return out
+from cases import PAPER
+from reference import integrate_waypoints, min_time_reference
+from tofly.survey import zigzag
 
 
 @pytest.fixture(scope="module")
-def survey_plans() -> dict[str, tofly.Trajectory]:
-    wp = zigzag()
-    return {m: tofly.plan(wp, method=m, **PAPER) for m in ("nlp", "pmp")}
+def survey_plans(survey_5x4: np.ndarray, paper: dict[str, object]) -> dict[str, tofly.Trajectory]:
+    return {m: tofly.plan(survey_5x4, method=m, **paper) for m in ("nlp", "pmp")}
 
 
 def test_paper_survey_totals_match_math_notes(survey_plans):
@@ -82,7 +52,7 @@ def test_pmp_never_slower_than_nlp_on_a_100_waypoint_survey():
 @pytest.mark.parametrize("method", ["nlp", "pmp"])
 def test_independent_integration_passes_every_waypoint(survey_plans, method):
     traj = survey_plans[method]
-    ends = _integrate_through(traj, per_segment=(method == "nlp"))
+    ends = integrate_waypoints(traj, per_segment=(method == "nlp"))
     for i, (r, v) in enumerate(ends):
         # PMP: velocity continuous by construction, so integrating the whole flight from the start
         # must land on every waypoint; DOP853 at rtol 1e-12 gives ~1e-9 m over 29 s. NLP: per
@@ -178,7 +148,7 @@ def test_collinear_waypoints():
     wp = np.array([[0.0, 0.0, 5.0], [10.0, 0.0, 5.0], [20.0, 0.0, 5.0], [30.0, 0.0, 5.0]])
     traj = tofly.plan(wp, **PAPER)
     assert traj.duration > 0
-    ends = _integrate_through(traj, per_segment=False)
+    ends = integrate_waypoints(traj, per_segment=False)
     for i, (r, _) in enumerate(ends):
         # As in the survey test: DOP853 from the start over the whole flight.
         assert np.linalg.norm(r - wp[i + 1]) <= 1e-6, i
@@ -188,7 +158,7 @@ def test_random_3d_path():
     rng = np.random.default_rng(11)
     wp = np.cumsum(rng.uniform(-8, 8, (8, 3)), axis=0)
     traj = tofly.plan(wp, accel_max=20.0, gravity=(0, 0, -9.81))
-    ends = _integrate_through(traj, per_segment=False)
+    ends = integrate_waypoints(traj, per_segment=False)
     assert np.linalg.norm(ends[-1][0] - wp[-1]) <= 1e-6
 
 

@@ -26,7 +26,7 @@ import pytest
 import tofly
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_properties_common import log_uniform, must, norm, scaled_vectors, unit_vectors
+from properties import log_uniform, must, norm, scaled_vectors, unit_vectors
 from tofly.cli import main
 from tofly.io import qgc
 

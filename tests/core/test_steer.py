@@ -13,9 +13,9 @@ import warnings
 import numpy as np
 import pytest
 import tofly
+from cases import PAPER
 from reference import closed_form_rest_to_rest_1d, integrate_thrust, min_time_reference
 
-PAPER = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
 G0 = (0.0, 0.0, 0.0)
 
 

@@ -1,7 +1,7 @@
 """Property tests of the file readers and writers: QGC ``.plan`` and ``QGC WPL 110`` missions, sampled
 trajectories as CSV and JSON (``tofly.io``) and survey regions from GeoJSON, KML and ``.plan``
 (``tofly.survey.Region``). The contract: a verified result or a typed error, and a failed write leaves
-no file behind (``test_properties_common``).
+no file behind (``properties``).
 
 Round trips are checked against the documented accuracy ("writing then reading gives the same
 coordinates to well below a micrometre", tofly.io.geodesy); region vertices against pymap3d's own
@@ -21,7 +21,7 @@ import pytest
 import tofly
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
-from test_properties_common import (
+from properties import (
     MALFORMED_VECTORS,
     NO_SHRINK,
     NOT_A_NUMBER,

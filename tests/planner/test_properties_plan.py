@@ -1,5 +1,5 @@
 """Property tests of ``tofly.plan`` (methods optimal, pmp and, on a few small cases, nlp) and of the
-``Trajectory`` it returns. The contract: a verified result or a typed error (``test_properties_common``).
+``Trajectory`` it returns. The contract: a verified result or a typed error (``properties``).
 
 A returned trajectory is checked independently: each segment's sampled thrust is integrated (adaptive
 quadrature of the thrust moments) from the waypoint and the velocity the trajectory reports there; it must
@@ -17,7 +17,7 @@ import pytest
 import tofly
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
-from test_properties_common import (
+from properties import (
     EPS,
     MALFORMED_VECTORS,
     NO_SHRINK,

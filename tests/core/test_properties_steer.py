@@ -18,8 +18,7 @@ import pytest
 import tofly
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
-from reference import integrate_thrust, min_time_reference
-from test_properties_common import (
+from properties import (
     EPS,
     GOAL_RTOL,
     MALFORMED_VECTORS,
@@ -42,6 +41,7 @@ from test_properties_common import (
     thrust_moments,
     unit_vectors,
 )
+from reference import integrate_thrust, min_time_reference
 
 VECTOR_ARGS = ("start_position", "start_velocity", "end_position", "end_velocity")
 

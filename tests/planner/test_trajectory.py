@@ -8,10 +8,9 @@ import sys
 import numpy as np
 import pytest
 import tofly
-from tofly.defaults import PAPER_DRONE
+from cases import PAPER
 from tofly.minsnap import min_snap_plan
 
-PAPER = {"accel_max": PAPER_DRONE.accel_max, "gravity": PAPER_DRONE.gravity}
 WAYPOINTS = np.array([(0, 0, 10), (10, 0, 10), (20, 0, 10), (20, 8, 10), (10, 8, 10), (0, 8, 10)], float)
 
 # Waypoint tolerance of the checks, m: every plan is verified to 1e-6 m (tofly.defaults.WAYPOINT_TOL);

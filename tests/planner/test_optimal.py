@@ -9,15 +9,15 @@ gradient; the flight is re-integrated from the start by SciPy's DOP853 on the sa
 from __future__ import annotations
 
 import importlib
-from pathlib import Path
 
 import numpy as np
 import pytest
 import tofly
-from test_nlp import PMM_TRACKS, load_pmm_track
-from test_plan import PAPER, _integrate_through, zigzag
+from cases import PAPER, PMM_TRACK_DIR, PMM_TRACKS, load_pmm_track
+from reference import integrate_waypoints
+from tofly.survey import zigzag
 
-TRACKS = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "pmm_tracks"
+TRACKS = PMM_TRACK_DIR
 PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}
 #: Normalised costate jump the issue asks for at convergence with no active cap.
 JUMP_TOL = 1e-6
@@ -133,7 +133,7 @@ def test_total_time_is_stationary_by_finite_differences(plans, name):
 @pytest.mark.parametrize("name", ["survey 5x4", "random 3D", "collinear", "capped survey"])
 def test_independent_integration_passes_every_waypoint(plans, name):
     traj = plans[name]["optimal"]
-    ends = _integrate_through(traj, per_segment=False)
+    ends = integrate_waypoints(traj, per_segment=False)
     for i, (r, v) in enumerate(ends):
         # DOP853 at rtol 1e-12 from the start over the whole flight: ~1e-9 m; 1e-6 m is the bound of
         # the verification the plan passed.

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cases import PAPER
 from reference import min_time_reference
 from tofly.cli import main
 
-PAPER = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 #: The plan's waypoints: a climbing turn, at rest at both ends.
 WAYPOINTS = np.array([[0.0, 0.0, 10.0], [10.0, 0.0, 12.0], [10.0, 8.0, 12.0], [0.0, 8.0, 10.0]])

@@ -16,16 +16,16 @@ Tolerances, and why:
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cases import PMM_TRACK_DIR, PMM_TRACKS, load_pmm_track
 from scipy.integrate import solve_ivp
 from tofly.errors import InvalidInputError
 from tofly.nlp import NlpResult, NlpSettings, solve_waypoint_nlp
+from tofly.survey import zigzag
 
 G = (0.0, 0.0, -9.8)
 A_PAPER = 10.5  # the paper's drone: 10.5 N on 1 kg
@@ -35,15 +35,6 @@ THRUST_REL = 1e-6  # relative slack on ||u|| <= accel_max and on the speed caps
 
 # --------------------------------------------------------------------------------------------------
 # Independent re-flight
-
-
-def zigzag(nx: int, ny: int, dx: float, dy: float, z: float) -> np.ndarray:
-    """Boustrophedon survey: ``ny`` lines of ``nx`` points along x, ``dx`` apart, lines ``dy`` apart."""
-    pts = []
-    for j in range(ny):
-        cols = range(nx) if j % 2 == 0 else reversed(range(nx))
-        pts.extend((i * dx, j * dy, z) for i in cols)
-    return np.array(pts, dtype=float)
 
 
 def fly_exact(res: NlpResult, r0: np.ndarray, v0: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -479,37 +470,10 @@ def test_invalid_input_error_is_a_value_error():
 # Slow: the public tracks and a seeded random harness
 
 
-PMM_TRACKS = {  # flight times of pmm_uav_planner (shared/benchmarks/pmm_tracks/README.md)
-    "race": 16.571,
-    "slalom": 11.186,
-    "eight": 8.945,
-    "cuboid": 4.830,
-    "hypotrochoid": 15.717,
-}
-
-
-def load_pmm_track(path: Path) -> np.ndarray:
-    """Start, waypoints and end of a pmm_uav_planner track file (flow-style YAML lists, no PyYAML)."""
-    text = re.sub(r"#[^\n]*", "", path.read_text())
-
-    def bracketed(at: int) -> list:
-        i = text.index("[", at)
-        depth = 0
-        for j in range(i, len(text)):
-            depth += {"[": 1, "]": -1}.get(text[j], 0)
-            if depth == 0:
-                return json.loads(re.sub(r",\s*]", "]", text[i : j + 1]))
-        raise ValueError(f"unbalanced brackets in {path}")
-
-    start = bracketed(text.index("position", text.index("start:")))
-    end = bracketed(text.index("position", text.index("end:")))
-    return np.array([start, *bracketed(text.index("waypoints:")), end], dtype=float)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(PMM_TRACKS))
 def test_pmm_tracks_are_flown_no_slower_than_pmm(name):
-    path = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "pmm_tracks" / f"{name}.yaml"
+    path = PMM_TRACK_DIR / f"{name}.yaml"
     if not path.exists():
         pytest.skip(f"{path} not found")
     w = load_pmm_track(path)

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import tofly
+from cases import PAPER
 from tofly.analysis import survey_quality
 from tofly.survey import Region, lawnmower
-
-PAPER = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
 
 
 @pytest.fixture(scope="module")
