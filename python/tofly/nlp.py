@@ -80,6 +80,16 @@ _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 _DT_MIN = 1e-8
 # The initial guess keeps every thrust within this fraction of the bound, strictly inside the constraint.
 _PEAK = 0.95
+#: The initial guess's search for each segment's fastest time: multiples of a reference time, from 0.02
+#: to 200 of it on a geometric grid of 241 points (2 % steps), then refined by bisection (2^-40 of a
+#: step). A guess, so its accuracy only affects IPOPT's start.
+_TIME_GRID = (0.02, 200.0, 241)
+#: The initial guess's waypoint speeds stay within this fraction of their caps (strictly inside).
+_CAP_FRACTION = 0.95
+_BISECTIONS = 40
+#: Smallest scaled acceleration (and braking) of the speed heuristic, of accel_max: keeps it finite
+#: when the thrust can barely hover.
+_ACCEL_FLOOR = 1e-2
 # Splits of a segment tried by the initial guess: piece durations grow geometrically by this overall ratio.
 _SPLITS = (1.0, 4.0, 0.25, 20.0, 0.05)
 # The initial guesses and IPOPT variants tried in turn until one converges: (speed factor of the guess,
@@ -493,7 +503,7 @@ def _fastest_time(
     """
     m = dr.shape[0]
     cols = np.arange(m)
-    grid = t_ref[None, :] * np.geomspace(0.02, 200.0, 241)[:, None]  # (G, M)
+    grid = t_ref[None, :] * np.geomspace(*_TIME_GRID)[:, None]  # (G, M)
     best_t = np.full(m, np.inf)
     best_peak = np.full(m, np.inf)
     best_dt = np.zeros((m, p))
@@ -508,7 +518,7 @@ def _fastest_time(
         hi = grid[first, cols]
         refine = fits_any & (first > 0)
         lo = np.where(refine, grid[np.maximum(first - 1, 0), cols], hi)
-        for _ in range(40):  # bisection between the last grid time that fails and the first that fits
+        for _ in range(_BISECTIONS):  # between the last grid time that fails and the first that fits
             mid = 0.5 * (lo + hi)
             fits = np.linalg.norm(_pieces_for_time(mid, frac, dr, v0, v1, g), axis=-1).max(axis=-1) <= _PEAK
             hi = np.where(refine & fits, mid, hi)
@@ -553,8 +563,8 @@ def _initial_guess(
     e = dr / d[:, None]
     eg = e @ g
     disc = np.sqrt(np.maximum(eg**2 + 1.0 - g @ g, 0.0))
-    acc = np.maximum(eg + disc, 1e-2)  # floors keep the heuristic finite when the bound cannot hover
-    dec = np.maximum(-eg + disc, 1e-2)
+    acc = np.maximum(eg + disc, _ACCEL_FLOOR)  # floors keep the heuristic finite when the bound cannot hover
+    dec = np.maximum(-eg + disc, _ACCEL_FLOOR)
     t_rest = np.sqrt(2 * d * (1 / acc + 1 / dec))
     v_peak = np.sqrt(2 * d * acc * dec / (acc + dec))
 
@@ -566,7 +576,7 @@ def _initial_guess(
         bn = np.linalg.norm(bis, axis=1)
         cos_turn = np.sum(e[:-1] * e[1:], axis=1)
         speed = speed_factor * np.minimum(v_peak[:-1], v_peak[1:]) * (1 + cos_turn) / 2
-        speed = np.minimum(speed, 0.95 * cap[1:-1])  # stay strictly inside a cap
+        speed = np.minimum(speed, _CAP_FRACTION * cap[1:-1])  # stay strictly inside a cap
         direction = np.where(bn[:, None] > 1e-9, bis / np.maximum(bn, 1e-300)[:, None], 0.0)
         v[1:-1] = direction * speed[:, None]
     dt, u, _ = _fastest_time(dr, v[:-1], v[1:], g, p, t_rest)

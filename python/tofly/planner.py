@@ -52,6 +52,11 @@ from .verify import verify
 
 __all__ = ["plan"]
 
+#: How much slower than the NLP's segment a PMP segment may be (relative; plus 1e-12 s) before the
+#: NLP's pieces are taken to overstep the thrust bound: the NLP flies at ``accel_max (1 − NLP_MARGIN)``,
+#: so an exact segment is faster unless those pieces break the full bound.
+_PMP_SLACK = NLP_MARGIN
+
 
 def plan(
     waypoints: ArrayLike,
@@ -237,7 +242,7 @@ def _plan_pmp(p: _Problem) -> ExactTrajectory:
     durations = np.array([s.duration for s in segments])
     # Each PMP segment is the proven minimum for boundary velocities that the NLP's pieces also
     # reach: if it is slower, those pieces broke the thrust bound beyond NLP_MARGIN.
-    slower = durations > res.segment_durations * (1 + 1e-7) + 1e-12
+    slower = durations > res.segment_durations * (1 + _PMP_SLACK) + 1e-12
     if np.any(slower):
         i = int(np.argmax(durations - res.segment_durations))
         raise SolverError(

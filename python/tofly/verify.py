@@ -20,6 +20,12 @@ __all__ = ["verify"]
 _SAMPLES_PER_SEGMENT = 21
 #: Relative slack on a speed cap (the optimiser projects onto the caps to rounding).
 _CAP_RTOL = 1e-6
+#: Waypoint tolerance relative to the segment's length, where that exceeds WAYPOINT_TOL: the end state
+#: of a long segment is a sum of terms of its length's size, each rounded to ~1e-16 of it.
+_WAYPOINT_RTOL = 1e-12
+#: Velocity tolerance at the waypoints, relative to the segment's speed scale ``‖v‖ + accel_max T``
+#: (the same relative accuracy the two-point solve guarantees), with an absolute floor in m/s.
+_VELOCITY_RTOL, _VELOCITY_FLOOR = 1e-9, 1e-12
 
 
 def verify(traj: Trajectory, caps: np.ndarray) -> None:
@@ -29,7 +35,7 @@ def verify(traj: Trajectory, caps: np.ndarray) -> None:
     larger); thrust norm at most ``accel_max (1 +`` :data:`~tofly.defaults.THRUST_TOL` ``)``.
     """
     lengths = np.linalg.norm(np.diff(traj.waypoints, axis=0), axis=1)
-    tol = np.maximum(WAYPOINT_TOL, 1e-12 * lengths)
+    tol = np.maximum(WAYPOINT_TOL, _WAYPOINT_RTOL * lengths)
     if isinstance(traj, ExactTrajectory):
         speeds = _verify_segments(traj, tol)
     elif isinstance(traj, PiecewiseThrustTrajectory):
@@ -63,7 +69,7 @@ def _verify_segments(traj: ExactTrajectory, tol: np.ndarray) -> np.ndarray:
     miss = np.linalg.norm(s.position[ends] - traj.waypoints[side], axis=1)
     dv = np.linalg.norm(s.velocity[ends] - traj.waypoint_velocities[side], axis=1)
     vs = np.linalg.norm(traj.waypoint_velocities[side], axis=1) + traj.accel_max * traj.segment_durations[seg]
-    bad = (miss > tol[seg]) | (dv > np.maximum(1e-9 * vs, 1e-12))
+    bad = (miss > tol[seg]) | (dv > np.maximum(_VELOCITY_RTOL * vs, _VELOCITY_FLOOR))
     if np.any(bad):
         j = int(np.argmax(bad))
         raise SolverError(
