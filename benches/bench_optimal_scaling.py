@@ -66,7 +66,7 @@ def main() -> None:
         o = traj.optimizer
         pmm = f"{PMM_SURVEY_MS[n]:.1f}" if family == "survey" and n in PMM_SURVEY_MS else ""
         print(f"| {family} | {n} | {statistics.median(times):.1f} | {max(times):.1f} | {pmm} | "
-              f"{o.iterations} / {o.evaluations} | {o.stop} ({o.init}) | {free_jump(traj, cap):.1e} | "
+              f"{o.iterations} / {o.evaluations} | {o.stop.value} ({o.init}) | {free_jump(traj, cap):.1e} | "
               f"{traj.duration:.3f} |")
 
 

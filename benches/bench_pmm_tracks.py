@@ -68,7 +68,7 @@ def main() -> None:
             f"| {name} | {len(wp)} | {PMM_TRACKS[name]:.3f} | {traj.duration:.3f} | "
             f"{100 * (1 - traj.duration / PMM_TRACKS[name]):.1f} % | {PMM_PLAN_MS[name]:.2f} | "
             f"{statistics.median(plan_ms):.2f} / {max(plan_ms):.2f} | {statistics.median(core_ms):.2f} | "
-            f"{o.iterations} ({o.stop}) | {jump:.1e} | {pmp.nlp.total_time:.3f} | {pmp.duration:.3f} |"
+            f"{o.iterations} ({o.stop.value}) | {jump:.1e} | {pmp.nlp.total_time:.3f} | {pmp.duration:.3f} |"
         )
 
 
