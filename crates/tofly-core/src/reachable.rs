@@ -48,6 +48,7 @@ fn support_value(l: &Vector4<f64>, t: f64) -> (f64, Vector4<f64>) {
 }
 
 /// `h(λ)`, `∇h(λ)` and `∇²h(λ)`.
+#[inline(always)]
 pub(crate) fn support(l: &Vector4<f64>, t: f64) -> Support {
     let (a, b) = split(l);
     let (m, [q0, q1, q2]) = plane_support_moments(&b, &a, t);
@@ -148,6 +149,10 @@ pub(crate) fn gauge(
 }
 
 /// The damped Newton iteration of [`gauge`] between steps.
+///
+/// Its methods (and [`support`]) are inlined into [`gauge`], the one hot loop they were
+/// written as: otherwise its state, supports of 168 bytes included, goes through memory at
+/// every step (docs/benchmarks.md, "Layout of the core").
 struct GaugeNewton<'a> {
     delta: &'a Vector4<f64>,
     /// `‖Δ‖`.
@@ -169,6 +174,7 @@ struct GaugeNewton<'a> {
 impl<'a> GaugeNewton<'a> {
     /// The best multiple of `start` (else of the minimum-energy normal), or `None` if
     /// `Δ = 0`, `T ≤ 0` or neither start has `λ·Δ > 0`.
+    #[inline(always)]
     fn start(delta: &'a Vector4<f64>, t: f64, start: &Vector4<f64>) -> Option<Self> {
         let size = delta.norm();
         if size == 0.0 || t.is_nan() || t <= 0.0 {
@@ -202,12 +208,14 @@ impl<'a> GaugeNewton<'a> {
     }
 
     /// `h(λ)` alone.
+    #[inline(always)]
     fn h_of(&self, l: &Vector4<f64>) -> f64 {
         let (a, b) = split(l);
         line_norm_integral(&b, &a, self.t)
     }
 
     /// One Newton iteration; sets `stop` once `x` is the minimiser to rounding.
+    #[inline(always)]
     fn step(&mut self, max_iter: usize) {
         self.iterations += 1;
         let s = self
@@ -233,6 +241,7 @@ impl<'a> GaugeNewton<'a> {
 
     /// The Newton step on `F` (value `f0`, gradient `g`, Hessian `hm`), shifted until a
     /// backtracking line search accepts it; whether one was.
+    #[inline(always)]
     fn shifted_step(&mut self, hm: &Matrix4<f64>, g: &Vector4<f64>, f0: f64, more: bool) -> bool {
         let scale = hm.diagonal().max().max(f64::MIN_POSITIVE);
         for _ in 0..MAX_SHIFTS {
@@ -266,6 +275,7 @@ impl<'a> GaugeNewton<'a> {
     }
 
     /// Armijo backtracking along `p` from `x`; the number of halvings of the accepted step.
+    #[inline(always)]
     fn backtrack(
         &mut self,
         p: &Vector4<f64>,
@@ -293,6 +303,7 @@ impl<'a> GaugeNewton<'a> {
         None
     }
 
+    #[inline(always)]
     fn finish(self) -> Option<Gauge> {
         let h = self.hx.unwrap_or_else(|| self.h_of(&self.x));
         if !(h.is_finite() && h > 0.0) {

@@ -170,6 +170,7 @@ fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<B
     }
     best.time.is_finite().then_some(best)
 }
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,6 +199,12 @@ mod tests {
         best
     }
 
+    /// [`bang_bang_1d`] along `x`: from `(0, u0)` to `(x, uf)` with gravity `ge` along it.
+    fn along_x(x: f64, u0: f64, uf: f64, ge: f64) -> Option<BangBang> {
+        let on_x = |s: f64| Vec3::new(s, 0.0, 0.0);
+        bang_bang_1d(&Vec3::x(), &on_x(x), &on_x(u0), &on_x(uf), &on_x(ge))
+    }
+
     #[test]
     fn bang_bang_costate_reproduces_the_profile() {
         // The navigation formula of `BangBang::costate` must thrust `first · e` before the
@@ -214,14 +221,7 @@ mod tests {
             (1.0, -1.0, 1.5, 0.2),
             (0.5, 0.0, 1.0, 0.0),
         ] {
-            let bb = bang_bang_1d(
-                &e,
-                &Vec3::new(x, 0.0, 0.0),
-                &Vec3::new(u0, 0.0, 0.0),
-                &Vec3::new(uf, 0.0, 0.0),
-                &Vec3::new(ge, 0.0, 0.0),
-            )
-            .unwrap();
+            let bb = along_x(x, u0, uf, ge).unwrap();
             let t = bb.time;
             let (a, b) = bb.costate(&e, &across, t);
             for k in 0..=100 {
@@ -262,14 +262,7 @@ mod tests {
             (0.5, 2.0, 0.0, 0.0),
             (1.0, -1.0, 1.5, 0.2),
         ] {
-            let bb = bang_bang_1d(
-                &e,
-                &Vec3::new(x, 0.0, 0.0),
-                &Vec3::new(u0, 0.0, 0.0),
-                &Vec3::new(uf, 0.0, 0.0),
-                &Vec3::new(ge, 0.0, 0.0),
-            )
-            .unwrap();
+            let bb = along_x(x, u0, uf, ge).unwrap();
             let (b, first, switch) = brute_force(x, u0, uf, ge);
             assert!(
                 (bb.time - b).abs() <= 2e-3,
@@ -282,13 +275,6 @@ mod tests {
             );
         }
         // No bound when gravity along e beats the thrust.
-        assert!(bang_bang_1d(
-            &e,
-            &Vec3::new(1.0, 0.0, 0.0),
-            &z,
-            &z,
-            &Vec3::new(1.5, 0.0, 0.0)
-        )
-        .is_none());
+        assert!(along_x(1.0, 0.0, 0.0, 1.5).is_none());
     }
 }
