@@ -26,18 +26,25 @@
 //!
 //! ## The modules, from the bottom up
 //!
-//! | module | holds | paper / math.md |
-//! |---|---|---|
-//! | `linalg` | plane basis, 4×4 `L D Lᵀ`, block-tridiagonal Cholesky, the Levenberg–Marquardt shift schedule | — |
-//! | `parallel` | how batches are split across threads | — |
-//! | `problem`, `error` | the two-point problem, its validation, the errors | — |
-//! | `line_integrals` | closed forms of the navigation formula's integrals | eq. "optim integrals"; "Form of the optimal control" |
-//! | `reachable` | the reachable set's support function and gauge | "A certificate of minimality" |
-//! | `steer` | the certified solve: `scaling`, `bounds` (`T₀`), `certificate` (φ and its root), `continuation` (the next costate), `verify` | "A certificate of minimality" |
-//! | `segment` | a solved segment: state, costates, Hamiltonian, sensitivities, velocity Hessian | eqs. "solution form", "costate"; "Costate, Hamiltonian, sensitivities" |
-//! | `trajectory` | consecutive segments sampled together | — |
-//! | `batch` | parallel batch solves | — |
-//! | `waypoints` | Newton on `Σ T_i` over the waypoint velocities: `starts`, `newton` | "Through many waypoints" |
+//! Each imports only from the ones above it.
+//!
+//! * `linalg`: the plane basis, the 4×4 `L D Lᵀ` solve, the block-tridiagonal Cholesky
+//!   solve and the Levenberg–Marquardt shift schedule; `parallel`: how batches are split
+//!   across threads.
+//! * `problem`, `error`: the two-point problem, its validation, the errors.
+//! * `line_integrals`: closed forms of the navigation formula's integrals (paper, eq.
+//!   "optim integrals"; math.md, "Form of the optimal control").
+//! * `reachable`: the reachable set's support function and gauge (math.md, "A certificate
+//!   of minimality").
+//! * `steer`: the certified solve, by step: `scaling`, `bounds` (the first lower bound
+//!   `T₀`), `certificate` (φ and its first root), `continuation` (the next costate),
+//!   `verify` (math.md, "A certificate of minimality").
+//! * `segment`: a solved segment's state, costates, Hamiltonian, sensitivities and velocity
+//!   Hessian (paper, eqs. "solution form" and "costate"; math.md, "Costate, Hamiltonian,
+//!   sensitivities"); `trajectory`: consecutive segments sampled together; `batch`:
+//!   parallel batch solves.
+//! * `waypoints`: Newton on `Σ T_i` over the waypoint velocities, with `starts` and `newton`
+//!   (math.md, "Through many waypoints").
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 

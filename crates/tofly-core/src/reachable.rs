@@ -15,6 +15,10 @@
 //!
 //! By the reflection symmetry of `K(T)`, the maximising `λ` lies in the plane of
 //! `Δr` and `Δv`; the solve works there, in two dimensions.
+//!
+//! Here: the support function with its gradient and Hessian ([`support`]), the
+//! minimum-energy normal that starts the gauge solve, and the gauge itself, by damped Newton
+//! with a Levenberg–Marquardt shift ([`gauge`]).
 
 use crate::linalg::{ldl_solve, ShiftSchedule, ARMIJO_FRACTION};
 #[cfg(test)]

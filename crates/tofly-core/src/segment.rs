@@ -129,7 +129,8 @@ impl Segment {
         }
     }
 
-    /// `κ = 1/(1 + η·g + ξ·v₀)` in the scaling where `H ≡ 0` (math.md); positive for a normal extremal.
+    /// `κ = 1/(1 + η·g + ξ·v₀)` in the scaling where `H ≡ 0` (math.md); positive for a normal
+    /// extremal.
     fn kappa(&self) -> f64 {
         let p = &self.problem;
         let d0 = self.b + self.a * self.duration;
