@@ -11,7 +11,9 @@ type Pair<'py, B> = (Bound<'py, PyArray1<f64>>, Bound<'py, B>);
 /// Minimum-time trajectory between two states.
 ///
 /// steer(start_position, start_velocity, end_position, end_velocity, *, accel_max,
-///       gravity=(0.0, 0.0, -9.81)) -> Segment
+///       gravity=None, hint=None) -> Segment
+///
+/// ``gravity`` (m/s²) defaults to ``tofly.defaults.GRAVITY``, standard gravity along −z.
 ///
 /// The drone is a point mass with specific thrust bounded in norm by
 /// ``accel_max`` (m/s²) in constant ``gravity``. The returned duration is the
