@@ -72,6 +72,7 @@ def plan(
     tolerance: float = OPTIMIZER_TOLERANCE,
     max_iterations: int = OPTIMIZER_MAX_ITERATIONS,
     progress: ProgressCallback | None = None,
+    hint: Trajectory | None = None,
 ) -> Trajectory:
     """Minimum-time flight through an ordered list of waypoints, without stopping at them.
 
@@ -110,6 +111,14 @@ def plan(
         Hessian), for each of the two cheap starts.
     progress : callable, optional
         ``progress(iteration, objective, inf_pr)`` per IPOPT iteration.
+    hint : Trajectory, optional
+        A previous plan (``"optimal"`` or ``"pmp"``), for a warm replan in a real-time loop: plan from
+        the vehicle's state now (``waypoints[0]`` = its position, ``start_velocity`` = its velocity)
+        through the previous plan's remaining waypoints, which must be ``waypoints[1:]``, exactly.
+        Newton starts from the hint's velocities at those waypoints. If it does not converge from
+        there, the cold starts run as well and the faster plan is returned, so the result is never
+        slower than a cold plan's; :attr:`OptimizerReport.init` is ``"hint"`` when the hint's run is
+        the one returned.
 
     Raises
     ------
@@ -136,8 +145,9 @@ def plan(
     if method != "optimal" or init == "nlp":
         check_nlp_size(n, switching_points)
     problem = _Problem(wp, amax, g, v0, vf, caps, switching_points, progress)
+    guess = _hint_velocities(hint, wp, method)
     if method == "optimal":
-        traj: Trajectory = _plan_optimal(problem, init, int(max_iterations), tol)
+        traj: Trajectory = _plan_optimal(problem, init, int(max_iterations), tol, guess)
     elif method == "pmp":
         traj = _plan_pmp(problem)
     else:
@@ -193,13 +203,17 @@ def _nlp(p: _Problem) -> NlpResult:
 
 
 def _optimise(
-    p: _Problem, start: NlpResult | None, label: str, max_iterations: int, tol: float
+    p: _Problem,
+    guess: np.ndarray | None,
+    label: str,
+    max_iterations: int,
+    tol: float,
+    nlp: NlpResult | None = None,
 ) -> ExactTrajectory:
-    """Newton in Rust on Σ T_i from ``start``'s velocities (or Rust's cheap starts)."""
+    """Newton in Rust on Σ T_i from the waypoint velocities ``guess`` (or Rust's cheap starts)."""
     plan = _core.optimize_velocities(
         p.waypoints, p.start_velocity, p.end_velocity, accel_max=p.accel_max, gravity=p.gravity,
-        speed_caps=p.caps, init=None if start is None else start.waypoint_velocities,
-        max_iterations=max_iterations, tolerance=tol,
+        speed_caps=p.caps, init=guess, max_iterations=max_iterations, tolerance=tol,
     )
     report = OptimizerReport(
         label, plan.iterations, plan.evaluations, plan.projected_gradient, StopReason(plan.stop), tol
@@ -207,14 +221,31 @@ def _optimise(
     segs = plan.segments
     return ExactTrajectory(
         method="optimal", waypoints=p.waypoints, segment_durations=np.array([seg.duration for seg in segs]),
-        waypoint_velocities=plan.velocities, accel_max=p.accel_max, gravity=p.gravity, nlp=start,
+        waypoint_velocities=plan.velocities, accel_max=p.accel_max, gravity=p.gravity, nlp=nlp,
         segments=tuple(segs), optimizer=report,
     )
 
 
-def _plan_optimal(p: _Problem, init: str, max_iterations: int, tol: float) -> ExactTrajectory:
+def _from_nlp(p: _Problem, label: str, max_iterations: int, tol: float) -> ExactTrajectory:
+    start = _nlp(p)
+    return _optimise(p, start.waypoint_velocities, label, max_iterations, tol, nlp=start)
+
+
+def _plan_optimal(
+    p: _Problem, init: str, max_iterations: int, tol: float, hint: np.ndarray | None = None
+) -> ExactTrajectory:
     if init == "nlp":
-        return _optimise(p, _nlp(p), "nlp", max_iterations, tol)
+        return _from_nlp(p, "nlp", max_iterations, tol)
+    if hint is not None:
+        # A warm replan: the previous plan's velocities at the waypoints still ahead. Newton from
+        # there reaches the optimum in a few iterations when little has changed; if it does not
+        # converge, the cold starts run too and the better plan is returned, so a hint never makes
+        # the answer worse than a cold plan's.
+        warm = _optimise(p, hint, "hint", max_iterations, tol)
+        if warm.optimizer is not None and warm.optimizer.converged:
+            return warm
+        cold = _plan_optimal(p, init, max_iterations, tol)
+        return warm if warm.duration < cold.duration else cold
     traj = _optimise(p, None, "heuristic", max_iterations, tol)
     fits = nlp_pieces(len(p.waypoints), p.switching_points) <= MAX_PIECES
     if fits and traj.optimizer is not None and not traj.optimizer.converged:
@@ -224,13 +255,41 @@ def _plan_optimal(p: _Problem, init: str, max_iterations: int, tol: float) -> Ex
         # NLP would exceed its bound, the plan from the cheap start stands (it is verified like any
         # other; its report says how it stopped).
         try:
-            start = _nlp(p)
+            retry = _from_nlp(p, "nlp (fallback)", max_iterations, tol)
         except SolverError:
             return traj
-        retry = _optimise(p, start, "nlp (fallback)", max_iterations, tol)
         if retry.duration < traj.duration:
             return retry
     return traj
+
+
+def _hint_velocities(hint: object, waypoints: np.ndarray, method: str) -> np.ndarray | None:
+    """The waypoint velocities a previous plan ``hint`` gives for ``waypoints``, or None without one.
+
+    ``waypoints[1:]`` must be the last ``N − 1`` waypoints of the hint, exactly: the plan starts from
+    the vehicle's state now (``waypoints[0]``, ``start_velocity``) towards the waypoints still ahead.
+    """
+    if hint is None:
+        return None
+    if method != "optimal":
+        raise InvalidInputError(f"hint is for method='optimal' (a warm replan), got method={method!r}")
+    if not isinstance(hint, ExactTrajectory):
+        raise InvalidInputError(
+            f"hint must be a previous plan of method 'optimal' or 'pmp' (an ExactTrajectory), got "
+            f"{type(hint).__name__}"
+        )
+    ahead = waypoints[1:]
+    known = hint.waypoints
+    if len(ahead) > len(known) - 1 or not np.array_equal(known[len(known) - len(ahead) :], ahead):
+        raise InvalidInputError(
+            "hint does not end with these waypoints: a warm replan flies from the vehicle's state now "
+            "(waypoints[0]) through the previous plan's remaining waypoints, so waypoints[1:] must equal "
+            "the last len(waypoints) - 1 waypoints of the hint"
+        )
+    guess = np.empty_like(waypoints)
+    guess[1:] = hint.waypoint_velocities[len(known) - len(ahead) :]
+    guess[0] = 0.0  # replaced by start_velocity in Rust
+    return guess
 
 
 def _plan_pmp(p: _Problem) -> ExactTrajectory:

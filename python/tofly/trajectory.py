@@ -133,8 +133,9 @@ class OptimizerReport:
     Attributes
     ----------
     init : str
-        ``"heuristic"`` (Rust's cheap guess), ``"nlp"``, or ``"nlp (fallback)"`` when the heuristic
-        start did not converge and the NLP's velocities gave the better plan.
+        ``"heuristic"`` (Rust's cheap guess), ``"nlp"``, ``"nlp (fallback)"`` when the heuristic
+        start did not converge and the NLP's velocities gave the better plan, or ``"hint"`` (a warm
+        replan from a previous plan's velocities, ``plan(..., hint=previous)``).
     iterations, evaluations : int
         Newton iterations; evaluations of the total time (each solves every segment).
     projected_gradient : float

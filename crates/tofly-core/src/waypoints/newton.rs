@@ -102,18 +102,44 @@ impl WaypointProblem {
 
 /// The Newton model of the total time: gradient and block-tridiagonal Hessian over all
 /// waypoint velocities (blocks for the fixed end velocities are computed and ignored).
+///
+/// The curvature is computed only when a step needs it ([`Model::with_curvature`]): at an
+/// iterate that has converged (the last of every run, and the first of a warm replan that
+/// starts at the optimum) the Hessians, the costliest part of an evaluation, are never
+/// formed.
 struct Model {
     grad: Vec<Vec3>,
-    /// `∂²/∂v_i²`.
+    /// `∂²/∂v_i²`; empty until the curvature is computed.
     diag: Vec<Matrix3<f64>>,
-    /// `∂²/∂v_i∂v_{i+1}`.
+    /// `∂²/∂v_i∂v_{i+1}`; empty until the curvature is computed.
     upper: Vec<Matrix3<f64>>,
 }
 
 impl Model {
-    /// The model at `segs`; once `cancel` is set the remaining Hessians are skipped (zero),
-    /// and the caller, which checks `cancel`, discards the model.
-    fn at(segs: &[Segment], cancel: &AtomicBool) -> Model {
+    /// The gradient at `segs`, the jump of the velocity costate at each waypoint, without
+    /// the curvature.
+    fn gradient(segs: &[Segment]) -> Model {
+        let mut grad = vec![Vec3::zeros(); segs.len() + 1];
+        for (i, s) in segs.iter().enumerate() {
+            let sens = s.sensitivities();
+            grad[i] += sens.start_velocity;
+            grad[i + 1] += sens.end_velocity;
+        }
+        Model {
+            grad,
+            diag: Vec::new(),
+            upper: Vec::new(),
+        }
+    }
+
+    /// Whether the curvature has been computed.
+    fn has_curvature(&self) -> bool {
+        !self.diag.is_empty()
+    }
+
+    /// The model at `segs` with its curvature; once `cancel` is set the remaining Hessians
+    /// are skipped (zero), and the caller, which checks `cancel`, discards the model.
+    fn with_curvature(segs: &[Segment], cancel: &AtomicBool) -> Model {
         let n = segs.len() + 1;
         let hessians: Vec<VelocityHessian> = segs
             .par_iter()
@@ -213,7 +239,7 @@ impl Newton {
         v[n - 1] = p.end_velocity;
         p.project(&mut v);
         let (f, segs) = p.evaluate(&v, None, cancel)?;
-        let m = Model::at(&segs, cancel);
+        let m = Model::gradient(&segs);
         let pg = p.projected_gradient(&v, &m.grad);
         Ok(Self {
             velocities: v,
@@ -259,6 +285,12 @@ impl Newton {
             self.stop = Some(StopReason::MaxIterations);
             return;
         }
+        if !self.model.has_curvature() {
+            self.model = Model::with_curvature(&self.segments, cancel);
+            if cancelled(cancel) {
+                return;
+            }
+        }
         self.iterations += 1;
         let reduced = self.reduced_model(p);
         let Some(direction) = self.newton_direction(&reduced) else {
@@ -267,7 +299,7 @@ impl Newton {
             return;
         };
         match self.line_search(p, &direction, cancel) {
-            Search::Accepted(trial) => self.accept(p, trial, cancel),
+            Search::Accepted(trial) => self.accept(p, trial),
             Search::NoDescent => self.stop = Some(StopReason::NoDescent),
             Search::Cancelled => {}
         }
@@ -391,7 +423,7 @@ impl Newton {
 
     /// Moves to an accepted trial point: a shift that shrinks after a whole first step and
     /// grows after halvings, and the model at the new iterate.
-    fn accept(&mut self, p: &WaypointProblem, trial: Trial, cancel: &AtomicBool) {
+    fn accept(&mut self, p: &WaypointProblem, trial: Trial) {
         self.shift = if trial.first {
             SHIFT.lower(self.shift)
         } else {
@@ -401,7 +433,7 @@ impl Newton {
         self.velocities = trial.velocities;
         self.total_time = trial.total_time;
         self.segments = trial.segments;
-        self.model = Model::at(&self.segments, cancel);
+        self.model = Model::gradient(&self.segments);
         self.projected_gradient = p.projected_gradient(&self.velocities, &self.model.grad);
     }
 
