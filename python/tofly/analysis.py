@@ -3,6 +3,10 @@
 An analysis of a stage's output (a :class:`~tofly.trajectory.Flight`) against its input (a region):
 :func:`survey_quality` takes any flight, tofly's plans and the minimum-snap baseline alike, and any
 region with a shapely ``geometry`` (a :class:`tofly.survey.Region`).
+
+:func:`autopilot_mission_time` is what an autopilot takes to fly the same waypoints as a mission, at
+given speeds per leg (the DO_CHANGE_SPEED values of ``tofly survey``'s missions), in a model of PX4's
+multicopter mission flight; see its docstring for the model and its limits.
 """
 
 from __future__ import annotations
@@ -19,7 +23,15 @@ from ._validate import finite_float, is_integer, positive_float
 from .errors import InvalidInputError
 from .trajectory import Flight
 
-__all__ = ["Area", "SurveyQuality", "survey_quality"]
+__all__ = ["Area", "SurveyQuality", "autopilot_mission_time", "survey_quality"]
+
+#: PX4's multicopter defaults used by :func:`autopilot_mission_time` (PX4-Autopilot's
+#: ``mc_pos_control_params.c`` and ``navigator_params.c``): horizontal acceleration in auto modes
+#: ``MPC_ACC_HOR`` (m/s²), the centripetal share of it in turns ``MPC_XY_TRAJ_P``, and the waypoint
+#: acceptance radius ``NAV_ACC_RAD`` (m).
+PX4_ACC_HOR = 3.0
+PX4_XY_TRAJ_P = 0.5
+PX4_ACC_RAD = 10.0
 
 
 class Area(Protocol):
@@ -159,3 +171,81 @@ def survey_quality(
         capture_speeds=speeds,
         speed_caps=np.array(caps),
     )
+
+
+def autopilot_mission_time(
+    waypoints: ArrayLike,
+    leg_speeds: ArrayLike,
+    *,
+    accel: float = PX4_ACC_HOR,
+    turn_gain: float = PX4_XY_TRAJ_P,
+    acceptance_radius: float = PX4_ACC_RAD,
+) -> float:
+    """Time an autopilot takes to fly ``waypoints`` as a mission at ``leg_speeds``, s.
+
+    The model is PX4's multicopter mission flight (``FlightTaskAutoLineSmoothVel``) without its jerk
+    limit:
+
+    - the vehicle flies the straight legs between consecutive waypoints, each at most at its speed
+      (the mission speed in force on it: a DO_CHANGE_SPEED value), starting and ending at rest;
+    - it accelerates and brakes along the path at ``accel`` (PX4's ``MPC_ACC_HOR``);
+    - it passes an interior waypoint at no more than the speeds of its two legs and PX4's turn speed
+      ``sqrt(turn_gain · accel · acceptance_radius · tan(α/2))`` (PX4's
+      ``math::trajectory::computeMaxSpeedInWaypoint``), where ``α`` is the angle at the waypoint
+      between the legs (π on a straight line, where the turn speed is unbounded; 0 for a reversal).
+
+    PX4 computes ``α`` in the horizontal plane; here it is taken in 3-D, which is the same for the
+    level legs of a survey. Leaving out the jerk limit and the corner cutting inside the acceptance
+    radius makes this a lower bound of what the model's autopilot flies, not a simulation of it.
+
+    Parameters
+    ----------
+    waypoints : (N, 3) array_like
+        The mission's waypoints, m (ENU), ``N >= 1``; consecutive waypoints distinct.
+    leg_speeds : (N - 1,) array_like
+        Speed on each leg, m/s (> 0).
+    accel, turn_gain, acceptance_radius : float
+        ``MPC_ACC_HOR`` (m/s², > 0), ``MPC_XY_TRAJ_P`` (> 0) and ``NAV_ACC_RAD`` (m, > 0); PX4's defaults.
+
+    Raises
+    ------
+    InvalidInputError
+        On wrong shapes, non-finite values, repeated waypoints or non-positive speeds or parameters.
+    """
+    p = np.asarray(waypoints, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) < 1 or not np.all(np.isfinite(p)):
+        raise InvalidInputError(f"waypoints must be a finite (N, 3) array, got shape {p.shape}")
+    v = np.asarray(leg_speeds, dtype=float).reshape(-1)
+    if v.shape != (len(p) - 1,) or not np.all(np.isfinite(v)) or not np.all(v > 0):
+        raise InvalidInputError(f"leg_speeds must be {len(p) - 1} finite speeds > 0, got {v.shape} values")
+    a = positive_float("accel", accel)
+    k = positive_float("turn_gain", turn_gain)
+    r = positive_float("acceptance_radius", acceptance_radius)
+    if len(p) == 1:
+        return 0.0
+    chords = np.diff(p, axis=0)
+    length = np.linalg.norm(chords, axis=1)
+    if not np.all(length > 0):
+        raise InvalidInputError("waypoints must be distinct from their neighbours")
+    # Speed bound at each waypoint: rest at both ends; the legs' speeds and PX4's turn speed inside.
+    node = np.zeros(len(p))
+    if len(p) > 2:
+        into, out = chords[:-1], chords[1:]
+        cos_alpha = np.sum(-into * out, axis=1) / (length[:-1] * length[1:])
+        alpha = np.arccos(np.clip(cos_alpha, -1.0, 1.0))
+        with np.errstate(divide="ignore", over="ignore"):
+            turn = np.sqrt(k * a * r * np.tan(alpha / 2.0))
+        turn = np.where(alpha >= np.pi - 1e-12, np.inf, turn)
+        node[1:-1] = np.minimum(np.minimum(v[:-1], v[1:]), turn)
+    # What acceleration allows: forward from the start, backward from the end.
+    for i in range(len(length)):
+        node[i + 1] = min(node[i + 1], np.sqrt(node[i] ** 2 + 2.0 * a * length[i]))
+    for i in range(len(length) - 1, -1, -1):
+        node[i] = min(node[i], np.sqrt(node[i + 1] ** 2 + 2.0 * a * length[i]))
+    total = 0.0
+    for i, (s, cap) in enumerate(zip(length, v, strict=True)):
+        u, w = node[i], node[i + 1]
+        peak = min(cap, np.sqrt((2.0 * a * s + u * u + w * w) / 2.0))
+        ramps = (peak * peak - u * u) / (2.0 * a) + (peak * peak - w * w) / (2.0 * a)
+        total += (peak - u) / a + (peak - w) / a + max(s - ramps, 0.0) / peak
+    return float(total)

@@ -37,7 +37,7 @@ POLYGON = np.array([[-100.0, -100.0], [900.0, -100.0], [900.0, 700.0], [-100.0, 
 
 
 def _survey() -> SurveySpec:
-    return SurveySpec(POLYGON, QX1, 120.0, 75.0, 65.0, 30.0, 1, turnaround_distance=12.0)
+    return SurveySpec(POLYGON, QX1, 120.0, 75.0, 65.0, 30.0, 1)
 
 
 def _sample(n: int = 7) -> tofly.Sample:
@@ -96,12 +96,18 @@ def test_survey_plan_round_trip(tmp_path):
     assert s["flyAlternateTransects"] is False and s["splitConcavePolygons"] is False
     assert len(s["polygon"]) == len(POLYGON)
     t = s["TransectStyleComplexItem"]
-    assert t["version"] == 2 and t["TurnAroundDistance"] == 12.0
-    assert t["CameraTriggerInTurnAround"] is True
+    # No turnaround is flown, so none is written; the camera is switched per transect (QGC's
+    # TransectStyleComplexItem::_buildAndAppendMissionItems with CameraTriggerInTurnAround false).
+    assert t["version"] == 2 and t["TurnAroundDistance"] == 0.0
+    assert t["CameraTriggerInTurnAround"] is False
     assert t["HoverAndCapture"] is False and t["Refly90Degrees"] is False
     assert t["CameraShots"] == len(WAYPOINTS)
-    assert t["VisualTransectPoints"] == [it["params"][4:6] for it in t["Items"]]
-    assert [it["doJumpId"] for it in t["Items"]] == list(range(1, len(WAYPOINTS) + 1))
+    # These waypoints turn at every one: each hop is its own transect, and every point is an end.
+    waypoints = [it for it in t["Items"] if it["command"] == 16]
+    assert t["VisualTransectPoints"] == [it["params"][4:6] for it in waypoints]
+    assert [it["doJumpId"] for it in t["Items"]] == list(range(1, len(t["Items"]) + 1))
+    # Items are MissionItem::save objects: no SimpleMissionItem altitude keys inside a complex item.
+    assert all("AltitudeMode" not in it for it in t["Items"])
     c = t["CameraCalc"]
     assert c["version"] == 2 and c["CameraName"] == "Sony ILCE-QX1" and c["DistanceMode"] == 1
     assert c["DistanceToSurface"] == 120.0 and c["ValueSetIsDistance"] is True
@@ -156,7 +162,7 @@ def test_read_plan_skips_other_commands_and_reads_amsl_frame():
             "fileType": "Plan",
             "mission": {
                 "plannedHomePosition": [0.0, 0.0, 0.0],
-                "items": [{"type": "SimpleItem", "command": 16, "frame": 10, "params": [0] * 7}],
+                "items": [{"type": "SimpleItem", "command": 16, "frame": 1, "params": [0] * 7}],
             },
         },
         12,
@@ -222,6 +228,8 @@ def test_failed_write_keeps_previous_file(tmp_path):
         {"entry_location": -1},
         {"entry_location": 1.5},
         {"turnaround_distance": -2.0},
+        {"turnaround_distance": 10.0},  # written but not flown: refused
+        {"value_set_is_distance": 1},
     ],
 )
 def test_survey_spec_rejects_bad_input(kwargs):
@@ -289,7 +297,7 @@ def test_read_wpl_spaces_and_amsl_frame():
         "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47\t8\t0\n",
         "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t95\t8\t0\t1\n1\t0\t3\t16\t0\t0\t0\t0\t47\t8\t5\t1\n",
         "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47\t8\t0\t1\n",
-        "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47\t8\t0\t1\n1\t0\t10\t16\t0\t0\t0\t0\t47\t8\t5\t1\n",
+        "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47\t8\t0\t1\n1\t0\t1\t16\t0\t0\t0\t0\t47\t8\t5\t1\n",
         "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47\t8\t0\t1\n1\t0\t3\t16\t0\t0\t0\t0\tx\t8\t5\t1\n",
         "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47\t8\t0\t1\n1\t0\t3\t16\t0\t0\t0\t0\tnan\t8\t5\t1\n",
         "QGC WPL 110",

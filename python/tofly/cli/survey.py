@@ -2,6 +2,12 @@
 
 The library half is :func:`tofly.survey.plan_survey`; this module parses the arguments, calls it and
 writes the files (:data:`OUTPUTS`) through one staging directory.
+
+``survey.plan`` and ``survey.waypoints`` carry the camera and speed items of
+:mod:`tofly.survey.mission` (distance triggering per transect, DO_CHANGE_SPEED at the planned
+speeds). ``summary.json`` gives tofly's flight time next to QGC's constant-speed estimate and to what
+an autopilot takes for the same mission at its DO_CHANGE_SPEED values
+(:func:`tofly.analysis.autopilot_mission_time`, PX4's defaults).
 """
 
 from __future__ import annotations
@@ -28,6 +34,12 @@ from ._common import Subparsers, add_vehicle_args, gravity_of, ipopt_progress
 #: The files that ``tofly survey`` writes into ``--out`` (and ``report/`` with ``--report``).
 OUTPUTS = ("survey.plan", "survey.waypoints", "trajectory.csv", "trajectory.json", "survey.png",
            "summary.json")
+#: What ``summary.json``'s ``autopilot_time_s`` models (:func:`tofly.analysis.autopilot_mission_time`).
+AUTOPILOT_MODEL = (
+    "PX4 multicopter mission at the written DO_CHANGE_SPEED speeds: straight legs, MPC_ACC_HOR 3 m/s2, "
+    "turn speed sqrt(MPC_XY_TRAJ_P 0.5 * MPC_ACC_HOR * NAV_ACC_RAD 10 m * tan(angle/2)), rest at both "
+    "ends, no jerk limit"
+)
 #: Sample interval of ``trajectory.csv`` and ``trajectory.json``, s: 50 samples a second keeps the
 #: exports of a long survey small (a 20-minute flight is 60,001 rows, ~17 MB of CSV), while a drone at
 #: 20 m/s moves only 0.4 m between samples.
@@ -84,8 +96,9 @@ def _camera(spec: str) -> Camera:
         sw, sh, iw, ih, f = (float(x) for x in parts)
     except ValueError:
         raise InvalidInputError(f"camera {show(spec)}: five numbers expected") from None
-    # Camera checks them all: sizes positive and finite, image sizes whole pixels.
-    return Camera(sw, sh, iw, ih, f, name="custom")  # type: ignore[arg-type]
+    # Camera checks them all: sizes positive and finite, image sizes whole pixels. QGC's name of a camera
+    # given by its numbers (CameraCalc::canonicalCustomCameraName).
+    return Camera(sw, sh, iw, ih, f, name="Custom Camera")  # type: ignore[arg-type]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -107,6 +120,12 @@ def run(args: argparse.Namespace) -> int:
         geo_origin = (0.0, 0.0, 0.0)
         print("tofly: warning: an ENU region without --origin is placed at lat 0, lon 0 in the exports",
               file=sys.stderr)
+    elif origin is None and region.origin is not None and region.origin[2] == 0.0 \
+            and Path(args.region).suffix.lower() != ".plan":
+        # GeoJSON has no AMSL altitude, and KML only with <altitudeMode>absolute</altitudeMode>.
+        print(f"tofly: warning: {args.region} gives no altitude above sea level: plannedHomePosition is "
+              "written at 0 m AMSL (the mission's altitudes are relative to home and fly the same); pass "
+              "--origin LAT LON ALT for the true home altitude", file=sys.stderr)
     gravity = gravity_of(args)
     with ipopt_progress(not args.quiet and args.method != "optimal") as progress:
         sp = plan_survey(
@@ -119,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     spec = SurveySpec(
         polygon_enu=np.asarray(_exterior(region)), camera=camera, distance_to_surface=sp.distance_to_surface,
         front_overlap=args.overlap[0], side_overlap=args.overlap[1], angle_deg=args.angle,
-        entry_location=args.entry,
+        entry_location=args.entry, value_set_is_distance=args.gsd is None,
     )
     traj = sp.trajectory
     sample = traj.sample(np.append(np.arange(0.0, traj.duration, EXPORT_DT), traj.duration))
@@ -127,8 +146,8 @@ def run(args: argparse.Namespace) -> int:
     with atomic_dir(out, inputs=[args.region]) as d:
         # Only a lawnmower is what QGC's Survey item describes; other patterns go as plain waypoints.
         write_qgc_plan(d / "survey.plan", points, geo_origin, cruise_speed=args.cruise_speed,
-                       survey=spec if args.pattern == "lawnmower" else None)
-        write_wpl(d / "survey.waypoints", points, geo_origin)
+                       survey=spec if args.pattern == "lawnmower" else None, actions=sp.mission)
+        write_wpl(d / "survey.waypoints", points, geo_origin, actions=sp.mission)
         write_trajectory_csv(d / "trajectory.csv", sample, thrust=True)
         write_trajectory_json(d / "trajectory.json", sample)
         plot_survey(region, points, sample, d / "survey.png")
@@ -155,6 +174,11 @@ def _summary(sp: SurveyPlan) -> dict[str, Any]:
         "speed_cap_m_s": sp.planned_speed_cap,
         "flight_time_s": q.flight_time,
         "constant_speed_estimate_s": q.constant_speed_time,
+        "autopilot_time_s": sp.autopilot_time,
+        "autopilot_model": AUTOPILOT_MODEL,
+        "speed_items": len(sp.mission.speeds),
+        "camera_items": len(sp.mission.camera_items),
+        "camera_shots": sp.mission.shots,
         "max_outside_region_m": q.max_outside_region,
         "max_off_transect_m": q.max_off_transect,
         "max_capture_speed_m_s": float(np.max(q.capture_speeds)),
@@ -168,6 +192,8 @@ def _print(sp: SurveyPlan, cruise_speed: float, out: Path) -> None:
           f"shots every {sp.trigger_distance:.2f} m")
     print(f"  flight time              {q.flight_time:.3f} s")
     print(f"  constant-speed estimate  {q.constant_speed_time:.3f} s at {cruise_speed} m/s (QGC style)")
+    print(f"  autopilot at the mission's speeds {sp.autopilot_time:.3f} s ({len(sp.mission.speeds)} speed "
+          "items; PX4 model)")
     print(f"  outside the region       {q.max_outside_region:.2f} m at most")
     print(f"  off the transects        {q.max_off_transect:.2f} m at most")
     fastest = np.max(q.capture_speeds)
@@ -176,7 +202,9 @@ def _print(sp: SurveyPlan, cruise_speed: float, out: Path) -> None:
 
 
 def _exterior(region: Region) -> list[tuple[float, float]]:
-    """The exterior ring of the region's largest polygon (what a QGC Survey item holds)."""
+    """The exterior ring of the region's largest polygon (what a QGC Survey item holds), clockwise as
+    QGC keeps a survey polygon (``QGCMapPolygon::verifyClockwiseWinding``)."""
     geom = region.geometry
     poly = max(geom.geoms, key=lambda g: g.area) if hasattr(geom, "geoms") else geom
-    return list(poly.exterior.coords)[:-1]
+    ring = list(poly.exterior.coords)[:-1]
+    return ring[::-1] if poly.exterior.is_ccw else ring

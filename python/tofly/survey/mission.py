@@ -6,6 +6,31 @@ speed caps at them, :func:`tofly.plan` through them and :func:`tofly.analysis.su
 result. It returns a :class:`SurveyPlan`; writing it to files is :mod:`tofly.io`'s job.
 
 :func:`zigzag` is the paper's survey: a grid of waypoints flown row by row in alternate directions.
+
+Missions that fly as planned (:func:`mission_actions`, :class:`MissionActions`). A survey's mission
+(``survey.plan``, ``survey.waypoints``) flies through the capture points and carries two kinds of
+command items besides the waypoints:
+
+- Camera: distance triggering along each transect, as QGC's own survey does
+  (``TransectStyleComplexItem::_buildAndAppendMissionItems`` with ``CameraTriggerInTurnAround``
+  false): at a transect's first waypoint a MAV_CMD_DO_SET_CAM_TRIGG_DIST (206) with the distance
+  between its shots and "trigger one image immediately" (param 3 = 1); at its last waypoint the same
+  command with distance 0 (off) and one last image. A transect here is a run of capture points
+  evenly spaced along a straight line (:func:`transects`), and its trigger distance is that spacing,
+  so the shots fall on the capture points. Distance triggering was chosen over one
+  MAV_CMD_IMAGE_START_CAPTURE per shot because the autopilot's trigger then fires where the
+  distance flown says, while a per-shot item fires when the mission sequencer counts its waypoint
+  as reached, anywhere inside the acceptance radius (PX4's ``NAV_ACC_RAD``, 10 m by default); QGC
+  uses per-shot items only for hover-and-capture, where the vehicle stops. It also keeps the mission
+  small: two camera items per transect instead of one per shot.
+- Speed: MAV_CMD_DO_CHANGE_SPEED (178) items, so that a mission autopilot flies each leg in about
+  the time tofly's plan takes for it. The speed of a leg is its chord over its planned duration (the
+  speed at which a constant-speed vehicle takes the planned time), capped on the legs inside a
+  transect by what the camera allows (its trigger interval at the transect's spacing and, with an
+  exposure, the blur bound). Consecutive legs whose speeds lie within :data:`SPEED_SPREAD` of each
+  other share one item, at their total length over their total time (so a merged run keeps its
+  planned time): a survey at steady speed gets a few items, not one per waypoint. Each item follows
+  the waypoint from which it applies, as QGC places the speed item of a waypoint after it.
 """
 
 from __future__ import annotations
@@ -16,8 +41,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import finite_float, is_integer, show
-from ..analysis import SurveyQuality, survey_quality
+from .._validate import finite_float, finite_rows, is_integer, show
+from ..analysis import SurveyQuality, autopilot_mission_time, survey_quality
 from ..defaults import GRAVITY
 from ..errors import InvalidInputError
 from ..nlp import ProgressCallback
@@ -27,12 +52,173 @@ from .camera import Camera, blur_speed_cap
 from .patterns import facade, lawnmower, layers, orbit, spiral
 from .regions import Region
 
-__all__ = ["PATTERNS", "SurveyPlan", "plan_survey", "zigzag"]
+__all__ = ["PATTERNS", "SPEED_SPREAD", "MissionActions", "SurveyPlan", "camera_actions", "mission_actions",
+           "plan_survey", "transects", "zigzag"]
 
 #: The capture patterns of :func:`plan_survey`, by name.
 PATTERNS = ("lawnmower", "spiral", "orbit", "layers", "facade")
 #: The patterns flown in parallel transects at the grid angle (the others have no grid).
 _GRIDDED = ("lawnmower", "layers")
+#: Largest relative spread of the leg speeds that share one DO_CHANGE_SPEED item: a merged run's
+#: slowest leg is at least ``1 − SPEED_SPREAD`` of its fastest. At 10 % each merged leg is flown
+#: within about 10 % of its planned time while the run keeps its total, and a survey at steady speed
+#: (the usual case, with the camera's cap binding along the transects) gets a handful of items.
+SPEED_SPREAD = 0.10
+#: Tolerances of :func:`transects`: consecutive hops belong to one transect when their directions
+#: agree to 1e-9 in cosine (1.4e-3 degrees; the lanes of :func:`tofly.survey.lawnmower` are exact to
+#: rounding, ~1e-15) and their lengths to 1e-6 relative (the spacings of one lane are equal to
+#: rounding; 1e-6 of a 30 m spacing is 30 µm, far below where a trigger fires).
+_SAME_DIRECTION = 1e-9
+_SAME_SPACING = 1e-6
+
+
+def transects(points: ArrayLike) -> tuple[tuple[int, int], ...]:
+    """Split capture points, in flight order, into transects: ``(first, last)`` index pairs.
+
+    A transect is a maximal run of consecutive points evenly spaced along one straight line (same
+    direction and same hop length as its first hop, to the tolerances above); runs are taken greedily
+    from the start, so every point lies in exactly one transect. A point between two turns, or the
+    last point after one, is a transect of its own (``first == last``).
+
+    Raises
+    ------
+    InvalidInputError
+        If ``points`` is not a finite (M, 3) array.
+    """
+    p = finite_rows(points, "capture points", (None, 3))
+    hops = np.diff(p, axis=0)
+    length = np.linalg.norm(hops, axis=1)
+    out: list[tuple[int, int]] = []
+    i = 0
+    while i < len(p):
+        j = i
+        if i + 1 < len(p) and length[i] > 0:
+            d0, l0 = hops[i] / length[i], length[i]
+            j = i + 1
+            while j + 1 < len(p):
+                lj = length[j]
+                if not (abs(lj - l0) <= _SAME_SPACING * l0 and lj > 0
+                        and float(hops[j] @ d0) / lj > 1.0 - _SAME_DIRECTION):
+                    break
+                j += 1
+        out.append((i, j))
+        i = j + 1
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class MissionActions:
+    """The command items of a survey mission besides its waypoints (see the module docstring).
+
+    Attributes
+    ----------
+    transects : tuple of (int, int)
+        ``(first, last)`` capture-point index of each transect, in flight order (:func:`transects`).
+    trigger_distances : tuple of float
+        Distance between the shots of each transect, m (0 for a single-point transect: one shot).
+    speeds : tuple of (int, float)
+        ``(waypoint index, speed m/s)`` of each DO_CHANGE_SPEED item: it follows that waypoint and
+        holds until the next item.
+    leg_speeds : numpy.ndarray, shape (M - 1,)
+        The commanded speed on each leg, m/s (what the items give).
+    """
+
+    transects: tuple[tuple[int, int], ...]
+    trigger_distances: tuple[float, ...]
+    speeds: tuple[tuple[int, float], ...]
+    leg_speeds: np.ndarray
+
+    @property
+    def camera_items(self) -> tuple[tuple[int, float], ...]:
+        """``(waypoint index, trigger distance m)`` of each DO_SET_CAM_TRIGG_DIST item, in order: the
+        transect's distance at its first waypoint, 0 (off) at its last; one item at a single point."""
+        items: list[tuple[int, float]] = []
+        for (a, b), d in zip(self.transects, self.trigger_distances, strict=True):
+            items.append((a, d if b > a else 0.0))
+            if b > a:
+                items.append((b, 0.0))
+        return tuple(items)
+
+    @property
+    def shots(self) -> int:
+        """Images the items take: one per capture point."""
+        return sum(b - a + 1 for a, b in self.transects)
+
+    def transect_ends(self) -> list[int]:
+        """Indices of the transects' first and last points in flight order (QGC's
+        ``VisualTransectPoints``); a single-point transect once."""
+        return [i for a, b in self.transects for i in ((a, b) if b > a else (a,))]
+
+
+def camera_actions(points: ArrayLike) -> MissionActions:
+    """The camera items alone (no speed item) of a mission through ``points``: for writers given a
+    survey without a planned flight. Its ``leg_speeds`` are NaN (no speed is commanded)."""
+    p = finite_rows(points, "capture points", (None, 3))
+    runs = transects(p)
+    length = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    spacing = tuple(float(length[a]) if b > a else 0.0 for a, b in runs)
+    return MissionActions(transects=runs, trigger_distances=spacing, speeds=(),
+                          leg_speeds=np.full(len(length), np.nan))
+
+
+def mission_actions(
+    points: ArrayLike,
+    waypoint_times: ArrayLike,
+    camera: Camera,
+    *,
+    blur_cap: float = np.inf,
+) -> MissionActions:
+    """The camera and speed items of a mission through ``points`` flown at ``waypoint_times``.
+
+    Parameters
+    ----------
+    points : (M, 3) array_like
+        Capture points in flight order, m.
+    waypoint_times : (M,) array_like
+        Time at which the planned flight passes each point, s (increasing).
+    camera : Camera
+        The survey camera: its ``min_trigger_interval_s`` caps the speed along a transect at
+        ``spacing / interval``.
+    blur_cap : float, default inf
+        The motion-blur speed cap, m/s (:func:`tofly.survey.blur_speed_cap`), along the transects.
+
+    Raises
+    ------
+    InvalidInputError
+        On wrong shapes, non-increasing times or consecutive repeated points.
+    """
+    p = finite_rows(points, "capture points", (None, 3))
+    t = np.asarray(waypoint_times, dtype=float).reshape(-1)
+    if t.shape != (len(p),) or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+        raise InvalidInputError(f"waypoint_times must be {len(p)} increasing finite times")
+    runs = transects(p)
+    length = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    if not np.all(length > 0):
+        raise InvalidInputError("consecutive capture points must differ")
+    spacing = tuple(float(length[a]) if b > a else 0.0 for a, b in runs)
+    # The cap on each leg: the camera's along a transect, none on the hops between transects.
+    cap = np.full(len(length), np.inf)
+    for (a, b), d in zip(runs, spacing, strict=True):
+        if b > a:
+            cap[a:b] = min(float(blur_cap), camera.trigger_speed_cap(d))
+    duration = np.diff(t)
+    groups: list[tuple[int, int]] = []  # legs [start, end)
+    start = 0
+    for k in range(1, len(length) + 1):
+        if k < len(length):
+            mean = length[start : k + 1] / duration[start : k + 1]
+            if np.max(mean) <= np.min(mean) / (1.0 - SPEED_SPREAD):
+                continue
+        groups.append((start, k))
+        start = k
+    leg_speeds = np.empty(len(length))
+    speeds: list[tuple[int, float]] = []
+    for a, b in groups:
+        v = min(float(np.sum(length[a:b]) / np.sum(duration[a:b])), float(np.min(cap[a:b])))
+        leg_speeds[a:b] = v
+        speeds.append((a, v))
+    return MissionActions(transects=runs, trigger_distances=spacing, speeds=tuple(speeds),
+                          leg_speeds=leg_speeds)
 
 
 def zigzag(nx: int = 5, ny: int = 4, dx: float = 10.0, dy: float = 8.0, z: float = 10.0) -> np.ndarray:
@@ -82,6 +268,13 @@ class SurveyPlan:
         The verified minimum-time flight through them, from rest to rest.
     quality : SurveyQuality
         Its time against QGC's constant-speed estimate, its excursions and its capture speeds.
+    mission : MissionActions
+        The camera and speed items of its mission (:func:`mission_actions`).
+    autopilot_time : float
+        What a mission autopilot takes at those speeds, s (:func:`tofly.analysis.autopilot_mission_time`,
+        PX4's defaults).
+    gsd_given : bool
+        Whether the survey was asked for by GSD (QGC ``ValueSetIsDistance`` false) rather than altitude.
     """
 
     region: Region
@@ -94,6 +287,9 @@ class SurveyPlan:
     capture_points: np.ndarray
     trajectory: Trajectory
     quality: SurveyQuality
+    mission: MissionActions
+    autopilot_time: float
+    gsd_given: bool = False
 
     @property
     def planned_speed_cap(self) -> float | None:
@@ -193,9 +389,13 @@ def plan_survey(
                 method=method, progress=progress)
     quality = survey_quality(traj, region, cruise_speed=cruise_speed, trigger_distance=trigger,
                              speed_caps=cap, transect_angle_deg=angle_deg if pattern in _GRIDDED else None)
+    blur = blur_speed_cap(gsd_cm, exposure, blur_px) if exposure is not None else np.inf
+    actions = mission_actions(points, traj.waypoint_times, camera, blur_cap=blur)
     return SurveyPlan(region=region, pattern=pattern, distance_to_surface=distance, gsd_cm_per_px=gsd_cm,
                       lane_spacing=lane, trigger_distance=trigger, speed_cap=cap, capture_points=points,
-                      trajectory=traj, quality=quality)
+                      trajectory=traj, quality=quality, mission=actions,
+                      autopilot_time=autopilot_mission_time(points, actions.leg_speeds),
+                      gsd_given=gsd is not None)
 
 
 def _capture_points(

@@ -247,14 +247,19 @@ class Region:
 
         Each boundary must hold its ring as ``LinearRing/coordinates``, the path QGC's KML loader
         reads (``Polygon/outerBoundaryIs/LinearRing/coordinates``). Coordinates are ``lon,lat[,alt]``
-        tuples separated by whitespace; altitudes are ignored.
+        tuples separated by whitespace. The region is 2-D, but the origin's altitude comes from the
+        file where it says one: KML's ``alt`` is above sea level only under
+        ``<altitudeMode>absolute</altitudeMode>`` (its default, ``clampToGround``, ignores it), so the
+        first polygon's first vertex gives the origin's altitude (the survey's home,
+        ``plannedHomePosition``) when that polygon is ``absolute`` and the vertex has an ``alt``.
 
         Parameters
         ----------
         text : str or bytes
             The KML document.
         origin : (lat, lon) or (lat, lon, alt), optional
-            ENU origin; default the first vertex of the first exterior ring, altitude 0.
+            ENU origin; default the first vertex of the first exterior ring, at its ``absolute``
+            altitude as above, else at altitude 0.
         """
         if not isinstance(text, (str, bytes)):
             raise InvalidInputError(f"KML must be given as text (str or bytes), got {type(text).__name__}")
@@ -288,7 +293,23 @@ class Region:
                 raise InvalidInputError("KML coordinates need lon,lat[,alt] tuples")
             return _as_ring(pts, "KML ring")[:, ::-1].copy()
 
+        def first_altitude(boundary: ET.Element) -> float | None:
+            """The ``alt`` of the boundary's first coordinate tuple (after ring_of checked it)."""
+            ring = only_child(boundary, "LinearRing", "Polygon/outerBoundaryIs")
+            coords = only_child(ring, "coordinates", "Polygon/outerBoundaryIs/LinearRing")
+            first = (coords.text or "").split()[0].split(",")
+            if len(first) < 3:
+                return None
+            try:
+                alt = float(first[2])
+            except ValueError as exc:
+                raise InvalidInputError(f"bad KML altitude: {exc}") from exc
+            if not np.isfinite(alt):
+                raise InvalidInputError(f"KML altitude must be finite, got {show(first[2])}")
+            return alt
+
         polygons: list[tuple[np.ndarray, list[np.ndarray]]] = []
+        home_alt: float | None = None
         for poly in root.iter():
             if local(poly.tag) != "Polygon":
                 continue
@@ -297,8 +318,14 @@ class Region:
                 raise InvalidInputError("a KML Polygon needs exactly one outerBoundaryIs")
             inner = [ring_of(c) for c in poly if local(c.tag) == "innerBoundaryIs"]
             polygons.append((ring_of(outer[0]), inner))
+            modes = [(c.text or "").strip() for c in poly if local(c.tag) == "altitudeMode"]
+            if len(polygons) == 1 and modes == ["absolute"]:
+                home_alt = first_altitude(outer[0])
         if not polygons:
             raise InvalidInputError("no <Polygon> in the KML")
+        if origin is None and home_alt is not None:
+            first = polygons[0][0][0]
+            origin = (float(first[0]), float(first[1]), home_alt)
         geom, o = _geodetic_polygons(polygons, origin, "KML")
         return cls(geom, o)
 
