@@ -216,7 +216,9 @@ def mission_actions(
     for a, b in groups:
         v = min(float(np.sum(length[a:b]) / np.sum(duration[a:b])), float(np.min(cap[a:b])))
         leg_speeds[a:b] = v
-        speeds.append((a, v))
+        # Two runs capped to the same speed need one item (a repeat would change nothing).
+        if not speeds or v != speeds[-1][1]:
+            speeds.append((a, v))
     return MissionActions(transects=runs, trigger_distances=spacing, speeds=tuple(speeds),
                           leg_speeds=leg_speeds)
 
