@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _core
 from .defaults import THRUST_TOL, WAYPOINT_TOL
 from .errors import SolverError
 from .trajectory import ExactTrajectory, PiecewiseThrustTrajectory, Trajectory
@@ -48,8 +49,13 @@ def verify(traj: Trajectory, caps: np.ndarray) -> None:
         raise SolverError(f"verification failed: speed {speeds[i]:.6g} m/s at waypoint {i} exceeds its cap")
 
 
+def _norms(x: np.ndarray) -> np.ndarray:
+    """Row norms of an (M, 3) array (one einsum: cheaper than ``np.linalg.norm`` on short arrays)."""
+    return np.sqrt(np.einsum("ij,ij->i", x, x))
+
+
 def _check_thrust(thrust: np.ndarray, accel_max: float) -> None:
-    worst = float(np.max(np.linalg.norm(thrust, axis=-1).ravel() / accel_max - 1.0))
+    worst = float(np.max(_norms(thrust.reshape(-1, 3))) / accel_max - 1.0)
     if worst > THRUST_TOL:
         raise SolverError(f"verification failed: thrust exceeds accel_max by {worst:.3e} (relative)")
 
@@ -58,17 +64,18 @@ def _verify_segments(traj: ExactTrajectory, tol: np.ndarray) -> np.ndarray:
     """Exact segments: samples of each, from the segment itself, ends included; the waypoint speeds."""
     n = len(traj.segments)
     k = _SAMPLES_PER_SEGMENT
-    seg_idx = np.repeat(np.arange(n), k)
+    seg_idx = np.repeat(np.arange(n, dtype=np.int64), k)
     local = (np.linspace(0.0, 1.0, k)[None, :] * traj.segment_durations[:, None]).ravel()
-    s = traj.sample_segments(local, seg_idx, local)
+    s = _core.sample_segments(list(traj.segments), seg_idx, local)
     _check_thrust(s.thrust, traj.accel_max)
     # Both ends of every segment against its waypoints, position and velocity.
-    ends = np.column_stack([np.arange(n) * k, np.arange(n) * k + k - 1]).ravel()
+    first, last = np.arange(n) * k, np.arange(n) * k + k - 1
+    ends = np.column_stack([first, last]).ravel()
     seg = np.repeat(np.arange(n), 2)
     side = seg + np.tile([0, 1], n)
-    miss = np.linalg.norm(s.position[ends] - traj.waypoints[side], axis=1)
-    dv = np.linalg.norm(s.velocity[ends] - traj.waypoint_velocities[side], axis=1)
-    vs = np.linalg.norm(traj.waypoint_velocities[side], axis=1) + traj.accel_max * traj.segment_durations[seg]
+    miss = _norms(s.position[ends] - traj.waypoints[side])
+    dv = _norms(s.velocity[ends] - traj.waypoint_velocities[side])
+    vs = _norms(traj.waypoint_velocities[side]) + traj.accel_max * traj.segment_durations[seg]
     bad = (miss > tol[seg]) | (dv > np.maximum(_VELOCITY_RTOL * vs, _VELOCITY_FLOOR))
     if np.any(bad):
         j = int(np.argmax(bad))
@@ -78,7 +85,8 @@ def _verify_segments(traj: ExactTrajectory, tol: np.ndarray) -> np.ndarray:
         )
     # Speed at each waypoint as flown: the larger of the two segment ends that meet there.
     speeds = np.zeros(n + 1)
-    np.maximum.at(speeds, side, np.linalg.norm(s.velocity[ends], axis=1))
+    speeds[:-1] = _norms(s.velocity[first])
+    speeds[1:] = np.maximum(speeds[1:], _norms(s.velocity[last]))
     return speeds
 
 
@@ -86,16 +94,16 @@ def _verify_pieces(traj: PiecewiseThrustTrajectory, tol: np.ndarray) -> np.ndarr
     """The NLP's pieces: every piece's thrust, each segment integrated from its waypoint; the speeds."""
     _check_thrust(traj.piece_thrust, traj.accel_max)  # every piece, however short
     at = traj.sample(traj.waypoint_times)
-    miss = np.linalg.norm(at.position[0] - traj.waypoints[0])
+    miss = float(np.linalg.norm(at.position[0] - traj.waypoints[0]))
     if miss > WAYPOINT_TOL:
         raise SolverError(f"verification failed: the start is missed by {miss:.3e} m")
     r, v = traj.integrate_segments()
-    miss_all = np.linalg.norm(r - traj.waypoints[1:], axis=1)
-    jump = np.linalg.norm(v - traj.waypoint_velocities[1:], axis=1)
+    miss_all = _norms(r - traj.waypoints[1:])
+    jump = _norms(v - traj.waypoint_velocities[1:])
     if np.any(miss_all > tol) or np.any(jump > WAYPOINT_TOL):
         i = int(np.argmax(miss_all + jump))
         raise SolverError(
             f"verification failed: NLP segment {i} ends {miss_all[i]:.3e} m from its waypoint "
             f"with a velocity jump of {jump[i]:.3e} m/s"
         )
-    return np.linalg.norm(at.velocity, axis=1)
+    return _norms(at.velocity)
