@@ -31,6 +31,12 @@ def test_survey_writes_exports_that_read_back(tmp_path, capsys):
     # The minimum-time flight beats QGC's constant-speed estimate at 5 m/s on this field.
     assert summary["flight_time_s"] < summary["constant_speed_estimate_s"]
     assert summary["caps_respected"]
+    # An autopilot flying the written mission at its DO_CHANGE_SPEED values, at most at the camera's
+    # cap between the shots, and stopping at the turns, is slower than tofly's plan here.
+    assert summary["autopilot_time_s"] > summary["flight_time_s"]
+    assert "PX4" in summary["autopilot_model"]
+    assert summary["camera_shots"] == summary["capture_points"]
+    assert 0 < summary["speed_items"] < summary["capture_points"] and summary["camera_items"] > 0
     wp, origin = read_qgc_plan(out / "survey.plan")
     assert len(wp) == summary["capture_points"]
     table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
@@ -85,6 +91,9 @@ def test_custom_camera_and_bad_camera(tmp_path):
     assert main(["survey", str(region), "--altitude", "40", "--out", str(tmp_path / "p"), "--quiet"]) == 0
     custom = json.loads((out / "summary.json").read_text())
     preset = json.loads((tmp_path / "p" / "summary.json").read_text())
+    # QGC's name for a camera given by its numbers (CameraCalc::canonicalCustomCameraName).
+    calc = json.loads((out / "survey.plan").read_text())["mission"]["items"][0]["TransectStyleComplexItem"]
+    assert calc["CameraCalc"]["CameraName"] == "Custom Camera"
     assert custom["lane_spacing_m"] == preset["lane_spacing_m"]
     assert custom["speed_cap_m_s"] is None  # no exposure, no trigger interval: no cap, written as null
     assert main(["survey", str(region), "--altitude", "40", "--camera", "nikon", "--out",
