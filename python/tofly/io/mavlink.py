@@ -60,6 +60,7 @@ __all__ = [
     "TYPE_MASK",
     "Setpoints",
     "StreamReport",
+    "check_url",
     "open_connection",
     "setpoints",
     "stream",
@@ -79,6 +80,8 @@ PX4_MIN_RATE = 2.0
 POLL = 0.01
 #: URL schemes of pymavlink's network links; the others (logs, serial devices) are not offered.
 SCHEMES = ("udpout", "udpin", "udp", "udpbcast", "tcp", "tcpin")
+#: The schemes that listen: they learn the vehicle's address from its first message.
+LISTENING = ("udpin", "udp", "tcpin")
 
 # MAVLink constants (common.xml), so that the module does not import pymavlink to define them.
 _MAV_TYPE_GCS = 6
@@ -149,12 +152,13 @@ def _mavutil() -> Any:
     return mavutil
 
 
-def open_connection(url: str, *, source_system: int = 255,
-                    source_component: int = _MAV_COMP_ID_ONBOARD_COMPUTER) -> Any:
-    """A pymavlink connection for ``url`` (``udpout:HOST:PORT``, ``udpin:``/``udp:HOST:PORT`` to listen,
-    ``udpbcast:``, ``tcp:HOST:PORT``, ``tcpin:``), or InvalidInputError saying why not.
+def check_url(url: str, *, listening_ok: bool = True) -> tuple[str, str, int]:
+    """``url`` split into (scheme, host, port), or InvalidInputError saying why it will not do.
 
-    The host is resolved first: pymavlink would otherwise drop every packet to an unknown host silently.
+    Accepted: ``udpout:HOST:PORT``, ``udpin:``/``udp:HOST:PORT`` (listen), ``udpbcast:``, ``tcp:HOST:PORT``
+    and ``tcpin:``. The host is resolved here: pymavlink would drop every packet to an unknown host
+    silently. A listening URL sends only once the vehicle has spoken, so it needs ``listening_ok``
+    (that is, waiting for the heartbeat).
     """
     if not isinstance(url, str):
         raise InvalidInputError(f"the MAVLink URL must be text, got {show(url)}")
@@ -172,6 +176,18 @@ def open_connection(url: str, *, source_system: int = 255,
     except OSError as exc:
         why = exc.strerror or exc
         raise InvalidInputError(f"MAVLink URL {url!r}: cannot resolve {host!r}: {why}") from None
+    if scheme in LISTENING and not listening_ok:
+        raise InvalidInputError(
+            f"{url!r} listens for the vehicle and can send only once it has heard from it: wait for its "
+            "heartbeat (--wait-heartbeat), or send to it with udpout:HOST:PORT"
+        )
+    return scheme, host, int(port)
+
+
+def open_connection(url: str, *, source_system: int = 255,
+                    source_component: int = _MAV_COMP_ID_ONBOARD_COMPUTER) -> Any:
+    """A pymavlink connection for ``url`` (checked by :func:`check_url`), or InvalidInputError."""
+    check_url(url)
     mavutil = _mavutil()
     try:
         return mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component)
@@ -303,12 +319,8 @@ def stream(
     timeout = positive_float("heartbeat_timeout", heartbeat_timeout)
     warmup = non_negative_float("warmup_s", warmup_s)
     ack_wait = positive_float("ack_timeout", ack_timeout)
+    check_url(url, listening_ok=wait)
     sp = setpoints(traj, rate, hover_speed=hover_speed)  # everything computed before anything is sent
-    if url.partition(":")[0] in ("udpin", "udp", "tcpin") and not wait:
-        raise InvalidInputError(
-            f"{url!r} listens for the vehicle and can send only once it has heard from it: add "
-            "wait_heartbeat (--wait-heartbeat), or send to the vehicle with udpout:HOST:PORT"
-        )
     conn = open_connection(url, source_system=source_system, source_component=source_component)
     try:
         pacer = _Pacer(conn, clock, sleep)
