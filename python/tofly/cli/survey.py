@@ -121,8 +121,8 @@ def run(args: argparse.Namespace) -> int:
         print("tofly: warning: an ENU region without --origin is placed at lat 0, lon 0 in the exports",
               file=sys.stderr)
     elif origin is None and region.origin is not None and region.origin[2] == 0.0 \
-            and Path(args.region).suffix.lower() != ".plan":
-        # GeoJSON has no AMSL altitude, and KML only with <altitudeMode>absolute</altitudeMode>.
+            and Path(args.region).suffix.lower() == ".kml":
+        # KML gives an AMSL altitude only with <altitudeMode>absolute</altitudeMode> (Region.from_kml).
         print(f"tofly: warning: {args.region} gives no altitude above sea level: plannedHomePosition is "
               "written at 0 m AMSL (the mission's altitudes are relative to home and fly the same); pass "
               "--origin LAT LON ALT for the true home altitude", file=sys.stderr)

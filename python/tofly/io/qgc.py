@@ -221,7 +221,6 @@ def _mission_items(
 
 def _survey_item(
     spec: SurveySpec,
-    points: np.ndarray,
     items: list[dict[str, Any]],
     actions: MissionActions,
     lat: np.ndarray,
@@ -342,7 +341,7 @@ def write_qgc_plan(
     else:
         assert actions is not None
         inner = _mission_items(points, lat, lon, actions, simple=False)
-        items = [_survey_item(survey, points, inner, actions, lat, lon, o)]
+        items = [_survey_item(survey, inner, actions, lat, lon, o)]
     plan = {
         "fileType": "Plan",
         "version": 1,
