@@ -15,9 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tofly
 from cases import PAPER
 from reference import min_time_reference
 from tofly.cli import main
+from tofly.io import read_trajectory_json
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 #: The plan's waypoints: a climbing turn, at rest at both ends.
@@ -115,6 +117,44 @@ def test_plan_csv_is_the_dt_grid_from_the_first_waypoint_to_the_last(tmp_path, c
     # The thrust bound at every row, from the CSV alone: thrust = acceleration - gravity.
     thrust = np.linalg.norm(acc - np.array(PAPER["gravity"]), axis=1)
     assert np.max(thrust) <= PAPER["accel_max"] * (1 + THRUST_RTOL)
+
+
+def test_plan_trajectory_json_reads_back_as_the_plan(tmp_path, capsys):
+    """``--trajectory`` writes trajectory.json on the --dt grid of the CSV, with the waypoints and the
+    segment times: read back, it is the plan's own samples, exactly (repr floats), and a Flight."""
+    wp = _waypoint_file(tmp_path, WAYPOINTS)
+    out, table = tmp_path / "trajectory.json", tmp_path / "traj.csv"
+    argv = ["plan", str(wp), "--trajectory", str(out), "--csv", str(table), "--dt", "0.02", "--json",
+            "--quiet"]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["trajectory"] == str(out) and summary["csv"] == str(table)
+    traj = tofly.plan(WAYPOINTS, **PAPER)  # the same plan, made here
+    st = read_trajectory_json(out)
+    assert isinstance(st, tofly.Flight) and st.duration == traj.duration == summary["duration_s"]
+    assert np.array_equal(st.waypoints, WAYPOINTS)
+    assert np.array_equal(st.segment_durations, traj.segment_durations)
+    t = np.loadtxt(table, delimiter=",", skiprows=1)[:, 0]
+    assert np.array_equal(st.times, t)  # the CSV's grid
+    want = traj.sample(t)
+    for name in ("position", "velocity", "acceleration", "thrust"):
+        assert np.array_equal(getattr(st.samples, name), getattr(want, name)), name
+
+
+def test_plan_writes_both_files_or_neither(tmp_path, capsys):
+    wp = _waypoint_file(tmp_path, WAYPOINTS)
+    (tmp_path / "traj.csv").write_text("old")
+    # The JSON cannot be written (its directory is a file): the CSV is left as it was.
+    argv = ["plan", str(wp), "--csv", str(tmp_path / "traj.csv"),
+            "--trajectory", str(tmp_path / "wp.csv" / "t.json"), "--quiet"]
+    assert main(argv) == 2
+    _error_line(capsys.readouterr().err)
+    assert (tmp_path / "traj.csv").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["traj.csv", "wp.csv"]
+    # One file given for both: refused, nothing written.
+    same = str(tmp_path / "out")
+    assert main(["plan", str(wp), "--csv", same, "--trajectory", same, "--quiet"]) == 2
+    assert "two outputs" in _error_line(capsys.readouterr().err)
 
 
 def test_plan_time_lies_between_independent_bounds(tmp_path, capsys):

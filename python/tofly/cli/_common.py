@@ -1,14 +1,20 @@
-"""What the subcommands share: the parser class, the vehicle arguments and the IPOPT progress line."""
+"""What the subcommands share: the parser class, the vehicle arguments, the IPOPT progress line and
+writing several output files together."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import os
+import secrets
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
 from typing import NoReturn
 
 from ..defaults import PAPER_DRONE
+from ..errors import InvalidInputError, OutputError
+from ..io.files import PathLike
 from ..nlp import ProgressCallback
 
 Subparsers = argparse._SubParsersAction
@@ -62,3 +68,44 @@ def ipopt_progress(show: bool) -> Iterator[ProgressCallback | None]:
         yield _print_ipopt
     finally:
         sys.stderr.write("\n")
+
+
+def write_together(outputs: Sequence[tuple[PathLike, Callable[[Path], None]]]) -> None:
+    """Write several files so that either all of them are replaced or none: each ``write(path)`` writes
+    a hidden staging file beside its target, and only when every one is made are they renamed into
+    place. An error (or Ctrl-C) while writing leaves the targets as they were and no staging file.
+
+    Raises
+    ------
+    InvalidInputError
+        Two outputs are one file.
+    OutputError
+        A file cannot be written; the message names the target, not the staging file.
+    """
+    targets = [Path(p) for p, _ in outputs]
+    for i, a in enumerate(targets):
+        for b in targets[:i]:
+            if os.path.abspath(a) == os.path.abspath(b):
+                raise InvalidInputError(f"{a} is given for two outputs")
+        if a.is_dir():
+            raise InvalidInputError(f"{a} is a directory: a file goes there")
+    staged: list[Path] = []
+    try:
+        for target, (_, write) in zip(targets, outputs, strict=True):
+            tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}.tmp"
+            staged.append(tmp)
+            try:
+                write(tmp)
+            except OutputError as exc:
+                if exc.errno is None:
+                    raise
+                raise OutputError(exc.errno, exc.strerror, os.fspath(target)) from None
+        for tmp, target in zip(staged, targets, strict=True):
+            try:
+                os.replace(tmp, target)
+            except OSError as exc:
+                raise OutputError(exc.errno, exc.strerror, os.fspath(target)) from None
+    finally:
+        for tmp in staged:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)

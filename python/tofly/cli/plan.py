@@ -1,4 +1,6 @@
-"""``tofly plan``: the minimum-time flight through a waypoint file, optionally sampled into a CSV."""
+"""``tofly plan``: the minimum-time flight through a waypoint file, optionally sampled into a CSV
+(``--csv``) and a ``trajectory.json`` (``--trajectory``, the input of ``tofly stream`` and ``tofly
+export``), both on the same ``--dt`` grid and written together: both files or neither."""
 
 from __future__ import annotations
 
@@ -14,9 +16,9 @@ from ..defaults import MAX_SAMPLES
 from ..errors import InvalidInputError
 from ..io.files import check_not_inputs
 from ..io.readers import read_waypoints
-from ..io.samples import write_trajectory_csv
+from ..io.samples import TIME_EPS, write_trajectory_csv, write_trajectory_json
 from ..planner import plan
-from ._common import Subparsers, add_vehicle_args, gravity_of, ipopt_progress
+from ._common import Subparsers, add_vehicle_args, gravity_of, ipopt_progress, write_together
 
 #: Default ``--dt`` of the CSV, s: 100 samples a second, a usual rate for streaming setpoints to a
 #: flight controller; a 30 s flight is then 3,001 rows, far below MAX_SAMPLES.
@@ -39,19 +41,22 @@ def add_parser(sub: Subparsers) -> None:
     p.add_argument("--switching-points", type=int, default=1)
     p.add_argument("--speed-cap", type=float, default=None, help="speed cap at the waypoints, m/s")
     p.add_argument("--csv", help="write the sampled trajectory to this CSV file")
+    p.add_argument("--trajectory", metavar="PATH",
+                   help="write the sampled trajectory as trajectory.json (with the waypoints and segment "
+                        "times) to this file, the input of tofly stream and tofly export")
     p.add_argument("--dt", type=float, default=DEFAULT_DT,
-                   help=f"CSV sample interval, s (default {DEFAULT_DT:g})")
+                   help=f"sample interval of --csv and --trajectory, s (default {DEFAULT_DT:g})")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary")
     p.add_argument("--quiet", action="store_true", help="no IPOPT progress on stderr")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Plan the waypoints, write the CSV if asked, and print a summary."""
+    """Plan the waypoints, write the CSV and the trajectory.json if asked, and print a summary."""
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise InvalidInputError(f"--dt must be a positive number of seconds, got {show(args.dt)}")
-    if args.csv:
-        check_not_inputs([args.csv], [args.waypoints])
+    outputs = [p for p in (args.csv, args.trajectory) if p]
+    check_not_inputs(outputs, [args.waypoints])
     wp = read_waypoints(args.waypoints)
     uses_nlp = args.method != "optimal" or args.init == "nlp"
     with ipopt_progress(not args.quiet and uses_nlp) as progress:
@@ -69,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         summary["nlp_iterations"] = traj.nlp.iterations
     if traj.optimizer is not None:
         summary["optimizer"] = dataclasses.asdict(traj.optimizer)
-    if args.csv:
+    if outputs:
         # Rows: the multiples of dt below the duration, and the end.
         rows = math.ceil(traj.duration / args.dt) + 1
         if rows > MAX_SAMPLES:
@@ -77,10 +82,19 @@ def run(args: argparse.Namespace) -> int:
                 f"--dt {show(args.dt)} s gives {rows} rows over {show(traj.duration)} s, more than the "
                 f"limit of {MAX_SAMPLES}: use --dt {show(traj.duration / (MAX_SAMPLES - 2))} or more"
             )
-        t = np.append(np.arange(0.0, traj.duration, args.dt), traj.duration)
-        slices = (traj.sample(t[i : i + CSV_SLICE]) for i in range(0, len(t), CSV_SLICE))
-        write_trajectory_csv(args.csv, slices)
-        summary["csv"] = args.csv
+        grid = np.arange(0.0, traj.duration, args.dt)
+        # arange can round a last multiple onto the end (or past it): the end is the duration itself.
+        t = np.append(grid[grid < traj.duration - TIME_EPS], traj.duration)
+        writers = []
+        if args.csv:
+            slices = (traj.sample(t[i : i + CSV_SLICE]) for i in range(0, len(t), CSV_SLICE))
+            writers.append((args.csv, lambda path: write_trajectory_csv(path, slices)))
+            summary["csv"] = args.csv
+        if args.trajectory:
+            writers.append((args.trajectory,
+                            lambda path: write_trajectory_json(path, traj.sample(t), flight=traj)))
+            summary["trajectory"] = args.trajectory
+        write_together(writers)
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -93,4 +107,6 @@ def run(args: argparse.Namespace) -> int:
               f"largest costate jump {o.projected_gradient:.1e}")
     if args.csv:
         print(f"  trajectory    {args.csv}")
+    if args.trajectory:
+        print(f"  json          {args.trajectory}")
     return 0

@@ -266,6 +266,7 @@ def stream(
     source_system: int = 255,
     source_component: int = _MAV_COMP_ID_ONBOARD_COMPUTER,
     hover_speed: float = HOVER_SPEED,
+    progress: Callable[[str], None] | None = None,
     clock: Callable[[], float] = time.monotonic,
     sleep: Callable[[float], None] = time.sleep,
 ) -> StreamReport:
@@ -293,6 +294,9 @@ def stream(
         This end's MAVLink ids (default 255 and 191, an onboard computer).
     hover_speed : float
         Horizontal speed, m/s, below which the yaw is held.
+    progress : callable, optional
+        Called with a line of text at each stage once the link is open: waiting for the vehicle, the
+        vehicle found, OFFBOARD accepted, the trajectory starting.
     clock, sleep : callables
         The monotonic clock (s) and the sleep; tests pass a faster clock and the matching sleep.
 
@@ -321,18 +325,24 @@ def stream(
     ack_wait = positive_float("ack_timeout", ack_timeout)
     check_url(url, listening_ok=wait)
     sp = setpoints(traj, rate, hover_speed=hover_speed)  # everything computed before anything is sent
+    say = progress if progress is not None else (lambda _: None)
     conn = open_connection(url, source_system=source_system, source_component=source_component)
     try:
         pacer = _Pacer(conn, clock, sleep)
         target = (1 if target_system is None else target_system,
                   1 if target_component is None else target_component)
         if wait:
+            say(f"waiting up to {show(timeout)} s for a vehicle's heartbeat on {url}")
             found = _wait_vehicle(conn, url, pacer, timeout, target_system)
             target = (found[0] if target_system is None else target_system,
                       found[1] if target_component is None else target_component)
+            say(f"vehicle: system {found[0]}, component {found[1]}")
         warm = 0
         if request_offboard:
             warm = _request_offboard(conn, pacer, sp, target, rate, warmup, ack_wait)
+            say(f"OFFBOARD accepted after {warm} warm-up setpoints")
+        say(f"streaming {len(sp.time)} setpoints over {sp.time[-1]:.3f} s at {show(rate)} Hz to {url} "
+            "(Ctrl-C stops)")
         t0 = pacer.now()
         late = 0.0
         for k, t in enumerate(sp.time.tolist()):
