@@ -149,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
                        survey=spec if args.pattern == "lawnmower" else None, actions=sp.mission)
         write_wpl(d / "survey.waypoints", points, geo_origin, actions=sp.mission)
         write_trajectory_csv(d / "trajectory.csv", sample, thrust=True)
-        write_trajectory_json(d / "trajectory.json", sample)
+        write_trajectory_json(d / "trajectory.json", sample, flight=traj, origin=geo_origin)
         plot_survey(region, points, sample, d / "survey.png")
         if args.report:
             build_report(points, accel_max=args.accel_max, gravity=gravity, speed_cap=sp.planned_speed_cap,

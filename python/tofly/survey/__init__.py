@@ -7,7 +7,8 @@
   :func:`layers`: stacked lawnmower layers; :func:`orbit`: a circle around a point of interest;
   :func:`facade`: a vertical wall scan;
 - :func:`plan_survey`: all of it and :func:`tofly.plan`, a :class:`SurveyPlan` (``tofly survey``'s
-  library half); :func:`zigzag`: the paper's survey grid of waypoints.
+  library half); :func:`mission_actions`: the camera-trigger and speed items a mission carries
+  (:class:`MissionActions`); :func:`zigzag`: the paper's survey grid of waypoints.
 
 The survey's quality figures are :func:`tofly.analysis.survey_quality`.
 """
@@ -15,7 +16,16 @@ The survey's quality figures are :func:`tofly.analysis.survey_quality`.
 from __future__ import annotations
 
 from .camera import CAMERAS, Camera, blur_speed_cap, trigger_speed_cap
-from .mission import PATTERNS, SurveyPlan, plan_survey, zigzag
+from .mission import (
+    PATTERNS,
+    MissionActions,
+    SurveyPlan,
+    camera_actions,
+    mission_actions,
+    plan_survey,
+    transects,
+    zigzag,
+)
 from .patterns import MAX_CAPTURE_POINTS, facade, lawnmower, layers, orbit, spiral
 from .regions import Region
 
@@ -24,6 +34,10 @@ __all__ = [
     "PATTERNS",
     "Camera",
     "SurveyPlan",
+    "MissionActions",
+    "mission_actions",
+    "camera_actions",
+    "transects",
     "plan_survey",
     "zigzag",
     "blur_speed_cap",
