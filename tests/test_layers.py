@@ -49,9 +49,12 @@ BOTTOM = ("tofly.errors", "tofly.defaults", "tofly._validate", "tofly._core")
 EDGES = ("tofly.io", "tofly.plots", "tofly.report", "tofly.cli")
 #: The command line: imported by no module outside itself.
 CLI = "tofly.cli"
+#: The package's root (``tofly/__init__.py``): the public face, which re-exports names from every
+#: layer (``tofly.stream`` is an edge's function) and is imported by no module of the package.
+FACADE = "tofly"
 #: Every other module of the package is a stage: it imports bottom modules and stages, no edge.
 
-LAYER_RANK = {"bottom": 0, "stage": 1, "edge": 2}
+LAYER_RANK = {"bottom": 0, "stage": 1, "edge": 2, "facade": 3}
 
 
 def under(module: str, prefix: str) -> bool:
@@ -60,6 +63,8 @@ def under(module: str, prefix: str) -> bool:
 
 
 def layer(module: str) -> str:
+    if module == FACADE:
+        return "facade"
     if any(under(module, p) for p in BOTTOM):
         return "bottom"
     if any(under(module, p) for p in EDGES):
@@ -322,7 +327,8 @@ def cycle_violations(edges: list[Edge], root: Path) -> list[str]:
 
 
 def layer_violations(edges: list[Edge], root: Path) -> list[str]:
-    """A bottom module importing anything but bottom modules, a stage importing an edge."""
+    """A bottom module importing anything but bottom modules, a stage importing an edge, any module
+    importing the package's root (the facade)."""
     out = []
     for e in edges:
         src, dst = layer(e.src), layer(e.dst)
@@ -416,6 +422,11 @@ SYNTHETIC = {
         importlib.import_module("tofly.report")
     """,
     "cli/common.py": "",
+    "analysis.py": """
+        def quality():
+            from tofly import planner  # the submodule: fine
+            from . import Region  # an attribute of the facade: the root imported from inside
+    """,
 }
 
 
@@ -455,7 +466,25 @@ def test_the_checks_catch_a_synthetic_package(tmp_path: Path) -> None:
     layers = layer_violations(edges, tmp_path)
     assert sorted(v.split(":")[0] for v in layers) == [
         "tofly._validate (bottom) imports tofly.survey.patterns (stage)",
+        "tofly.analysis (stage) imports tofly (facade)",
         "tofly.checks (stage) imports tofly.io.files (edge)",
         "tofly.planner (stage) imports tofly.cli (edge)",
         "tofly.verify (stage) imports tofly.cli (edge)",
     ], layers
+
+
+def test_import_tofly_loads_no_edge_and_stream_is_the_io_function() -> None:
+    # Run in a fresh interpreter: this test session has imported everything already.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, tofly\n"
+        "edges = sorted(m for m in sys.modules if m.startswith(('tofly.io', 'tofly.cli', 'tofly.report', "
+        "'tofly.plots')))\n"
+        "assert not edges, edges\n"
+        "import tofly.io.mavlink\n"
+        "assert tofly.stream is tofly.io.mavlink.stream\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr

@@ -53,6 +53,17 @@ __all__ = [
     "plan",
     "steer",
     "steer_many",
+    "stream",
 ]
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> object:
+    """``tofly.stream`` (:func:`tofly.io.mavlink.stream`), imported on first use: the file and network
+    edges are not loaded by ``import tofly``."""
+    if name == "stream":
+        from .io.mavlink import stream
+
+        return stream
+    raise AttributeError(f"module 'tofly' has no attribute {name!r}")
