@@ -2,7 +2,7 @@
 
 use numpy::ndarray::{Array2, ArrayView2};
 use numpy::{
-    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2,
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyUntypedArray,
     PyUntypedArrayMethods,
 };
 use pyo3::intern;
@@ -64,18 +64,26 @@ fn real_kind(kind: char) -> bool {
 /// A real number. Booleans (`True` is not 1.0 m/s²) and complex numbers (their imaginary
 /// part would be dropped) are refused, as is anything that is not a number.
 pub fn real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    as_real(obj).ok_or_else(|| {
+        InvalidInputError::new_err(format!("{name} must be a real number, got {}", repr(obj)))
+    })
+}
+
+/// `obj` as an `f64` if it is a real number, else `None`, without building an error: for
+/// callers that try another form next (formatting `repr` of a large array for an error that
+/// is then dropped cost ~140 µs a call).
+fn as_real(obj: &Bound<'_, PyAny>) -> Option<f64> {
     // Python floats and ints, the common case, without a dtype lookup.
     let plain = obj.is_exact_instance_of::<PyFloat>() || obj.is_exact_instance_of::<PyInt>();
-    let refused =
-        || InvalidInputError::new_err(format!("{name} must be a real number, got {}", repr(obj)));
     if !plain
         && (obj.is_instance_of::<PyBool>()
             || obj.is_instance_of::<PyComplex>()
-            || dtype_kind(obj).is_some_and(|k| !real_kind(k)))
+            || dtype_kind(obj).is_some_and(|k| !real_kind(k))
+            || obj.cast::<PyUntypedArray>().is_ok_and(|a| a.ndim() > 0))
     {
-        return Err(refused());
+        return None;
     }
-    obj.extract::<f64>().map_err(|_| refused())
+    obj.extract::<f64>().ok()
 }
 
 /// A 3-vector from any sequence of three real numbers; the error names the argument.
@@ -144,7 +152,7 @@ pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
             repr(obj)
         ))
     };
-    let values: Vec<f64> = if let Ok(t) = real(obj, "times") {
+    let values: Vec<f64> = if let Some(t) = as_real(obj) {
         vec![t]
     } else {
         if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
