@@ -1,0 +1,113 @@
+"""What a quadrotor can fly: :class:`Limits`, the model's bounds beyond the paper's thrust ball.
+
+The paper's model bounds only the specific thrust, ``‖u‖ ≤ accel_max``. A real vehicle also has a
+top speed, climb and descent rates, a largest tilt and a finite rate at which its thrust vector can
+turn. :class:`Limits` holds them; every field but ``accel_max`` is optional and ``None`` means "no
+limit". With no optional field set, the limits are the paper's model and every solve takes the exact
+fast path (:func:`tofly.steer` in microseconds).
+
+"Up" is ``e = −g/‖g‖`` for the gravity the problem is solved in, so the climb, descent and tilt limits
+follow the gravity vector given to :func:`tofly.steer` or :func:`tofly.plan`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from ._validate import show
+from .errors import InvalidInputError
+
+__all__ = ["Limits"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Limits:
+    """Bounds on a point-mass drone's thrust and state; validated on construction.
+
+    Attributes
+    ----------
+    accel_max : float
+        Bound on the specific thrust, ``‖u‖ ≤ accel_max``, m/s² (thrust over mass). Required.
+    max_speed : float or None
+        ``‖v(t)‖ ≤ max_speed`` along the whole path, m/s. Default: none.
+    max_climb, max_descent : float or None
+        Bounds on the vertical speed, ``v·e ≤ max_climb`` and ``−v·e ≤ max_descent`` with ``e`` up,
+        m/s. Default: none.
+    max_tilt : float or None
+        Largest angle between the thrust and up, degrees, in (0, 90]: ``u·e ≥ ‖u‖ cos(max_tilt)``.
+        A quadrotor cannot point its thrust downwards, so 90 is the loosest physical value.
+        Default: none (the thrust may point anywhere, as in the paper's model).
+    max_thrust_rate : float or None
+        ``‖du/dt‖ ≤ max_thrust_rate``, m/s³. It bounds the body rate, about ``‖u̇⊥‖/‖u‖``, and makes the
+        thrust continuous. Default: none (the thrust may jump).
+    hover_ends : bool
+        The thrust starts and ends at hover, ``u = −g``, so that the plan begins and ends without a
+        step in thrust. Needs ``max_thrust_rate`` (without a rate limit the thrust could leave hover
+        at once, and the bound would change nothing). Default: False.
+
+    Raises
+    ------
+    InvalidInputError
+        A value that is not a positive finite number (``max_tilt`` outside (0, 90]), or ``hover_ends``
+        without ``max_thrust_rate``.
+    """
+
+    accel_max: float
+    max_speed: float | None = None
+    max_climb: float | None = None
+    max_descent: float | None = None
+    max_tilt: float | None = None
+    max_thrust_rate: float | None = None
+    hover_ends: bool = False
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "hover_ends":
+                continue
+            value = getattr(self, f.name)
+            if value is None and f.name != "accel_max":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InvalidInputError(f"Limits.{f.name} must be a number, got {type(value).__name__}")
+            value = float(value)
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidInputError(f"Limits.{f.name} must be positive and finite, got {show(value)}")
+            object.__setattr__(self, f.name, value)
+        if self.max_tilt is not None and self.max_tilt > 90:
+            raise InvalidInputError(
+                f"Limits.max_tilt must be at most 90 degrees (a quadrotor cannot thrust downwards), "
+                f"got {show(self.max_tilt)}"
+            )
+        if not isinstance(self.hover_ends, bool):
+            raise InvalidInputError(f"Limits.hover_ends must be True or False, got {self.hover_ends!r}")
+        if self.hover_ends and self.max_thrust_rate is None:
+            raise InvalidInputError(
+                "Limits.hover_ends needs max_thrust_rate: without a rate limit the thrust may leave hover "
+                "at once, so starting at hover would constrain nothing"
+            )
+
+    @property
+    def is_ball(self) -> bool:
+        """True when only ``accel_max`` is set: the paper's model, solved exactly."""
+        return self == Limits(accel_max=self.accel_max)
+
+    @property
+    def state_limited(self) -> bool:
+        """True when a bound on the velocity (speed, climb or descent) is set."""
+        return any(x is not None for x in (self.max_speed, self.max_climb, self.max_descent))
+
+    def describe(self) -> str:
+        """The limits that are set, as one line: ``accel_max 10.5 m/s², max_speed 8 m/s``."""
+        units = {
+            "accel_max": "m/s²",
+            "max_speed": "m/s",
+            "max_climb": "m/s",
+            "max_descent": "m/s",
+            "max_tilt": "°",
+            "max_thrust_rate": "m/s³",
+        }
+        parts = [f"{k} {show(getattr(self, k))} {u}" for k, u in units.items() if getattr(self, k) is not None]
+        if self.hover_ends:
+            parts.append("hover_ends")
+        return ", ".join(parts)
