@@ -1,12 +1,14 @@
 """tofly: provably minimum-time trajectories for thrust-bounded drones in gravity.
 
 The drone is a point mass with specific thrust ``‖u‖ ≤ accel_max`` in constant gravity.
-:func:`steer` gives the exact minimum-time trajectory between two states.
+:func:`steer` gives the exact minimum-time trajectory between two states; with :class:`Limits`
+(speed, climb and descent rates, tilt, thrust rate, hover ends) the least time within them, verified
+and with a certificate of how close to the minimum it is.
 """
 
 from __future__ import annotations
 
-from ._core import BatchResult, Sample, Segment, Sensitivities, steer
+from ._core import BatchResult, Sample, Segment, Sensitivities
 from .batch import BatchStatus, SteerStatus, steer_many
 from .errors import (
     InfeasibleError,
@@ -17,13 +19,16 @@ from .errors import (
     SolverError,
     ToflyError,
 )
+from .limits import Limits
 from .nlp import NlpResult, NlpSettings
 from .planner import plan
+from .steering import steer
 from .trajectory import (
     ExactTrajectory,
     Flight,
     OptimizerReport,
     PiecewiseThrustTrajectory,
+    RampThrustTrajectory,
     StopReason,
     Trajectory,
 )
@@ -35,6 +40,7 @@ __all__ = [
     "Flight",
     "InfeasibleError",
     "InvalidInputError",
+    "Limits",
     "NlpResult",
     "NlpSettings",
     "OptimizerReport",
@@ -42,6 +48,7 @@ __all__ = [
     "PiecewiseThrustTrajectory",
     "PlotUnavailableError",
     "PrecisionError",
+    "RampThrustTrajectory",
     "Sample",
     "Segment",
     "Sensitivities",

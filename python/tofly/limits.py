@@ -107,7 +107,9 @@ class Limits:
             "max_tilt": "°",
             "max_thrust_rate": "m/s³",
         }
-        parts = [f"{k} {show(getattr(self, k))} {u}" for k, u in units.items() if getattr(self, k) is not None]
+        parts = [
+            f"{k} {show(getattr(self, k))} {u}" for k, u in units.items() if getattr(self, k) is not None
+        ]
         if self.hover_ends:
             parts.append("hover_ends")
         return ", ".join(parts)

@@ -30,6 +30,8 @@ from .defaults import MAX_SAMPLES
 from .errors import InvalidInputError
 
 if TYPE_CHECKING:
+    from .direct import Certificate
+    from .limits import Limits
     from .nlp import NlpResult
 
 __all__ = [
@@ -37,6 +39,7 @@ __all__ = [
     "Flight",
     "OptimizerReport",
     "PiecewiseThrustTrajectory",
+    "RampThrustTrajectory",
     "StopReason",
     "Trajectory",
     "sample_times",
@@ -168,7 +171,8 @@ class Trajectory:
     Attributes
     ----------
     method : str
-        ``"optimal"``, ``"pmp"`` or ``"nlp"``.
+        ``"optimal"``, ``"pmp"`` or ``"nlp"``; with limits, ``"exact"`` (the exact solve met them) or
+        ``"direct"`` (:mod:`tofly.direct`).
     waypoints : numpy.ndarray, shape (N, 3)
     segment_durations : numpy.ndarray, shape (N-1,)
         Flight time of each segment, s.
@@ -182,6 +186,11 @@ class Trajectory:
         The exact two-point segments (empty for ``"nlp"``).
     optimizer : OptimizerReport or None
         Convergence of the ``"optimal"`` method.
+    limits : Limits or None
+        The :class:`~tofly.Limits` the trajectory was planned for and verified against (None: the
+        paper's model, the thrust ball alone).
+    certificate : Certificate or None
+        With limits: how close to the minimum time it is (:class:`tofly.direct.Certificate`).
     """
 
     method: str
@@ -193,6 +202,8 @@ class Trajectory:
     nlp: NlpResult | None = None
     segments: tuple[_core.Segment, ...] = ()
     optimizer: OptimizerReport | None = None
+    limits: Limits | None = None
+    certificate: Certificate | None = None
 
     @property
     def duration(self) -> float:
@@ -237,9 +248,9 @@ class Trajectory:
         if not self.segments:
             return np.full((max(n - 2, 0), 3), np.nan)
         sens = [s.sensitivities for s in self.segments]
-        return np.array(
-            [sens[i + 1].start_velocity + sens[i].end_velocity for i in range(n - 2)]
-        ).reshape(-1, 3)
+        return np.array([sens[i + 1].start_velocity + sens[i].end_velocity for i in range(n - 2)]).reshape(
+            -1, 3
+        )
 
     def segment_index(self, t: np.ndarray) -> np.ndarray:
         """Index of the segment flown at each time ``t`` (the later one at a waypoint)."""
@@ -325,3 +336,62 @@ class PiecewiseThrustTrajectory(Trajectory):
             u_now = np.where(active[:, None], self.piece_thrust[seg, k], u_now)
             left = left - dt
         return _core.Sample(t, r, v, a_now, u_now)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RampThrustTrajectory(Trajectory):
+    """Continuous, piecewise-linear thrust (method ``"direct"``: :mod:`tofly.direct`, under
+    :class:`~tofly.Limits`), integrated exactly from the first waypoint.
+
+    On a ramp of duration ``h`` from node ``u_j`` to ``u_{j+1}``, at local time ``σ``:
+    ``u = u_j + (u_{j+1} − u_j) σ/h``, ``v = v_j + (u_j + g) σ + (u_{j+1} − u_j) σ²/(2h)`` and
+    ``r = r_j + v_j σ + (u_j + g) σ²/2 + (u_{j+1} − u_j) σ³/(6h)``. The jerk is constant on a ramp.
+
+    Attributes
+    ----------
+    piece_durations : numpy.ndarray, shape (K,)
+        Duration of each ramp, s.
+    node_thrust : numpy.ndarray, shape (K + 1, 3)
+        Thrust at each node, m/s².
+    waypoint_nodes : numpy.ndarray of int, shape (N,)
+        The node at which each waypoint is passed (0 for the first, K for the last).
+    """
+
+    piece_durations: np.ndarray
+    node_thrust: np.ndarray
+    waypoint_nodes: np.ndarray
+
+    @property
+    def node_times(self) -> np.ndarray:
+        """(K + 1,) time of each node, s."""
+        return np.concatenate([[0.0], np.cumsum(self.piece_durations)])
+
+    def node_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """(K + 1, 3) position and velocity at each node, integrated exactly from the first waypoint."""
+        h = self.piece_durations[:, None]
+        u0, u1 = self.node_thrust[:-1], self.node_thrust[1:]
+        dv = h * (u0 + u1) / 2 + self.gravity * h
+        v = self.waypoint_velocities[0] + np.concatenate([np.zeros((1, 3)), np.cumsum(dv, axis=0)])
+        dr = h * v[:-1] + h**2 * (u0 / 3 + u1 / 6) + self.gravity * h**2 / 2
+        r = self.waypoints[0] + np.concatenate([np.zeros((1, 3)), np.cumsum(dr, axis=0)])
+        return r, v
+
+    @property
+    def piece_jerk(self) -> np.ndarray:
+        """(K, 3) the constant jerk ``du/dt`` of each ramp, m/s³."""
+        return np.diff(self.node_thrust, axis=0) / self.piece_durations[:, None]
+
+    def _sample(self, t: np.ndarray) -> _core.Sample:
+        edges = self.node_times
+        j = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(self.piece_durations) - 1)
+        r, v = self.node_states()
+        s = (t - edges[j])[:, None]
+        h = self.piece_durations[j][:, None]
+        u0 = self.node_thrust[j]
+        du = self.node_thrust[j + 1] - u0
+        a0 = u0 + self.gravity
+        frac = np.divide(s, h, out=np.zeros_like(s), where=h > 0)
+        u = u0 + du * frac
+        vel = v[j] + a0 * s + du * frac * s / 2
+        pos = r[j] + v[j] * s + a0 * s**2 / 2 + du * frac * s**2 / 6
+        return _core.Sample(t, pos, vel, u + self.gravity, u)

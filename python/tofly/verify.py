@@ -8,14 +8,17 @@ failure is a :class:`~tofly.SolverError` that names the segment and the miss.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import _core
 from .defaults import THRUST_TOL, WAYPOINT_TOL
 from .errors import SolverError
-from .trajectory import ExactTrajectory, PiecewiseThrustTrajectory, Trajectory
+from .limits import Limits
+from .trajectory import ExactTrajectory, PiecewiseThrustTrajectory, RampThrustTrajectory, Trajectory
 
-__all__ = ["verify"]
+__all__ = ["LIMIT_RTOL", "limit_violation", "verify", "verify_limits"]
 
 #: Samples of each exact segment checked against the thrust bound, its two ends included.
 _SAMPLES_PER_SEGMENT = 21
@@ -41,6 +44,8 @@ def verify(traj: Trajectory, caps: np.ndarray) -> None:
         speeds = _verify_segments(traj, tol)
     elif isinstance(traj, PiecewiseThrustTrajectory):
         speeds = _verify_pieces(traj, tol)
+    elif isinstance(traj, RampThrustTrajectory):
+        speeds = _verify_ramps(traj, tol)
     else:
         raise TypeError(f"cannot verify a {type(traj).__name__}")
     over = speeds - caps
@@ -107,3 +112,150 @@ def _verify_pieces(traj: PiecewiseThrustTrajectory, tol: np.ndarray) -> np.ndarr
             f"with a velocity jump of {jump[i]:.3e} m/s"
         )
     return _norms(at.velocity)
+
+
+def _verify_ramps(traj: RampThrustTrajectory, tol: np.ndarray) -> np.ndarray:
+    """The direct method's ramps: the thrust ball at every node (ramps between them stay inside), and
+    the waypoints and the end velocity, the whole flight integrated exactly from its start."""
+    _check_thrust(traj.node_thrust, traj.accel_max)
+    r, v = traj.node_states()
+    nodes = traj.waypoint_nodes
+    miss = _norms(r[nodes] - traj.waypoints)
+    dv = _norms(v[nodes] - traj.waypoint_velocities)
+    scale = _norms(traj.waypoint_velocities) + traj.accel_max * traj.duration
+    bad = (miss > np.concatenate([[WAYPOINT_TOL], tol])) | (
+        dv > np.maximum(_VELOCITY_RTOL * scale, _VELOCITY_FLOOR)
+    )
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise SolverError(
+            f"verification failed: the direct method misses waypoint {i} by {miss[i]:.3e} m and its velocity "
+            f"by {dv[i]:.3e} m/s"
+        )
+    return _norms(v[nodes])
+
+
+# --- Limits ----------------------------------------------------------------------------------------
+
+#: Relative slack on every limit of a verified trajectory. The direct method aims 1e-6 inside the
+#: scaled limits and its cone solver is accurate to 1e-9; the exact polish of the boundary states
+#: moves the thrust by about the solver's residual, so 1e-7 holds with two orders to spare. The tilt
+#: cone is checked as ``u·e ≥ ‖u‖ (cos θ − 1e-7)``.
+LIMIT_RTOL = 1e-7
+#: Samples of each exact segment for the speed and climb limits (with the Lipschitz margin of
+#: :func:`limit_violation`), tried in turn while the verdict is undecided.
+_LIMIT_SAMPLES = (65, 1025, 16385)
+
+
+def limit_violation(traj: Trajectory, limits: Limits) -> str | None:
+    """The first limit that ``traj`` breaks, as a sentence, or None when it meets all of them.
+
+    Exact segments: the speed and vertical speed at samples plus the largest change between samples,
+    ``(accel_max + ‖g‖) Δt/2`` (so a pass is a proof), on 65 samples per segment, then 1025 and 16385
+    while a bound is undecided (met at the samples, not with the margin); the tilt at the samples,
+    which is a proof too, since the thrust is along ``−q(t)`` with ``q`` a line, and the segment between
+    two points of the convex tilt cone stays in it; the thrust rate in closed form,
+    ``accel_max ‖q × p‖ / min ‖q‖²`` (math.md, "Limits beyond the ball"). Ramps
+    (:class:`~tofly.trajectory.RampThrustTrajectory`): every node for the ball and the tilt, every ramp
+    for the rate, and the nodes' velocities and each ramp's Bézier mid point (re-integrated from the
+    thrust, not taken from the solver) for the speed, climb and descent.
+    """
+    g = np.asarray(traj.gravity, float)
+    gnorm = float(np.linalg.norm(g))
+    up = -g / gnorm if gnorm > 0 else np.zeros(3)
+    if isinstance(traj, RampThrustTrajectory):
+        return _first_violation(_ramp_limit_data(traj), limits, up, g)[0]
+    if not isinstance(traj, ExactTrajectory):
+        raise TypeError(f"cannot check the limits of a {type(traj).__name__}")
+    problem = None
+    for k in _LIMIT_SAMPLES:
+        problem, undecided = _first_violation(
+            _exact_limit_data(traj, limits.accel_max, gnorm, k), limits, up, g
+        )
+        if not undecided:
+            break
+    return problem
+
+
+def _first_violation(
+    data: tuple[np.ndarray, np.ndarray, float, float, np.ndarray],
+    limits: Limits,
+    up: np.ndarray,
+    g: np.ndarray,
+) -> tuple[str | None, bool]:
+    """The first limit broken by the sampled ``data``, and whether the verdict is undecided (the
+    samples meet that bound, and only the between-samples margin breaks it)."""
+    vel, thrust, slack, rate, ends = data
+    amax = limits.accel_max
+    tol = 1.0 + LIMIT_RTOL
+    peak = float(np.max(_norms(thrust)))
+    if peak > amax * tol:
+        return f"thrust {peak:.6g} m/s² exceeds accel_max {amax:.6g}", False
+    vz = vel @ up
+    bounds = (
+        ("speed", "max_speed", limits.max_speed, float(np.max(_norms(vel)))),
+        ("climb rate", "max_climb", limits.max_climb, float(np.max(vz))),
+        ("descent rate", "max_descent", limits.max_descent, float(-np.min(vz))),
+    )
+    for what, name, bound, top in bounds:
+        if bound is not None and top + slack > bound * tol:
+            return f"{what} reaches {top + slack:.6g} m/s, above {name} {bound:.6g}", top <= bound * tol
+    if limits.max_tilt is not None:
+        norms = _norms(thrust)
+        cos_t = math.cos(math.radians(limits.max_tilt))
+        short = thrust @ up - norms * (cos_t - LIMIT_RTOL)
+        if float(np.min(short)) < 0:
+            i = int(np.argmin(short))
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(thrust[i] @ up) / norms[i]))))
+            return f"tilt reaches {tilt:.6g}°, above max_tilt {limits.max_tilt:.6g}°", False
+    if limits.max_thrust_rate is not None and rate > limits.max_thrust_rate * tol:
+        return (
+            f"thrust rate reaches {rate:.6g} m/s³, above max_thrust_rate {limits.max_thrust_rate:.6g}",
+            False,
+        )
+    if limits.hover_ends:
+        miss = float(np.max(_norms(ends + g)))
+        if miss > LIMIT_RTOL * amax:
+            return f"the thrust is {miss:.3g} m/s² from hover at an end (hover_ends)", False
+    return None, False
+
+
+def verify_limits(traj: Trajectory, limits: Limits) -> None:
+    """Raise SolverError if ``traj`` breaks a limit (:func:`limit_violation`)."""
+    problem = limit_violation(traj, limits)
+    if problem is not None:
+        raise SolverError(f"verification failed: {problem}")
+
+
+def _exact_limit_data(
+    traj: ExactTrajectory, amax: float, gnorm: float, k: int
+) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray]:
+    n = len(traj.segments)
+    seg_idx = np.repeat(np.arange(n, dtype=np.int64), k)
+    local = (np.linspace(0.0, 1.0, k)[None, :] * traj.segment_durations[:, None]).ravel()
+    s = _core.sample_segments(list(traj.segments), seg_idx, local)
+    slack = (amax + gnorm) * float(np.max(traj.segment_durations, initial=0.0)) / (k - 1) / 2
+    rate = 0.0
+    for seg in traj.segments:
+        if seg.duration <= 0:
+            continue
+        p, q = seg.costates(np.array([0.0]))
+        q0 = q[0]
+        pp = float(p @ p)
+        t_min = min(max(float(q0 @ p) / pp, 0.0), seg.duration) if pp > 0 else 0.0
+        q_min = q0 - p * t_min
+        cross = float(np.linalg.norm(np.cross(q0, p)))
+        qq = float(q_min @ q_min)
+        # A line through q = 0 flips the thrust at once (a vertical bang-bang switch): no finite rate.
+        rate = max(rate, amax * cross / qq if qq > 0 else math.inf)
+    ends = np.stack([s.thrust[0], s.thrust[-1]])
+    return s.velocity, s.thrust, slack, rate, ends
+
+
+def _ramp_limit_data(traj: RampThrustTrajectory) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray]:
+    _, v = traj.node_states()
+    h = traj.piece_durations[:, None]
+    mids = v[:-1] + h * (traj.node_thrust[:-1] + traj.gravity) / 2
+    rate = float(np.max(_norms(traj.piece_jerk), initial=0.0))
+    ends = traj.node_thrust[[0, -1]]
+    return np.concatenate([v, mids]), traj.node_thrust, 0.0, rate, ends

@@ -1,0 +1,679 @@
+"""The direct method: minimum time under :class:`~tofly.Limits`, where the exact solve breaks a limit.
+
+Model: ``r' = v``, ``v' = u + g`` with ``‖u‖ ≤ A``, the tilt cone ``u·e ≥ ‖u‖ cos θ`` (``e = −g/‖g‖``),
+``‖v‖ ≤ V``, ``v·e ≤ c``, ``−v·e ≤ d``, ``‖u̇‖ ≤ J`` and, with ``hover_ends``, ``u(0) = u(T) = −g``.
+None of the limits involves the position and the dynamics are linear, so with the flight's time grid
+fixed, feasibility is a second-order cone programme (math.md, "Limits beyond the ball"). Only the
+durations are non-convex; they are found by an outer search.
+
+The restriction
+---------------
+The thrust is continuous and piecewise linear in time, with nodes ``u_j`` at the grid times. Every
+feasible point of the cone programme is then a trajectory that meets every limit at every instant:
+
+- the thrust ball and the tilt cone are convex, so nodes inside them keep every ramp inside;
+- the thrust rate of a ramp is constant, ``‖u_{j+1} − u_j‖ / h``;
+- on a ramp the velocity is a quadratic curve, inside the convex hull of its Bézier control points
+  ``v_j``, ``v_j + h (u_j + g)/2`` and ``v_{j+1}``; the speed ball and the climb and descent half-spaces
+  are convex, so bounding those three points bounds the whole curve.
+
+So its time is an upper bound on the true minimum, which it approaches as the grid is refined.
+
+Least peak
+----------
+At a fixed time grid the programme minimises a scale ``t`` with ``‖u_j‖ ≤ t A``, speeds ``≤ t V``,
+climb ``≤ t c``, descent ``≤ t d``, thrust rates ``≤ t J`` and waypoint speeds ``≤ t`` cap; the tilt
+cone, the hover ends and the boundary states are exact. It is always feasible (take ``t`` large), and
+the limits can be met on that grid exactly when ``m = min t ≤ 1``. A pure feasibility programme
+fails numerically near the boundary (math.md, "An independent reference for tests").
+
+Scaling
+-------
+With a time unit ``τ`` (the flight time for two points) and the acceleration unit ``A``, the variables
+are ``W = u/A``, ``Ṽ = v/(A τ)`` and ``R̃ = (r − r_0)/(A τ²)``, so that every entry is O(1) at any
+physical size.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from .errors import SolverError
+from .limits import Limits
+from .trajectory import RampThrustTrajectory
+from .verify import verify, verify_limits
+
+__all__ = ["Certificate", "Grid", "LeastPeak", "least_peak", "min_time", "relaxed_peak", "steer_direct"]
+
+#: Clarabel's gap and feasibility tolerances. The least-peak value is used to 1e-6 (the search's
+#: margin, below), so 1e-9 leaves three orders to spare; tighter tolerances end ``AlmostSolved``.
+_SOLVER_TOL = 1e-9
+#: Interior-point iterations at most (a solve takes 15–30).
+_SOLVER_MAX_ITER = 200
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A flight's time grid and what it must meet.
+
+    Attributes
+    ----------
+    piece_durations : numpy.ndarray, shape (K,)
+        Duration of each thrust ramp, s.
+    waypoint_nodes : numpy.ndarray of int, shape (M,)
+        Index of the node (0..K) at which each waypoint after the first is passed; the last is K.
+    waypoints : numpy.ndarray, shape (M + 1, 3)
+        The start and then the waypoint at each of ``waypoint_nodes``, m.
+    start_velocity, end_velocity : numpy.ndarray, shape (3,)
+    caps : numpy.ndarray, shape (M + 1,)
+        Largest speed at each waypoint, m/s (``inf`` for none).
+    """
+
+    piece_durations: np.ndarray
+    waypoint_nodes: np.ndarray
+    waypoints: np.ndarray
+    start_velocity: np.ndarray
+    end_velocity: np.ndarray
+    caps: np.ndarray
+
+
+@dataclass(frozen=True)
+class LeastPeak:
+    """The least-peak programme's answer on one grid.
+
+    Attributes
+    ----------
+    peak : float
+        ``m``: the smallest scale of the limits that the grid can meet (feasible when ``m ≤ 1``).
+    thrust : numpy.ndarray, shape (K + 1, 3)
+        The thrust at each node, m/s² (None when the solver failed).
+    status : str
+        Clarabel's status.
+    """
+
+    peak: float
+    thrust: np.ndarray | None
+    status: str
+
+
+class _Rows:
+    """Triplets of ``A`` and entries of ``b`` for ``A x + s = b``, one cone after the other."""
+
+    def __init__(self) -> None:
+        self.r: list[np.ndarray] = []
+        self.c: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.b: list[np.ndarray] = []
+        self.n = 0
+
+    def add(
+        self, n_rows: int, entries: list[tuple[np.ndarray, np.ndarray, np.ndarray]], b: np.ndarray
+    ) -> int:
+        """Append ``n_rows`` rows; each entry is (local row, column, value) arrays. Returns the first row."""
+        first = self.n
+        for rows, cols, vals in entries:
+            rows, cols, vals = np.broadcast_arrays(
+                np.asarray(rows), np.asarray(cols), np.asarray(vals, float)
+            )
+            self.r.append(rows.ravel() + first)
+            self.c.append(cols.ravel())
+            self.v.append(vals.ravel())
+        self.b.append(np.broadcast_to(np.asarray(b, float), (n_rows,)).copy())
+        self.n += n_rows
+        return first
+
+    def matrix(self, n_cols: int) -> tuple[sp.csc_matrix, np.ndarray]:
+        a = sp.csc_matrix(
+            (np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))), shape=(self.n, n_cols)
+        )
+        return a, np.concatenate(self.b)
+
+
+def _assemble(
+    grid: Grid, limits: Limits, gravity: np.ndarray, unit: float
+) -> tuple[sp.csc_matrix, np.ndarray, list, int]:
+    """The least-peak programme on ``grid`` in clarabel's form; returns ``(A, b, cones, K)``."""
+    amax = limits.accel_max
+    delta = grid.piece_durations / unit
+    k = len(delta)
+    n = k + 1
+    gam = gravity / amax
+    up = -gravity / np.linalg.norm(gravity)
+    # Columns: t, then W (3n), then Ṽ (3n), then R̃ (3n).
+    n_cols = 1 + 9 * n
+    j3 = np.arange(3)
+
+    def w(j: np.ndarray) -> np.ndarray:  # (len(j), 3) columns of W_j
+        return 1 + 3 * np.asarray(j)[:, None] + j3
+
+    def vv(j: np.ndarray) -> np.ndarray:
+        return 1 + 3 * n + 3 * np.asarray(j)[:, None] + j3
+
+    def rr(j: np.ndarray) -> np.ndarray:
+        return 1 + 6 * n + 3 * np.asarray(j)[:, None] + j3
+
+    vscale = amax * unit
+    rscale = amax * unit * unit
+    rows = _Rows()
+    cones: list = []
+    pk = np.arange(k)
+    loc = np.arange(3 * k).reshape(k, 3)  # local row of each piece's 3 equations
+    d = delta[:, None]
+
+    # --- Equalities ---
+    eq_start = rows.n
+    rows.add(3, [(j3, vv([0])[0], 1.0)], grid.start_velocity / vscale)
+    rows.add(3, [(j3, rr([0])[0], 1.0)], 0.0)
+    # Velocity over each ramp: Ṽ_{k+1} − Ṽ_k − δ (W_k + W_{k+1})/2 = δ γ.
+    rows.add(
+        3 * k,
+        [(loc, vv(pk + 1), 1.0), (loc, vv(pk), -1.0), (loc, w(pk), -d / 2), (loc, w(pk + 1), -d / 2)],
+        (d * gam).ravel(),
+    )
+    # Position: R̃_{k+1} − R̃_k − δ Ṽ_k − δ² (W_k/3 + W_{k+1}/6) = δ² γ / 2.
+    rows.add(
+        3 * k,
+        [
+            (loc, rr(pk + 1), 1.0),
+            (loc, rr(pk), -1.0),
+            (loc, vv(pk), -d),
+            (loc, w(pk), -(d**2) / 3),
+            (loc, w(pk + 1), -(d**2) / 6),
+        ],
+        (d**2 * gam / 2).ravel(),
+    )
+    nodes = np.asarray(grid.waypoint_nodes)
+    m = len(nodes)
+    rows.add(
+        3 * m,
+        [(np.arange(3 * m).reshape(m, 3), rr(nodes), 1.0)],
+        ((grid.waypoints[1:] - grid.waypoints[0]) / rscale).ravel(),
+    )
+    rows.add(3, [(j3, vv([k])[0], 1.0)], grid.end_velocity / vscale)
+    if limits.hover_ends:
+        rows.add(3, [(j3, w([0])[0], 1.0)], -gam)
+        rows.add(3, [(j3, w([k])[0], 1.0)], -gam)
+    cones.append(clarabel.ZeroConeT(rows.n - eq_start))
+
+    # Bézier control points of the velocity: the nodes, and one mid point per ramp,
+    # P_k = Ṽ_k + δ_k (W_k + γ)/2. Rows of a linear map: (cols, coefficients, constant).
+    def velocity_points() -> list[tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]]:
+        at_nodes = [([(vv(np.arange(n)), np.ones((n, 1)))], np.zeros((n, 3)))]
+        mids = [([(vv(pk), np.ones((k, 1))), (w(pk), d / 2)], d * gam / 2)]
+        return at_nodes + mids
+
+    # --- Linear inequalities (nonnegative cone): climb, descent, a 90° tilt. ---
+    lin_start = rows.n
+    for bound, sign in ((limits.max_climb, 1.0), (limits.max_descent, -1.0)):
+        if bound is None:
+            continue
+        for terms, const in velocity_points():
+            cnt = const.shape[0]
+            # s = t·bound/vscale − sign·e·P ≥ 0.
+            ent = [(np.arange(cnt)[:, None], np.zeros((cnt, 1), int), -bound / vscale)]
+            for cols, coef in terms:
+                ent.append((np.repeat(np.arange(cnt)[:, None], 3, 1), cols, sign * coef * up))
+            rows.add(cnt, ent, -sign * const @ up)
+    if limits.max_tilt is not None and limits.max_tilt >= 90.0:
+        rows.add(n, [(np.repeat(np.arange(n)[:, None], 3, 1), w(np.arange(n)), -up)], 0.0)
+    if rows.n > lin_start:
+        cones.append(clarabel.NonnegativeConeT(rows.n - lin_start))
+
+    # --- Second-order cones, 4 rows each: s = (scale, vector). ---
+    def socs(count: int, head: list, body: list, b_body: np.ndarray) -> None:
+        """``count`` cones; head entries act on row 0, body entries on rows 1..3 (local (count, 3))."""
+        loc4 = 4 * np.arange(count)[:, None]
+        ent = [(loc4 + 0 * j3[:1], c, v) for c, v in head]
+        ent += [(loc4 + 1 + j3, c, v) for c, v in body]
+        b = np.zeros((count, 4))
+        b[:, 1:] = b_body
+        rows.add(4 * count, ent, b.ravel())
+        cones.extend(clarabel.SecondOrderConeT(4) for _ in range(count))
+
+    allj = np.arange(n)
+    zcol = np.zeros((n, 1), int)
+    socs(n, [(zcol, -1.0)], [(w(allj), -1.0)], np.zeros((n, 3)))  # ‖W_j‖ ≤ t
+    if limits.max_tilt is not None and limits.max_tilt < 90.0:
+        cos_t = math.cos(math.radians(limits.max_tilt))
+        socs(n, [(w(allj), -up / cos_t)], [(w(allj), -1.0)], np.zeros((n, 3)))  # ‖W‖ ≤ e·W / cos θ
+    if limits.max_speed is not None:
+        beta = limits.max_speed / vscale
+        for terms, const in velocity_points():
+            cnt = const.shape[0]
+            socs(cnt, [(np.zeros((cnt, 1), int), -beta)], [(c, -coef) for c, coef in terms], const)
+    finite = np.isfinite(grid.caps)
+    if np.any(finite):
+        cap_nodes = np.concatenate([[0], nodes])[finite]
+        cnt = len(cap_nodes)
+        coef = -(grid.caps[finite] / vscale)[:, None]
+        socs(cnt, [(np.zeros((cnt, 1), int), coef)], [(vv(cap_nodes), -1.0)], np.zeros((cnt, 3)))
+    if limits.max_thrust_rate is not None:
+        rho = (limits.max_thrust_rate * grid.piece_durations / amax)[:, None]
+        socs(k, [(np.zeros((k, 1), int), -rho)], [(w(pk + 1), -1.0), (w(pk), 1.0)], np.zeros((k, 3)))
+    a, b = rows.matrix(n_cols)
+    return a, b, cones, k
+
+
+def least_peak(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> LeastPeak:
+    """Solve the least-peak programme on ``grid`` (``unit``: the time unit of the scaling, s)."""
+    a, b, cones, k = _assemble(grid, limits, gravity, unit)
+    q = np.zeros(a.shape[1])
+    q[0] = 1.0
+    sol = _solver(a, b, cones, q).solve()
+    status = str(sol.status)
+    if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+        # The tilt cone and the hover ends are not scaled by t: the grid cannot meet them at all.
+        return LeastPeak(math.inf, None, status)
+    if "Solved" not in status:
+        return LeastPeak(math.nan, None, status)
+    x = np.asarray(sol.x)
+    thrust = x[1 : 1 + 3 * (k + 1)].reshape(k + 1, 3) * limits.accel_max
+    return LeastPeak(float(x[0]), thrust, status)
+
+
+def check_status(result: LeastPeak, what: str) -> None:
+    """Raise SolverError unless clarabel solved the programme or proved it infeasible."""
+    if math.isnan(result.peak):
+        raise SolverError(
+            f"the direct method's cone programme failed ({what}): clarabel says {result.status}"
+        )
+
+
+# --- Two points: the least time with m ≤ 1 ---------------------------------------------------------
+
+#: The search aims at ``m ≤ 1 − PEAK_MARGIN``, so that every t-scaled limit keeps this relative slack
+#: for the exact polish of the boundary states (a correction of the solver's ~1e-9 residuals). It
+#: costs about half of it in time.
+PEAK_MARGIN = 1e-6
+#: Ramps of the coarse scan and of the final grid (a multiple of it, so that the final grid contains
+#: the coarse one and a coarse-feasible time stays feasible).
+COARSE_PIECES, PIECES = 12, 96
+#: The final bracket's relative width.
+TIME_RTOL = 1e-7
+#: Scan steps at most (each grows T by 3 % to 50 %: from the lower bound to 10^4 of it).
+_MAX_SCAN = 400
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """How close a limited trajectory's time is to the true minimum.
+
+    Attributes
+    ----------
+    lower_bound : float
+        A proven lower bound on the minimum time, s: the exact, certified minimum with the thrust ball
+        alone (every trajectory within the limits is also one within the ball).
+    infeasible_at : float or None
+        A time proven unreachable within the limits by the relaxation (:func:`relaxed_peak`), s, or
+        None. Unless the reachable times have a gap below it, the minimum lies in
+        ``[infeasible_at, duration]``.
+    pieces : int
+        Ramps of the final grid.
+    """
+
+    lower_bound: float
+    infeasible_at: float | None
+    pieces: int
+
+
+def _two_point_grid(r0: np.ndarray, v0: np.ndarray, rf: np.ndarray, vf: np.ndarray, T: float, k: int) -> Grid:
+    return Grid(np.full(k, T / k), np.array([k]), np.stack([r0, rf]), v0, vf, np.full(2, math.inf))
+
+
+def min_time(
+    r0: np.ndarray,
+    v0: np.ndarray,
+    rf: np.ndarray,
+    vf: np.ndarray,
+    limits: Limits,
+    gravity: np.ndarray,
+    lower_bound: float,
+    pieces: int = PIECES,
+) -> tuple[float, LeastPeak]:
+    """The least time at which ``pieces`` ramps meet the limits, and the programme's answer there.
+
+    A scan on :data:`COARSE_PIECES` ramps from ``lower_bound`` upwards, with steps of 3 % to 50 %
+    (larger while ``m`` is far above 1), finds the first feasible time; the set of reachable times
+    need not be an interval, so the scan starts at the proven bound and never bisects across a wide
+    bracket. The bracket is then refined on the final grid by the Illinois method on ``m(T) − 1``.
+    """
+    target = 1.0 - PEAK_MARGIN
+
+    def peak(T: float, k: int) -> LeastPeak:
+        res = least_peak(_two_point_grid(r0, v0, rf, vf, T, k), limits, gravity, T)
+        check_status(res, f"T = {T:.6g} s on {k} ramps")
+        return res
+
+    coarse = min(COARSE_PIECES, pieces)
+    lo, hi = 0.0, lower_bound
+    for _ in range(_MAX_SCAN):
+        m = peak(hi, coarse).peak
+        if m <= target:
+            break
+        lo, hi = hi, hi * min(max(math.sqrt(m), 1.03), 1.5)
+    else:
+        raise SolverError(f"the direct method found no feasible time up to {hi:.6g} s")
+    fine_hi = peak(hi, pieces)
+    if fine_hi.peak > target:  # not nested (pieces not a multiple of the coarse grid): scan on
+        for _ in range(_MAX_SCAN):
+            lo, hi = hi, hi * 1.03
+            fine_hi = peak(hi, pieces)
+            if fine_hi.peak <= target:
+                break
+    # The fine grid may meet the limits earlier than the coarse scan did: step back.
+    while lo > 0:
+        fine_lo = peak(lo, pieces)
+        if fine_lo.peak > target:
+            break
+        hi, fine_hi = lo, fine_lo
+        lo = lo / 1.03 if lo / 1.03 > lower_bound else 0.0
+    f_lo = peak(lo, pieces).peak - target if lo > 0 else math.inf
+    if lo == 0:
+        lo = lower_bound
+        f_lo = peak(lo, pieces).peak - target
+        if f_lo <= 0:
+            return lo, peak(lo, pieces)
+    f_hi = fine_hi.peak - target
+    side = 0
+    while hi - lo > TIME_RTOL * hi:
+        # Illinois: regula falsi, halving the weight of an end that is kept twice.
+        mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if math.isfinite(f_lo) else 0.5 * (lo + hi)
+        mid = min(max(mid, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
+        res = peak(mid, pieces)
+        f = res.peak - target
+        if f <= 0:
+            hi, f_hi, fine_hi = mid, f, res
+            if side == 1:
+                f_lo /= 2
+            side = 1
+        else:
+            lo, f_lo = mid, f
+            if side == -1:
+                f_hi /= 2
+            side = -1
+    return hi, fine_hi
+
+
+# --- A proof that a time is too short: the relaxation --------------------------------------------
+
+#: A relaxed peak above ``1 + RELAXED_MARGIN`` proves the time infeasible: a thousand times the
+#: solver's tolerance, so that its inaccuracy cannot fake the proof.
+RELAXED_MARGIN = 1e-6
+#: Fractions below the found time tried in turn for the proof.
+PROOF_FRACTIONS = (1e-3, 1e-2, 1e-1)
+
+
+def relaxed_peak(
+    r0: np.ndarray,
+    v0: np.ndarray,
+    rf: np.ndarray,
+    vf: np.ndarray,
+    T: float,
+    limits: Limits,
+    gravity: np.ndarray,
+    k: int,
+) -> float:
+    """A lower bound on the least peak of ANY thrust history over ``[0, T]`` (not only ramps).
+
+    On each of ``k`` equal pieces of (scaled) length ``δ``, whatever the thrust ``w(σ)`` in the scaled
+    control set ``U_t = {‖w‖ ≤ t, tilt cone}`` (a convex cone cut by a ball), its moments
+    ``m0 = ∫ w``, ``m1 = ∫ (δ − σ) w`` and ``δ m0 − m1 = ∫ σ w`` lie in ``δ U_t``, ``(δ²/2) U_t`` and
+    ``(δ²/2) U_t``, and they alone fix the node states: ``Ṽ⁺ = Ṽ + m0 + δ γ``,
+    ``R̃⁺ = R̃ + δ Ṽ + m1 + δ² γ/2``. A thrust rate of at most ``t J`` keeps consecutive piece means
+    within ``t J δ`` (so ``‖m0⁺ − m0‖ ≤ t J δ²``), and hover ends keep the first and last means within
+    ``t J δ/2`` of hover. The velocity limits are kept at the nodes only. Every one of these is a
+    necessary condition, so the programme's ``m`` is at most the true least peak: ``m > 1`` proves
+    that no trajectory within the limits takes exactly ``T``. Returns ``inf`` when even the relaxation
+    is infeasible (the tilt cone or the hover ends alone cannot be met).
+    """
+    amax = limits.accel_max
+    delta = 1.0 / k
+    n = k + 1
+    gam = gravity / amax
+    up = -gravity / np.linalg.norm(gravity)
+    vscale, rscale = amax * T, amax * T * T
+    j3 = np.arange(3)
+    # Columns: t, M0 (3k), M1 (3k), Ṽ (3n), R̃ (3n).
+    n_cols = 1 + 6 * k + 6 * n
+
+    def col(base: int, j: np.ndarray) -> np.ndarray:
+        return base + 3 * np.asarray(j)[:, None] + j3
+
+    m0c, m1c, vc, rc = 1, 1 + 3 * k, 1 + 6 * k, 1 + 6 * k + 3 * n
+    pk = np.arange(k)
+    loc = np.arange(3 * k).reshape(k, 3)
+    rows = _Rows()
+    cones: list = []
+    rows.add(3, [(j3, col(vc, [0])[0], 1.0)], v0 / vscale)
+    rows.add(3, [(j3, col(rc, [0])[0], 1.0)], 0.0)
+    # Scaled moments: μ0 = m0/δ and μ1 = 2 m1/δ², so that μ0, μ1 and 2 μ0 − μ1 lie in U_t.
+    rows.add(
+        3 * k,
+        [(loc, col(vc, pk + 1), 1.0), (loc, col(vc, pk), -1.0), (loc, col(m0c, pk), -delta)],
+        np.tile(delta * gam, k),
+    )
+    rows.add(
+        3 * k,
+        [
+            (loc, col(rc, pk + 1), 1.0),
+            (loc, col(rc, pk), -1.0),
+            (loc, col(vc, pk), -delta),
+            (loc, col(m1c, pk), -(delta**2) / 2),
+        ],
+        np.tile(delta**2 * gam / 2, k),
+    )
+    rows.add(3, [(j3, col(rc, [k])[0], 1.0)], (rf - r0) / rscale)
+    rows.add(3, [(j3, col(vc, [k])[0], 1.0)], vf / vscale)
+    cones.append(clarabel.ZeroConeT(rows.n))
+    lin = rows.n
+    allv = np.arange(n)
+    # The velocity limits at the nodes, and on each piece's mean velocity (R̃⁺ − R̃)/δ: the mean of
+    # velocities inside a convex set is inside it.
+    for bound, sign in ((limits.max_climb, 1.0), (limits.max_descent, -1.0)):
+        if bound is not None:
+            rows.add(
+                n,
+                [
+                    (allv[:, None], np.zeros((n, 1), int), -bound / vscale),
+                    (np.repeat(allv[:, None], 3, 1), col(vc, allv), sign * up),
+                ],
+                0.0,
+            )
+            rows.add(
+                k,
+                [
+                    (pk[:, None], np.zeros((k, 1), int), -bound * delta / vscale),
+                    (np.repeat(pk[:, None], 3, 1), col(rc, pk + 1), sign * up),
+                    (np.repeat(pk[:, None], 3, 1), col(rc, pk), -sign * up),
+                ],
+                0.0,
+            )
+    moments = [[(col(m0c, pk), 1.0)], [(col(m1c, pk), 1.0)], [(col(m0c, pk), 2.0), (col(m1c, pk), -1.0)]]
+    tilt = limits.max_tilt
+    if tilt is not None and tilt >= 90.0:
+        for terms in moments:
+            rows.add(k, [(np.repeat(pk[:, None], 3, 1), c, -coef * up) for c, coef in terms], 0.0)
+    if rows.n > lin:
+        cones.append(clarabel.NonnegativeConeT(rows.n - lin))
+
+    def socs(count: int, head: list, body: list, b_body: np.ndarray) -> None:
+        loc4 = 4 * np.arange(count)[:, None]
+        ent = [(loc4, c, v) for c, v in head] + [(loc4 + 1 + j3, c, v) for c, v in body]
+        b = np.zeros((count, 4))
+        b[:, 1:] = b_body
+        rows.add(4 * count, ent, b.ravel())
+        cones.extend(clarabel.SecondOrderConeT(4) for _ in range(count))
+
+    zk = np.zeros((k, 1), int)
+    for terms in moments:
+        socs(k, [(zk, -1.0)], [(c, -coef) for c, coef in terms], np.zeros((k, 3)))
+        if tilt is not None and tilt < 90.0:
+            cos_t = math.cos(math.radians(tilt))
+            socs(
+                k,
+                [(c, -coef * up / cos_t) for c, coef in terms],
+                [(c, -coef) for c, coef in terms],
+                np.zeros((k, 3)),
+            )
+    if limits.max_speed is not None:
+        beta = limits.max_speed / vscale
+        socs(n, [(np.zeros((n, 1), int), -beta)], [(col(vc, allv), -1.0)], np.zeros((n, 3)))
+        socs(k, [(zk, -beta * delta)], [(col(rc, pk + 1), -1.0), (col(rc, pk), 1.0)], np.zeros((k, 3)))
+    if limits.max_thrust_rate is not None:
+        rho = limits.max_thrust_rate * T / amax
+        if k > 1:
+            socs(
+                k - 1,
+                [(zk[:-1], -rho * delta)],
+                [(col(m0c, pk[1:]), -1.0), (col(m0c, pk[:-1]), 1.0)],
+                np.zeros((k - 1, 3)),
+            )
+        if limits.hover_ends:
+            ends = np.array([0, k - 1])
+            socs(
+                2, [(np.zeros((2, 1), int), -rho * delta / 2)], [(col(m0c, ends), -1.0)], np.tile(gam, (2, 1))
+            )
+    a, b = rows.matrix(n_cols)
+    q = np.zeros(n_cols)
+    q[0] = 1.0
+    sol = _solver(a, b, cones, q).solve()
+    status = str(sol.status)
+    if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+        return math.inf
+    if "Solved" not in status:
+        return math.nan
+    return float(sol.x[0])
+
+
+def _solver(a: sp.csc_matrix, b: np.ndarray, cones: list, q: np.ndarray) -> clarabel.DefaultSolver:
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = _SOLVER_TOL
+    settings.max_iter = _SOLVER_MAX_ITER
+    n = a.shape[1]
+    return clarabel.DefaultSolver(sp.csc_matrix((n, n)), q, a, b, cones, settings)
+
+
+def prove_too_short(
+    r0: np.ndarray,
+    v0: np.ndarray,
+    rf: np.ndarray,
+    vf: np.ndarray,
+    T: float,
+    limits: Limits,
+    gravity: np.ndarray,
+    k: int,
+) -> float | None:
+    """The latest of ``T (1 − f)`` for f in :data:`PROOF_FRACTIONS` that :func:`relaxed_peak` proves
+    unreachable, or None."""
+    for f in PROOF_FRACTIONS:
+        t_c = T * (1.0 - f)
+        if relaxed_peak(r0, v0, rf, vf, t_c, limits, gravity, k) > 1.0 + RELAXED_MARGIN:
+            return t_c
+    return None
+
+
+# --- From the programme's nodes to a verified trajectory -------------------------------------------
+
+
+def _node_map(h: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """(len(nodes) + 1, K + 1): how each node's thrust (one axis) moves the position at ``nodes`` and the
+    final velocity, integrating ramps from rest without gravity."""
+    k = len(h)
+    eye = np.eye(k + 1)
+    v = np.zeros((k + 1, k + 1))  # row j: velocity at node j per unit thrust at each node
+    r = np.zeros((k + 1, k + 1))
+    for j in range(k):
+        v[j + 1] = v[j] + h[j] * (eye[j] + eye[j + 1]) / 2
+        r[j + 1] = r[j] + h[j] * v[j] + h[j] ** 2 * (eye[j] / 3 + eye[j + 1] / 6)
+    return np.vstack([r[nodes], v[k]])
+
+
+def ramp_trajectory(
+    grid: Grid, thrust: np.ndarray, limits: Limits, gravity: np.ndarray, certificate: Certificate | None
+) -> RampThrustTrajectory:
+    """The trajectory of the programme's node thrusts, with the boundary states met exactly.
+
+    The solver meets the boundary equations to its tolerance (~1e-9 relative), and the integration of
+    its ramps must not inherit that: the smallest correction of the node thrusts (least squares,
+    the hover ends held) that makes the exact integration pass every waypoint and end at the end
+    velocity is added. It is of the solver's residual's size, well inside the 1e-6 the search keeps
+    in hand (:data:`PEAK_MARGIN`).
+    """
+    h = grid.piece_durations
+    nodes = np.concatenate([[0], grid.waypoint_nodes]).astype(np.int64)
+    wp_times = np.concatenate([[0.0], np.cumsum(h)])[nodes]
+    draft = RampThrustTrajectory(
+        method="direct",
+        waypoints=grid.waypoints,
+        segment_durations=np.diff(wp_times),
+        waypoint_velocities=np.zeros_like(grid.waypoints),
+        accel_max=limits.accel_max,
+        gravity=gravity,
+        piece_durations=h,
+        node_thrust=thrust,
+        waypoint_nodes=nodes,
+        limits=limits,
+    )
+    r, v = draft.node_states()
+    residual = np.vstack([grid.waypoints[1:] - r[nodes[1:]], grid.end_velocity - v[-1]])
+    s_map = _node_map(h, nodes[1:])
+    free = np.ones(len(thrust), bool)
+    if limits.hover_ends:
+        free[[0, -1]] = False
+    step = np.zeros_like(thrust)
+    step[free] = np.linalg.lstsq(s_map[:, free], residual, rcond=None)[0]
+    fixed = thrust + step
+    r, v = replace_thrust(draft, fixed).node_states()
+    velocities = v[nodes]
+    velocities[0], velocities[-1] = grid.start_velocity, grid.end_velocity
+    return RampThrustTrajectory(
+        method="direct",
+        waypoints=grid.waypoints,
+        segment_durations=np.diff(wp_times),
+        waypoint_velocities=velocities,
+        accel_max=limits.accel_max,
+        gravity=gravity,
+        piece_durations=h,
+        node_thrust=fixed,
+        waypoint_nodes=nodes,
+        limits=limits,
+        certificate=certificate,
+    )
+
+
+def replace_thrust(traj: RampThrustTrajectory, thrust: np.ndarray) -> RampThrustTrajectory:
+    """``traj`` with other node thrusts (the start state kept)."""
+    return dataclasses.replace(traj, node_thrust=thrust)
+
+
+def steer_direct(
+    r0: np.ndarray,
+    v0: np.ndarray,
+    rf: np.ndarray,
+    vf: np.ndarray,
+    limits: Limits,
+    gravity: np.ndarray,
+    lower_bound: float,
+    pieces: int = PIECES,
+    certify: bool = True,
+) -> RampThrustTrajectory:
+    """The least-time trajectory on ``pieces`` ramps within ``limits``, verified, with its certificate.
+
+    ``lower_bound`` is the exact minimum with the thrust ball alone, which no limited trajectory beats.
+    """
+    T, res = min_time(r0, v0, rf, vf, limits, gravity, lower_bound, pieces)
+    proof = prove_too_short(r0, v0, rf, vf, T, limits, gravity, pieces) if certify else None
+    cert = Certificate(lower_bound=lower_bound, infeasible_at=proof, pieces=pieces)
+    assert res.thrust is not None  # min_time returns solved programmes only
+    traj = ramp_trajectory(_two_point_grid(r0, v0, rf, vf, T, pieces), res.thrust, limits, gravity, cert)
+    # The start velocity is the integration's own start: check the end states and every limit.
+    verify(traj, np.full(2, math.inf))
+    verify_limits(traj, limits)
+    return traj
