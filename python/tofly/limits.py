@@ -12,10 +12,9 @@ follow the gravity vector given to :func:`tofly.steer` or :func:`tofly.plan`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
-from ._validate import show
+from ._validate import positive_float, show
 from .errors import InvalidInputError
 
 __all__ = ["Limits"]
@@ -68,12 +67,7 @@ class Limits:
             value = getattr(self, f.name)
             if value is None and f.name != "accel_max":
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InvalidInputError(f"Limits.{f.name} must be a number, got {type(value).__name__}")
-            value = float(value)
-            if not (math.isfinite(value) and value > 0):
-                raise InvalidInputError(f"Limits.{f.name} must be positive and finite, got {show(value)}")
-            object.__setattr__(self, f.name, value)
+            object.__setattr__(self, f.name, positive_float(f"Limits.{f.name}", value))
         if self.max_tilt is not None and self.max_tilt > 90:
             raise InvalidInputError(
                 f"Limits.max_tilt must be at most 90 degrees (a quadrotor cannot thrust downwards), "

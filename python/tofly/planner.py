@@ -28,6 +28,7 @@ and within an IPOPT iteration in the NLP, and nothing is returned.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -45,10 +46,13 @@ from .defaults import (
     OPTIMIZER_MAX_ITERATIONS,
     OPTIMIZER_TOLERANCE,
 )
+from .direct import plan_direct
 from .errors import InvalidInputError, SolverError
+from .limits import Limits
 from .nlp import NlpResult, NlpSettings, ProgressCallback, check_nlp_size, nlp_pieces, solve_waypoint_nlp
+from .steering import check_up, limits_from
 from .trajectory import ExactTrajectory, OptimizerReport, PiecewiseThrustTrajectory, StopReason, Trajectory
-from .verify import verify
+from .verify import limit_violation, verify
 
 __all__ = ["plan"]
 
@@ -61,7 +65,7 @@ _PMP_SLACK = NLP_MARGIN
 def plan(
     waypoints: ArrayLike,
     *,
-    accel_max: float,
+    accel_max: float | None = None,
     gravity: ArrayLike = GRAVITY,
     start_velocity: ArrayLike = (0.0, 0.0, 0.0),
     end_velocity: ArrayLike = (0.0, 0.0, 0.0),
@@ -73,6 +77,7 @@ def plan(
     max_iterations: int = OPTIMIZER_MAX_ITERATIONS,
     progress: ProgressCallback | None = None,
     hint: Trajectory | None = None,
+    limits: Limits | None = None,
 ) -> Trajectory:
     """Minimum-time flight through an ordered list of waypoints, without stopping at them.
 
@@ -82,7 +87,7 @@ def plan(
         2 ≤ N ≤ :data:`~tofly.defaults.MAX_WAYPOINTS` waypoints, m. Consecutive duplicates raise
         :class:`~tofly.InvalidInputError`.
     accel_max : float
-        Bound on the specific thrust, m/s².
+        Bound on the specific thrust, m/s². Give it or ``limits``.
     gravity : array_like, shape (3,)
     start_velocity, end_velocity : array_like, shape (3,)
         Velocities at the first and last waypoint (default: at rest).
@@ -119,6 +124,16 @@ def plan(
         there, the cold starts run as well and the faster plan is returned, so the result is never
         slower than a cold plan's; :attr:`OptimizerReport.init` is ``"hint"`` when the hint's run is
         the one returned.
+    limits : Limits, optional
+        Bounds beyond the thrust ball (speed, climb and descent rates, tilt, thrust rate, hover ends),
+        with ``method="optimal"``. The plan without them is made first; if it meets every limit
+        (:func:`tofly.verify.limit_violation`) it is returned as it is. Otherwise the direct method
+        (:func:`tofly.direct.plan_direct`) optimises the segment durations on continuous thrust ramps,
+        starting from that plan's durations stretched until they fit, and returns a
+        :class:`~tofly.RampThrustTrajectory` (``method == "direct"``) whose
+        :attr:`~tofly.Trajectory.optimizer` says how it converged (a stationary point of the total time
+        within the limits) and whose :attr:`~tofly.Trajectory.certificate` holds a proven lower bound
+        (the exact two-point minimum from the start to the end state, ignoring the waypoints).
 
     Raises
     ------
@@ -132,8 +147,15 @@ def plan(
     """
     _check_options(method, init, max_iterations, switching_points, progress)
     tol = positive_float("tolerance", tolerance)
+    lim = limits_from(accel_max, limits)
+    if not lim.is_ball and (method != "optimal" or hint is not None):
+        raise InvalidInputError(
+            "limits= beyond accel_max works with method='optimal' and without hint= (the direct method "
+            f"optimises the durations itself), got method={method!r}"
+            + (" and a hint" if hint is not None else "")
+        )
     wp, amax, g, v0, vf, caps = waypoint_problem(
-        waypoints, accel_max, gravity, start_velocity, end_velocity, speed_cap
+        waypoints, lim.accel_max, gravity, start_velocity, end_velocity, speed_cap
     )
     n = len(wp)
     if n > MAX_WAYPOINTS:
@@ -153,7 +175,20 @@ def plan(
     else:
         traj = _plan_nlp(problem)
     verify(traj, caps)
-    return traj
+    if lim.is_ball:
+        return traj if limits is None else dataclasses.replace(traj, limits=lim)
+    return _within_limits(traj, lim, caps)
+
+
+def _within_limits(traj: Trajectory, lim: Limits, caps: np.ndarray) -> Trajectory:
+    """``traj`` if it meets ``lim``, else the direct method's plan from its durations."""
+    if limit_violation(traj, lim) is None:
+        return dataclasses.replace(traj, limits=lim)
+    check_up(lim, traj.gravity)
+    wp = traj.waypoints
+    v0, vf = traj.waypoint_velocities[0], traj.waypoint_velocities[-1]
+    lower = _core.steer(wp[0], v0, wp[-1], vf, accel_max=lim.accel_max, gravity=traj.gravity).duration
+    return plan_direct(wp, lim, traj.gravity, v0, vf, caps, traj.segment_durations, lower)
 
 
 @dataclass(frozen=True)
@@ -212,17 +247,30 @@ def _optimise(
 ) -> ExactTrajectory:
     """Newton in Rust on Σ T_i from the waypoint velocities ``guess`` (or Rust's cheap starts)."""
     plan = _core.optimize_velocities(
-        p.waypoints, p.start_velocity, p.end_velocity, accel_max=p.accel_max, gravity=p.gravity,
-        speed_caps=p.caps, init=guess, max_iterations=max_iterations, tolerance=tol,
+        p.waypoints,
+        p.start_velocity,
+        p.end_velocity,
+        accel_max=p.accel_max,
+        gravity=p.gravity,
+        speed_caps=p.caps,
+        init=guess,
+        max_iterations=max_iterations,
+        tolerance=tol,
     )
     report = OptimizerReport(
         label, plan.iterations, plan.evaluations, plan.projected_gradient, StopReason(plan.stop), tol
     )
     segs = plan.segments
     return ExactTrajectory(
-        method="optimal", waypoints=p.waypoints, segment_durations=np.array([seg.duration for seg in segs]),
-        waypoint_velocities=plan.velocities, accel_max=p.accel_max, gravity=p.gravity, nlp=nlp,
-        segments=tuple(segs), optimizer=report,
+        method="optimal",
+        waypoints=p.waypoints,
+        segment_durations=np.array([seg.duration for seg in segs]),
+        waypoint_velocities=plan.velocities,
+        accel_max=p.accel_max,
+        gravity=p.gravity,
+        nlp=nlp,
+        segments=tuple(segs),
+        optimizer=report,
     )
 
 
@@ -309,8 +357,14 @@ def _plan_pmp(p: _Problem) -> ExactTrajectory:
             f"({res.segment_durations[i]:.6g} s), so the NLP's pieces overstep the thrust bound"
         )
     return ExactTrajectory(
-        method="pmp", waypoints=wp, segment_durations=durations, waypoint_velocities=vel,
-        accel_max=p.accel_max, gravity=p.gravity, nlp=res, segments=segments,
+        method="pmp",
+        waypoints=wp,
+        segment_durations=durations,
+        waypoint_velocities=vel,
+        accel_max=p.accel_max,
+        gravity=p.gravity,
+        nlp=res,
+        segments=segments,
     )
 
 
@@ -318,9 +372,15 @@ def _plan_nlp(p: _Problem) -> PiecewiseThrustTrajectory:
     """The NLP's piecewise-constant thrust, integrated exactly (direct interpolation)."""
     res = _nlp(p)
     return PiecewiseThrustTrajectory(
-        method="nlp", waypoints=p.waypoints, segment_durations=res.segment_durations.copy(),
-        waypoint_velocities=res.waypoint_velocities, accel_max=p.accel_max, gravity=p.gravity, nlp=res,
-        piece_durations=res.piece_durations.copy(), piece_thrust=res.thrust.copy(),
+        method="nlp",
+        waypoints=p.waypoints,
+        segment_durations=res.segment_durations.copy(),
+        waypoint_velocities=res.waypoint_velocities,
+        accel_max=p.accel_max,
+        gravity=p.gravity,
+        nlp=res,
+        piece_durations=res.piece_durations.copy(),
+        piece_thrust=res.thrust.copy(),
     )
 
 

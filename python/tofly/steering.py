@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _core
-from ._validate import finite_array
+from ._validate import finite_array, positive_float
 from .defaults import GRAVITY
 from .direct import PIECES, Certificate, steer_direct
 from .errors import InvalidInputError
@@ -125,7 +125,7 @@ def limits_from(accel_max: float | None, limits: Limits | None) -> Limits:
     if limits is None:
         if accel_max is None:
             raise InvalidInputError("accel_max= or limits= is needed")
-        return Limits(accel_max=accel_max)
+        return Limits(accel_max=positive_float("accel_max", accel_max))
     if not isinstance(limits, Limits):
         raise InvalidInputError(f"limits must be a tofly.Limits, got {type(limits).__name__}")
     if accel_max is not None and accel_max != limits.accel_max:
