@@ -533,7 +533,8 @@ def relaxed_peak(
     delta = 1.0 / k
     n = k + 1
     gam = gravity / amax
-    up = -gravity / np.linalg.norm(gravity)
+    gnorm = float(np.linalg.norm(gravity))
+    up = -gravity / gnorm if gnorm > 0 else np.zeros(3)
     vscale, rscale = amax * T, amax * T * T
     j3 = np.arange(3)
     # Columns: t, M0 (3k), M1 (3k), Ṽ (3n), R̃ (3n).
@@ -706,11 +707,13 @@ def ramp_trajectory(
     h = grid.piece_durations
     nodes = np.concatenate([[0], grid.waypoint_nodes]).astype(np.int64)
     wp_times = np.concatenate([[0.0], np.cumsum(h)])[nodes]
+    start_only = np.zeros_like(grid.waypoints)
+    start_only[0] = grid.start_velocity  # node_states integrates from the first waypoint's velocity
     draft = RampThrustTrajectory(
         method="direct",
         waypoints=grid.waypoints,
         segment_durations=np.diff(wp_times),
-        waypoint_velocities=np.zeros_like(grid.waypoints),
+        waypoint_velocities=start_only,
         accel_max=limits.accel_max,
         gravity=gravity,
         piece_durations=h,

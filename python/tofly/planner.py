@@ -157,6 +157,7 @@ def plan(
     wp, amax, g, v0, vf, caps = waypoint_problem(
         waypoints, lim.accel_max, gravity, start_velocity, end_velocity, speed_cap
     )
+    check_up(lim, g)
     n = len(wp)
     if n > MAX_WAYPOINTS:
         raise InvalidInputError(
@@ -184,7 +185,6 @@ def _within_limits(traj: Trajectory, lim: Limits, caps: np.ndarray) -> Trajector
     """``traj`` if it meets ``lim``, else the direct method's plan from its durations."""
     if limit_violation(traj, lim) is None:
         return dataclasses.replace(traj, limits=lim)
-    check_up(lim, traj.gravity)
     wp = traj.waypoints
     v0, vf = traj.waypoint_velocities[0], traj.waypoint_velocities[-1]
     lower = _core.steer(wp[0], v0, wp[-1], vf, accel_max=lim.accel_max, gravity=traj.gravity).duration

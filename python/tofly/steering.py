@@ -98,6 +98,7 @@ def steer(
     if not isinstance(pieces, int) or isinstance(pieces, bool) or pieces < 12 or pieces % 12 or pieces > 1200:
         raise InvalidInputError(f"steer: pieces must be a multiple of 12 from 12 to 1200, got {pieces!r}")
     g = np.asarray(GRAVITY if gravity is None else finite_array(gravity, "gravity", (3,)), float)
+    check_up(lim, g)
     seg = _core.steer(
         start_position, start_velocity, end_position, end_velocity, accel_max=lim.accel_max, gravity=g
     )
@@ -115,7 +116,6 @@ def steer(
     )
     if limit_violation(exact, lim) is None:
         return exact
-    check_up(lim, g)
     return steer_direct(r0, v0, rf, vf, lim, g, seg.duration, pieces, certify)
 
 

@@ -1,0 +1,326 @@
+"""tofly.Limits: steer and plan within speed, climb, descent, tilt, thrust-rate and hover-end limits.
+
+Checked against things the direct method does not use:
+
+- closed forms: a vertical rest-to-rest climb with a speed limit (accelerate at ``A − g``, cruise,
+  brake at ``A + g`` with the ball, or coast at ``g`` with a 90° tilt), and a horizontal move in zero
+  gravity (accelerate and brake at ``A``): 1D problems whose optimum is textbook;
+- an ODE integration (DOP853, tests/reference.py) of the returned thrust, which must reach the goal;
+- dense samples of the returned trajectory against every limit (not the Bézier argument the method
+  relies on);
+- finite differences of the least peak for its envelope-theorem gradient;
+- the exact solve, which must be returned untouched when the limits are inactive.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import tofly
+from reference import integrate_thrust
+from tofly import direct
+from tofly.errors import InvalidInputError
+
+G = np.array([0.0, 0.0, -9.81])
+A = 15.0
+ORIGIN = np.zeros(3)
+
+
+def accelerate_cruise_brake(distance: float, speed: float, a_up: float, a_down: float) -> float:
+    """Textbook 1D minimum time at rest at both ends with a speed limit that is reached."""
+    d1, d3 = speed**2 / (2 * a_up), speed**2 / (2 * a_down)
+    assert d1 + d3 < distance, "the case must reach the speed limit"
+    return speed / a_up + speed / a_down + (distance - d1 - d3) / speed
+
+
+def dense_limits(traj: tofly.Trajectory, lim: tofly.Limits, gravity: np.ndarray, n: int = 20001) -> dict:
+    """The largest speed, climb, descent and tilt and the thrust norm on ``n`` samples."""
+    s = traj.sample(np.linspace(0.0, traj.duration, n))
+    up = -gravity / np.linalg.norm(gravity) if np.any(gravity) else np.array([0.0, 0.0, 1.0])
+    u = s.thrust
+    un = np.linalg.norm(u, axis=1)
+    cos_tilt = np.divide(u @ up, un, out=np.ones_like(un), where=un > 0)
+    return {
+        "speed": float(np.max(np.linalg.norm(s.velocity, axis=1))),
+        "climb": float(np.max(s.velocity @ up)),
+        "descent": float(-np.min(s.velocity @ up)),
+        "tilt": math.degrees(math.acos(float(np.clip(np.min(cos_tilt), -1, 1)))),
+        "thrust": float(np.max(un)),
+    }
+
+
+def check_dense(traj: tofly.Trajectory, lim: tofly.Limits, gravity: np.ndarray) -> None:
+    """Every limit on dense samples, with the verifier's own relative slack of 1e-7 (LIMIT_RTOL)."""
+    got = dense_limits(traj, lim, gravity)
+    tol = 1 + 1e-7
+    assert got["thrust"] <= lim.accel_max * tol
+    if lim.max_speed is not None:
+        assert got["speed"] <= lim.max_speed * tol
+    if lim.max_climb is not None:
+        assert got["climb"] <= lim.max_climb * tol
+    if lim.max_descent is not None:
+        assert got["descent"] <= lim.max_descent * tol
+    if lim.max_tilt is not None:
+        assert got["tilt"] <= lim.max_tilt + 1e-4  # degrees: acos near the rim amplifies rounding
+    if lim.max_thrust_rate is not None and isinstance(traj, tofly.RampThrustTrajectory):
+        assert np.max(np.linalg.norm(traj.piece_jerk, axis=1)) <= lim.max_thrust_rate * tol
+
+
+def check_reaches(traj: tofly.Trajectory, goal: np.ndarray, goal_velocity: np.ndarray) -> None:
+    """DOP853 on the sampled thrust from the start state reaches the goal. Tolerance 1e-6 of the
+    trajectory's length scale: the integrator's rtol is 1e-12, and the ramps' kinks are given to it as
+    breakpoints, so its error is far smaller; 1e-6 leaves room for nothing but a wrong trajectory."""
+    start = traj.sample(0.0)
+    breaks = traj.node_times if isinstance(traj, tofly.RampThrustTrajectory) else ()
+    r, v = integrate_thrust(
+        lambda t: traj.sample(min(t, traj.duration)).thrust[0],
+        start.position[0],
+        start.velocity[0],
+        traj.gravity,
+        traj.duration,
+        breakpoints=breaks,
+    )
+    scale = float(np.linalg.norm(goal - start.position[0])) + 1.0
+    assert np.linalg.norm(r - goal) <= 1e-6 * scale
+    assert np.linalg.norm(v - goal_velocity) <= 1e-6 * (np.linalg.norm(goal_velocity) + A * traj.duration)
+
+
+VERTICAL = [
+    # (limits, braking deceleration): the ball lets the thrust point down while braking (A + g);
+    # a 90° tilt forbids it, so the brake is a coast in free fall (g).
+    (tofly.Limits(accel_max=A, max_speed=6.0), 9.81 + A),
+    (tofly.Limits(accel_max=A, max_speed=6.0, max_tilt=90.0), 9.81),
+    (tofly.Limits(accel_max=A, max_climb=6.0, max_tilt=90.0), 9.81),
+]
+
+
+@pytest.mark.parametrize(("lim", "brake"), VERTICAL, ids=["speed", "speed+tilt90", "climb+tilt90"])
+def test_vertical_climb_matches_the_closed_form(lim: tofly.Limits, brake: float) -> None:
+    """96 ramps stay within 1e-3 of the textbook time (measured 2.8e-4 to 6.3e-4: the ramps round the
+    thrust's two jumps at the cruise's ends) and never below it: the ramps are a restriction of the
+    true control set, so a time below the closed form would mean a broken limit. The relaxation's
+    proof must sit below the true optimum too, or it would have proved a feasible time infeasible."""
+    goal = np.array([0.0, 0.0, 40.0])
+    traj = tofly.steer(ORIGIN, ORIGIN, goal, ORIGIN, limits=lim, gravity=G)
+    exact = accelerate_cruise_brake(40.0, 6.0, A - 9.81, brake)
+    assert traj.method == "direct"
+    assert exact * (1 - 1e-9) <= traj.duration <= exact * (1 + 1e-3)
+    cert = traj.certificate
+    assert cert.lower_bound <= exact
+    assert cert.infeasible_at is not None and cert.infeasible_at < exact
+    check_dense(traj, lim, G)
+    check_reaches(traj, goal, ORIGIN)
+
+
+def test_horizontal_move_in_zero_gravity_matches_the_closed_form() -> None:
+    """Without gravity a straight move accelerates and brakes at A; same bounds as the climb."""
+    lim = tofly.Limits(accel_max=A, max_speed=8.0)
+    goal = np.array([50.0, 0.0, 0.0])
+    traj = tofly.steer(ORIGIN, ORIGIN, goal, ORIGIN, limits=lim, gravity=ORIGIN)
+    exact = accelerate_cruise_brake(50.0, 8.0, A, A)
+    assert exact * (1 - 1e-9) <= traj.duration <= exact * (1 + 1e-3)
+    assert traj.certificate.infeasible_at is not None and traj.certificate.infeasible_at < exact
+    check_reaches(traj, goal, ORIGIN)
+
+
+def test_more_ramps_come_closer_to_the_closed_form() -> None:
+    """The restriction converges: 192 ramps are closer to the textbook time than 48."""
+    lim = tofly.Limits(accel_max=A, max_speed=6.0)
+    goal = np.array([0.0, 0.0, 40.0])
+    exact = accelerate_cruise_brake(40.0, 6.0, A - 9.81, A + 9.81)
+    gaps = [
+        tofly.steer(ORIGIN, ORIGIN, goal, ORIGIN, limits=lim, gravity=G, pieces=k).duration - exact
+        for k in (48, 192)
+    ]
+    assert 0 <= gaps[1] < gaps[0] / 4
+
+
+def test_inactive_limits_return_the_exact_solve() -> None:
+    """Limits that the exact trajectory meets change nothing: the same duration, bit for bit."""
+    r1, v1 = np.array([30.0, -10.0, 5.0]), np.array([2.0, 0.0, 0.0])
+    seg = tofly.steer(ORIGIN, ORIGIN, r1, v1, accel_max=A, gravity=G)
+    top = float(np.max(np.linalg.norm(seg.sample(np.linspace(0, seg.duration, 2001)).velocity, axis=1)))
+    lim = tofly.Limits(accel_max=A, max_speed=2 * top, max_climb=100.0, max_descent=100.0)
+    traj = tofly.steer(ORIGIN, ORIGIN, r1, v1, limits=lim, gravity=G)
+    assert traj.method == "exact"
+    assert traj.duration == seg.duration
+    assert traj.certificate.lower_bound == seg.duration
+
+
+ALL = tofly.Limits(
+    accel_max=A,
+    max_speed=8.0,
+    max_climb=2.0,
+    max_descent=1.5,
+    max_tilt=40.0,
+    max_thrust_rate=50.0,
+    hover_ends=True,
+)
+EACH = [
+    tofly.Limits(accel_max=A, max_speed=8.0),
+    tofly.Limits(accel_max=A, max_climb=2.0),
+    tofly.Limits(accel_max=A, max_descent=1.5),
+    tofly.Limits(accel_max=A, max_tilt=30.0),
+    tofly.Limits(accel_max=A, max_thrust_rate=40.0),
+    tofly.Limits(accel_max=A, max_thrust_rate=40.0, hover_ends=True),
+    ALL,
+]
+MOVES = [
+    (ORIGIN, ORIGIN, np.array([40.0, 10.0, 6.0]), ORIGIN),  # rest to rest, climbing
+    (ORIGIN, np.array([6.0, 0.0, 0.0]), np.array([20.0, 25.0, -5.0]), np.array([0.0, 3.0, 0.0])),  # flying
+]
+
+
+@pytest.mark.parametrize("lim", EACH, ids=["speed", "climb", "descent", "tilt", "rate", "rate+hover", "all"])
+@pytest.mark.parametrize("move", range(len(MOVES)), ids=["rest", "flying"])
+def test_each_limit_is_met_and_costs_time(lim: tofly.Limits, move: int) -> None:
+    """Each limit alone and all together: the goal is reached (ODE), every limit holds on dense
+    samples, the time is at least the exact minimum (the lower bound) and the relaxation's proof lies
+    below the answer."""
+    r0, v0, r1, v1 = MOVES[move]
+    seg = tofly.steer(r0, v0, r1, v1, accel_max=A, gravity=G)
+    traj = tofly.steer(r0, v0, r1, v1, limits=lim, gravity=G)
+    assert traj.duration >= seg.duration * (1 - 1e-12)
+    cert = traj.certificate
+    assert cert.lower_bound == seg.duration
+    if traj.method == "direct" and cert.infeasible_at is not None:
+        assert cert.infeasible_at < traj.duration
+    check_dense(traj, lim, G)
+    check_reaches(traj, r1, v1)
+
+
+def test_tighter_limits_take_longer() -> None:
+    """Halving a bound never shortens the flight (a smaller feasible set); the margin 1e-6 is the
+    search's own (the time at which m ≤ 1 − 1e-6, found to 1e-7)."""
+    r1 = np.array([40.0, 10.0, 6.0])
+    for name, loose in (
+        ("max_speed", 10.0),
+        ("max_climb", 3.0),
+        ("max_tilt", 40.0),
+        ("max_thrust_rate", 60.0),
+    ):
+        t = [
+            tofly.steer(
+                ORIGIN, ORIGIN, r1, ORIGIN, limits=tofly.Limits(accel_max=A, **{name: b}), gravity=G
+            ).duration
+            for b in (loose, loose / 2)
+        ]
+        assert t[1] >= t[0] * (1 - 1e-6), name
+
+
+def test_the_first_window_of_reachable_times_is_found() -> None:
+    """A drone flying at 10 m/s, with a speed limit of 10.5 m/s, must pass a point 5 m ahead at the
+    same velocity. It arrives either soon, or only after a detour long enough to turn round and come
+    back at speed: the reachable times have a gap, which the relaxation proves (a time in it is
+    unreachable). Bisection between the lower bound and a late feasible time would
+    converge into the late window; the scan from the lower bound finds the first."""
+    lim = tofly.Limits(accel_max=A, max_speed=10.5)
+    v = np.array([10.0, 0.0, 0.0])
+    r1 = np.array([5.0, 0.0, 0.0])
+    traj = tofly.steer(ORIGIN, v, r1, v, limits=lim, gravity=G)
+    # Measured on 48 ramps: feasible at 0.5 s, the relaxation's m above 1.2 from 0.7 s to 2 s, feasible
+    # again from 3 s. 1.5 s is in the gap, 4 s in the late window.
+    gap, late = 1.5, 4.0
+    assert direct.relaxed_peak(ORIGIN, v, r1, v, gap, lim, G, 96) > 1 + direct.RELAXED_MARGIN
+    assert direct.least_peak(direct._two_point_grid(ORIGIN, v, r1, v, late, 96), lim, G, late).peak < 1
+    assert traj.duration < gap
+    check_reaches(traj, r1, v)
+    check_dense(traj, lim, G)
+
+
+def test_least_peak_gradient_matches_finite_differences() -> None:
+    """∂m/∂τ by the envelope theorem against central differences of the re-solved programme (step
+    1e-5 s: truncation ~1e-10, the solver's 1e-9 noise over 2e-5 gives ~1e-4, hence rtol 2e-3 on
+    components of size 0.1 and more)."""
+    wp = np.array([[0, 0, 0], [20, 5, 2], [40, -5, 0], [60, 0, 3.0]])
+    lim = tofly.Limits(accel_max=A, max_speed=8.0)
+    ns = 12
+    tau = np.array([3.2, 3.2, 3.2])
+
+    def grid(t: np.ndarray) -> direct.Grid:
+        return direct.Grid(
+            np.repeat(t / ns, ns), ns * np.arange(1, 4), wp, ORIGIN, ORIGIN, np.full(4, np.inf)
+        )
+
+    res = direct.least_peak(grid(tau), lim, G, tau.sum(), gradient=True)
+    got = np.add.reduceat(res.gradient, np.arange(0, 3 * ns, ns)) / ns
+    fd = []
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = 1e-5
+        up = direct.least_peak(grid(tau + e), lim, G, tau.sum()).peak
+        down = direct.least_peak(grid(tau - e), lim, G, tau.sum()).peak
+        fd.append((up - down) / 2e-5)
+    fd = np.array(fd)
+    big = np.abs(fd) > 0.1
+    assert big.any()
+    np.testing.assert_allclose(got[big], fd[big], rtol=2e-3)
+    assert np.all(np.abs(got[~big] - fd[~big]) <= 2e-3)
+
+
+def test_plan_within_limits() -> None:
+    """Through waypoints: the direct method's plan passes every waypoint (ODE), meets every limit on
+    dense samples, is no faster than the plan without limits and converges."""
+    wp = np.array([[0, 0, 0], [20, 5, 2], [40, -5, 0], [60, 0, 3.0]])
+    free = tofly.plan(wp, accel_max=A, gravity=G)
+    lim = tofly.Limits(accel_max=A, max_speed=8.0, max_tilt=45.0, max_thrust_rate=60.0, hover_ends=True)
+    traj = tofly.plan(wp, limits=lim, gravity=G)
+    assert traj.method == "direct" and traj.optimizer.converged
+    assert traj.duration >= free.duration
+    assert traj.certificate.lower_bound <= traj.duration
+    check_dense(traj, lim, G)
+    # Each waypoint in turn, integrating from the start through every ramp.
+    times = traj.waypoint_times
+    for i in range(1, len(wp)):
+        r, _ = integrate_thrust(
+            lambda t: traj.sample(min(t, traj.duration)).thrust[0],
+            wp[0],
+            ORIGIN,
+            G,
+            times[i],
+            breakpoints=traj.node_times[traj.node_times <= times[i]],
+        )
+        assert np.linalg.norm(r - wp[i]) <= 1e-6 * 60
+
+
+def test_plan_with_inactive_limits_is_the_plan() -> None:
+    wp = np.array([[0, 0, 0], [20, 5, 2], [40, -5, 0]])
+    free = tofly.plan(wp, accel_max=A, gravity=G)
+    traj = tofly.plan(wp, limits=tofly.Limits(accel_max=A, max_speed=1e3), gravity=G)
+    assert traj.method == "optimal" and traj.duration == free.duration and traj.limits.max_speed == 1e3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"accel_max": -1.0}, "Limits.accel_max"),
+        ({"accel_max": A, "max_speed": float("nan")}, "Limits.max_speed"),
+        ({"accel_max": A, "max_tilt": 120.0}, "at most 90"),
+        ({"accel_max": A, "max_climb": 0.0}, "Limits.max_climb"),
+        ({"accel_max": A, "hover_ends": True}, "needs max_thrust_rate"),
+        ({"accel_max": A, "hover_ends": 1}, "True or False"),
+        ({"accel_max": A, "max_speed": "fast"}, "Limits.max_speed"),
+    ],
+)
+def test_bad_limits_are_named(kwargs: dict, words: str) -> None:
+    with pytest.raises(InvalidInputError, match=words):
+        tofly.Limits(**kwargs)
+
+
+def test_bad_limit_combinations_are_named() -> None:
+    lim = tofly.Limits(accel_max=A, max_climb=2.0)
+    with pytest.raises(InvalidInputError, match="disagrees"):
+        tofly.steer(ORIGIN, ORIGIN, [10, 0, 0], ORIGIN, accel_max=12.0, limits=lim)
+    with pytest.raises(InvalidInputError, match="gravity is zero"):
+        tofly.steer(ORIGIN, ORIGIN, [10, 0, 10], ORIGIN, limits=lim, gravity=ORIGIN)
+    weak = tofly.Limits(accel_max=9.0, max_thrust_rate=10.0, hover_ends=True)
+    with pytest.raises((InvalidInputError, tofly.InfeasibleError), match="hover|gravity|reach"):
+        tofly.steer(ORIGIN, ORIGIN, [10, 0, 0], ORIGIN, limits=weak, gravity=G)
+    with pytest.raises(InvalidInputError, match="method='optimal'"):
+        tofly.plan([[0, 0, 0], [10, 0, 0]], limits=lim, method="nlp")
+    with pytest.raises(InvalidInputError, match="limits must be"):
+        tofly.steer(ORIGIN, ORIGIN, [10, 0, 0], ORIGIN, limits={"accel_max": A})
+    with pytest.raises(InvalidInputError, match="accel_max"):
+        tofly.steer(ORIGIN, ORIGIN, [10, 0, 0], ORIGIN)
