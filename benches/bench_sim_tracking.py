@@ -1,0 +1,164 @@
+"""Which thrust margin keeps a plan trackable in rotorpy: the measurement of ``tofly.sim.recommended_limits``.
+
+    .venv/bin/python benches/bench_sim_tracking.py [--vehicle crazyflie] [--margins 0.55 0.6 ...]
+        [--planners optimal pmp nlp minsnap] [--cases survey climb flying] [--jobs 2] [--json out.json]
+
+For every case, planner and margin it plans with ``accel_max = margin × max_thrust / mass`` of the vehicle
+(gravity (0, 0, −9.81), rotorpy's) and flies the plan with :func:`tofly.sim.track`: rotorpy 3.0.0's
+``Multirotor`` model of the vehicle and its stock ``SE3Control``, 100 Hz, aerodynamics on, a fixed yaw of 0,
+one second of hover after the end. It prints one markdown row per flight (flight time, largest and rms
+tracking error, fraction of steps with a rotor commanded beyond its range, largest body rate) and, per case
+and planner, the largest margin up to which every flight was trackable (max error ≤ 0.5 m, saturation
+≤ 5 %) with its flight time.
+
+Cases: ``survey`` is the paper's 5 × 4 zig-zag (:func:`tofly.survey.zigzag`, 10 m × 8 m cells, from rest to
+rest); ``climb`` a two-point steer from rest to rest 4 m east and 3 m up; ``flying`` a steer from 3 m/s east
+to rest 4 m north. Planners: tofly's ``optimal``, ``pmp`` and ``nlp`` methods (``tofly.plan``; for the
+steers, ``optimal`` is ``tofly.steer`` and the others are skipped) and minimum snap
+(``tofly.minsnap.min_snap_plan``, thrust-fitted; for the flying start, whose minimum-snap baseline
+starts at rest, skipped). With ``--limits`` it also plans with ``tofly.plan(..., limits=...)`` where that
+exists (issue 15), over the given ``--tilts`` and ``--thrust-rates``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+import tofly
+from tofly.minsnap import min_snap_plan
+from tofly.sim import Vehicle, track
+from tofly.survey import zigzag
+
+GRAVITY = (0.0, 0.0, -9.81)
+CASES = ("survey", "climb", "flying")
+PLANNERS = ("optimal", "pmp", "nlp", "minsnap")
+DEFAULT_MARGINS = (0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)
+
+
+def make_plan(case: str, planner: str, accel_max: float, limits: dict[str, float] | None = None) -> Any:
+    """The plan of ``case`` by ``planner``, or None where that planner does not apply."""
+    kw = {"accel_max": accel_max, "gravity": GRAVITY}
+    if case == "survey":
+        w = zigzag()
+        if planner == "minsnap":
+            return None if limits else min_snap_plan(w, **kw)[0]
+        if limits:
+            return tofly.plan(w, method=planner, limits=tofly.Limits(accel_max=accel_max, **limits),
+                              gravity=GRAVITY)
+        return tofly.plan(w, method=planner, **kw)
+    start, v0, end = {"climb": ((0, 0, 0), (0, 0, 0), (4, 0, 3)),
+                      "flying": ((0, 0, 0), (3, 0, 0), (0, 4, 0))}[case]
+    if planner == "minsnap":
+        return None if (limits or any(v0)) else min_snap_plan(np.array([start, end], float), **kw)[0]
+    if planner != "optimal":
+        return None
+    if limits:
+        return tofly.steer(start, v0, end, (0, 0, 0), limits=tofly.Limits(accel_max=accel_max, **limits),
+                           gravity=GRAVITY)
+    return tofly.steer(start, v0, end, (0, 0, 0), **kw)
+
+
+#: (vehicle, case, planner, margin, limits or None, aerodynamics on)
+Job = tuple[str, str, str, float, "dict[str, Any] | None", bool]
+
+
+def run_one(job: Job) -> dict[str, Any] | None:
+    vehicle, case, planner, margin, limits, aero = job
+    v = Vehicle.preset(vehicle)
+    t0 = time.perf_counter()
+    traj = make_plan(case, planner, v.accel_max(margin), limits)
+    if traj is None:
+        return None
+    t1 = time.perf_counter()
+    r = track(traj, v, aero=aero)
+    return {"aero": aero, "vehicle": vehicle, "case": case,
+            "planner": planner + (" limited" if limits else ""),
+            "limits": limits, "margin": margin, "accel_max": v.accel_max(margin), "flight_time": r.duration,
+            "max_error": r.max_error, "rms_error": r.rms_error, "saturation": r.saturation,
+            "max_body_rate": r.max_body_rate, "trackable": r.trackable(), "exit": r.exit_status,
+            "plan_s": t1 - t0, "sim_s": time.perf_counter() - t1}
+
+
+def _limits_text(limits: dict[str, float] | None) -> str:
+    if not limits:
+        return ""
+    return ", ".join(f"{k.replace('max_', '')} {v:g}" for k, v in limits.items() if not isinstance(v, bool))
+
+
+def _exit_text(status: str) -> str:
+    return "" if status == "TIMEOUT" else f" ({status})"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vehicle", default="crazyflie")
+    ap.add_argument("--margins", type=float, nargs="+", default=DEFAULT_MARGINS)
+    ap.add_argument("--planners", nargs="+", default=PLANNERS, choices=PLANNERS)
+    ap.add_argument("--cases", nargs="+", default=CASES, choices=CASES)
+    ap.add_argument("--limits", action="store_true", help="also plan with tofly.Limits (issue 15)")
+    ap.add_argument("--tilts", type=float, nargs="+", default=(30.0, 45.0), help="max_tilt values, deg")
+    ap.add_argument("--thrust-rates", type=float, nargs="+", default=(20.0, 40.0),
+                    help="max_thrust_rate values, m/s³")
+    ap.add_argument("--no-aero", action="store_true",
+                    help="rotorpy's aerodynamic forces off (rotor and frame drag; on by default)")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--json", help="also write the rows to this JSON file")
+    args = ap.parse_args()
+    aero = not args.no_aero
+    jobs: list[Job] = [(args.vehicle, c, p, m, None, aero) for c in args.cases for p in args.planners
+                       for m in args.margins]
+    if args.limits:
+        if "limits" not in inspect.signature(tofly.plan).parameters:
+            raise SystemExit("tofly.plan has no limits= yet (issue 15)")
+        for c in args.cases:
+            for p in ("optimal",):
+                for m in args.margins:
+                    for tilt in args.tilts:
+                        for rate in args.thrust_rates:
+                            jobs.append((args.vehicle, c, p, m, {"max_tilt": tilt, "max_thrust_rate": rate,
+                                                                 "hover_ends": True}, aero))
+    v = Vehicle.preset(args.vehicle)
+    print(f"{v.describe()}; margins above {v.hover_margin:.3f} can climb; rotorpy SE3Control, 100 Hz, "
+          f"aerodynamics {'on' if aero else 'off'}\n")
+    print("| case | planner | limits | margin | accel_max (m/s²) | flight time (s) | max error (m) "
+          "| rms error (m) | saturation | max body rate (rad/s) | trackable |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|")
+    rows = []
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        for r in pool.map(run_one, jobs):
+            if r is None:
+                continue
+            rows.append(r)
+            lim = _limits_text(r["limits"])
+            print(f"| {r['case']} | {r['planner']} | {lim} | {r['margin']:.2f} | {r['accel_max']:.2f} | "
+                  f"{r['flight_time']:.2f} | {r['max_error']:.3f} | {r['rms_error']:.3f} | "
+                  f"{100 * r['saturation']:.1f} % | {r['max_body_rate']:.1f} | "
+                  f"{'yes' if r['trackable'] else 'no'}{_exit_text(r['exit'])} |",
+                  flush=True)
+    print("\nLargest margin up to which every flight was trackable:\n")
+    print("| case | planner | limits | margin | flight time (s) |")
+    print("|---|---|---|---:|---:|")
+    keys = sorted({(r["case"], r["planner"], json.dumps(r["limits"])) for r in rows})
+    for case, planner, lim in keys:
+        same = [r for r in rows if (r["case"], r["planner"], json.dumps(r["limits"])) == (case, planner, lim)]
+        series = sorted(same, key=lambda r: r["margin"])
+        best = None
+        for r in series:
+            if not r["trackable"]:
+                break
+            best = r
+        text = "none" if best is None else f"{best['margin']:.2f} | {best['flight_time']:.2f}"
+        print(f"| {case} | {planner} | {lim if lim != 'null' else ''} | {text} |")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(rows, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
