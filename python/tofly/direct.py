@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import clarabel
@@ -47,7 +46,7 @@ import scipy.sparse as sp
 
 from .errors import SolverError
 from .limits import Limits
-from .trajectory import OptimizerReport, RampThrustTrajectory, StopReason
+from .trajectory import RampThrustTrajectory
 from .verify import verify, verify_limits
 
 __all__ = ["Certificate", "Grid", "LeastPeak", "least_peak", "min_time", "relaxed_peak", "steer_direct"]
@@ -96,57 +95,35 @@ class LeastPeak:
         The thrust at each node, m/s² (None when the solver failed).
     status : str
         Clarabel's status.
-    gradient : numpy.ndarray or None, shape (K,)
-        With ``gradient=True``: ``∂m/∂h_k`` for each ramp's duration, s⁻¹ (:func:`peak_gradient`).
     """
 
     peak: float
     thrust: np.ndarray | None
     status: str
-    gradient: np.ndarray | None = None
 
 
 class _Rows:
-    """Triplets of ``A`` and entries of ``b`` for ``A x + s = b``, one cone after the other.
-
-    Every entry that depends on the grid is a monomial ``c δ_k^p`` of one ramp's scaled duration; it is
-    tagged with ``(k, p)`` (``k = −1`` for a constant), so that the derivatives of ``A`` and ``b`` with
-    respect to the durations, which the envelope theorem needs (:func:`peak_gradient`), are exact.
-    """
+    """Triplets of ``A`` and entries of ``b`` for ``A x + s = b``, one cone after the other."""
 
     def __init__(self) -> None:
         self.r: list[np.ndarray] = []
         self.c: list[np.ndarray] = []
         self.v: list[np.ndarray] = []
-        self.piece: list[np.ndarray] = []
-        self.deg: list[np.ndarray] = []
         self.b: list[np.ndarray] = []
-        self.b_piece: list[np.ndarray] = []
-        self.b_deg: list[np.ndarray] = []
         self.n = 0
 
     def add(self, n_rows: int, entries: list[tuple], b: object) -> int:
-        """Append ``n_rows`` rows. Each entry is ``(local row, column, value[, ramp, degree])``, arrays
-        that broadcast together; ``b`` is an array or ``(array, ramp, degree)``. Returns the first row."""
+        """Append ``n_rows`` rows; each entry is ``(local row, column, value)``, arrays that broadcast
+        together. Returns the first row."""
         first = self.n
-        for entry in entries:
-            rows, cols, vals, piece, deg = (*entry, -1, 0) if len(entry) == 3 else entry
-            rows, cols, vals, piece, deg = np.broadcast_arrays(
-                np.asarray(rows),
-                np.asarray(cols),
-                np.asarray(vals, float),
-                np.asarray(piece),
-                np.asarray(deg),
+        for rows, cols, vals in entries:
+            rows, cols, vals = np.broadcast_arrays(
+                np.asarray(rows), np.asarray(cols), np.asarray(vals, float)
             )
             self.r.append(rows.ravel() + first)
             self.c.append(cols.ravel())
             self.v.append(vals.ravel())
-            self.piece.append(piece.ravel())
-            self.deg.append(deg.ravel())
-        bv, bp, bd = b if isinstance(b, tuple) else (b, -1, 0)
-        self.b.append(np.broadcast_to(np.asarray(bv, float), (n_rows,)).copy())
-        self.b_piece.append(np.broadcast_to(np.asarray(bp), (n_rows,)).copy())
-        self.b_deg.append(np.broadcast_to(np.asarray(bd), (n_rows,)).copy())
+        self.b.append(np.broadcast_to(np.asarray(b, float), (n_rows,)).copy())
         self.n += n_rows
         return first
 
@@ -156,32 +133,6 @@ class _Rows:
         )
         return a, np.concatenate(self.b)
 
-    def tags(self) -> _Tags:
-        return _Tags(
-            np.concatenate(self.r),
-            np.concatenate(self.c),
-            np.concatenate(self.v),
-            np.concatenate(self.piece),
-            np.concatenate(self.deg),
-            np.concatenate(self.b),
-            np.concatenate(self.b_piece),
-            np.concatenate(self.b_deg),
-        )
-
-
-@dataclass(frozen=True)
-class _Tags:
-    """The triplets of ``A`` and the entries of ``b`` with the ramp and degree of each."""
-
-    r: np.ndarray
-    c: np.ndarray
-    v: np.ndarray
-    piece: np.ndarray
-    deg: np.ndarray
-    b: np.ndarray
-    b_piece: np.ndarray
-    b_deg: np.ndarray
-
 
 @dataclass(frozen=True)
 class _Programme:
@@ -189,8 +140,6 @@ class _Programme:
     b: np.ndarray
     cones: list
     k: int
-    tags: _Tags
-    delta: np.ndarray
 
 
 def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _Programme:
@@ -220,10 +169,8 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
     rows = _Rows()
     cones: list = []
     pk = np.arange(k)
-    pc = pk[:, None]  # the ramp of each (k, 3) block
     loc = np.arange(3 * k).reshape(k, 3)  # local row of each piece's 3 equations
     d = delta[:, None]
-    pflat = np.repeat(pk, 3)
 
     # --- Equalities ---
     eq_start = rows.n
@@ -235,10 +182,10 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
         [
             (loc, vv(pk + 1), 1.0),
             (loc, vv(pk), -1.0),
-            (loc, w(pk), -d / 2, pc, 1),
-            (loc, w(pk + 1), -d / 2, pc, 1),
+            (loc, w(pk), -d / 2),
+            (loc, w(pk + 1), -d / 2),
         ],
-        ((d * gam).ravel(), pflat, 1),
+        (d * gam).ravel(),
     )
     # Position: R̃_{k+1} − R̃_k − δ Ṽ_k − δ² (W_k/3 + W_{k+1}/6) = δ² γ / 2.
     rows.add(
@@ -246,11 +193,11 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
         [
             (loc, rr(pk + 1), 1.0),
             (loc, rr(pk), -1.0),
-            (loc, vv(pk), -d, pc, 1),
-            (loc, w(pk), -(d**2) / 3, pc, 2),
-            (loc, w(pk + 1), -(d**2) / 6, pc, 2),
+            (loc, vv(pk), -d),
+            (loc, w(pk), -(d**2) / 3),
+            (loc, w(pk + 1), -(d**2) / 6),
         ],
-        ((d**2 * gam / 2).ravel(), pflat, 2),
+        (d**2 * gam / 2).ravel(),
     )
     nodes = np.asarray(grid.waypoint_nodes)
     m = len(nodes)
@@ -266,12 +213,10 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
     cones.append(clarabel.ZeroConeT(rows.n - eq_start))
 
     # Bézier control points of the velocity: the nodes, and one mid point per ramp,
-    # P_k = Ṽ_k + δ_k (W_k + γ)/2. Each: terms (cols, coefficient, ramp, degree) and the constant
-    # (value, ramp, degree).
-    no = (-1, 0)
+    # P_k = Ṽ_k + δ_k (W_k + γ)/2. Each: terms (cols, coefficient) and the constant.
     velocity_points = [
-        ([(vv(np.arange(n)), 1.0, *no)], (np.zeros((n, 3)), *no)),
-        ([(vv(pk), 1.0, *no), (w(pk), d / 2, pc, 1)], (d * gam / 2, pc, 1)),
+        ([(vv(np.arange(n)), 1.0)], np.zeros((n, 3))),
+        ([(vv(pk), 1.0), (w(pk), d / 2)], d * gam / 2),
     ]
 
     # --- Linear inequalities (nonnegative cone): climb, descent, a 90° tilt. ---
@@ -279,67 +224,60 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
     for bound, sign in ((limits.max_climb, 1.0), (limits.max_descent, -1.0)):
         if bound is None:
             continue
-        for terms, (const, cp, cd) in velocity_points:
+        for terms, const in velocity_points:
             cnt = const.shape[0]
             at = np.arange(cnt)[:, None]
             # s = t·bound/vscale − sign·e·P ≥ 0.
             ent = [(at, np.zeros((cnt, 1), int), -bound / vscale)]
-            ent += [(np.repeat(at, 3, 1), cols, sign * coef * up, tp, td) for cols, coef, tp, td in terms]
-            rows.add(cnt, ent, (-sign * const @ up, np.ravel(np.broadcast_to(cp, (cnt, 1))), cd))
+            ent += [(np.repeat(at, 3, 1), cols, sign * np.asarray(coef) * up) for cols, coef in terms]
+            rows.add(cnt, ent, -sign * const @ up)
     if limits.max_tilt is not None and limits.max_tilt >= 90.0:
         rows.add(n, [(np.repeat(np.arange(n)[:, None], 3, 1), w(np.arange(n)), -up)], 0.0)
     if rows.n > lin_start:
         cones.append(clarabel.NonnegativeConeT(rows.n - lin_start))
 
     # --- Second-order cones, 4 rows each: s = (scale, vector). ---
-    def socs(count: int, head: list, body: list, b_body: tuple) -> None:
+    def socs(count: int, head: list, body: list, b_body: np.ndarray) -> None:
         """``count`` cones; head entries act on row 0, body entries on rows 1..3 (local (count, 3))."""
         loc4 = 4 * np.arange(count)[:, None]
         ent = [(loc4, *e) for e in head] + [(loc4 + 1 + j3, *e) for e in body]
-        value, bp, bd = b_body
         b = np.zeros((count, 4))
-        b[:, 1:] = value
-        piece = np.full((count, 4), -1)
-        piece[:, 1:] = bp
-        deg = np.zeros((count, 4), int)
-        deg[:, 1:] = bd
-        rows.add(4 * count, ent, (b.ravel(), piece.ravel(), deg.ravel()))
+        b[:, 1:] = b_body
+        rows.add(4 * count, ent, b.ravel())
         cones.extend(clarabel.SecondOrderConeT(4) for _ in range(count))
 
     allj = np.arange(n)
     zcol = np.zeros((n, 1), int)
-    zero_b = (np.zeros((n, 3)), -1, 0)
+    zero_b = np.zeros((n, 3))
     socs(n, [(zcol, -1.0)], [(w(allj), -1.0)], zero_b)  # ‖W_j‖ ≤ t
     if limits.max_tilt is not None and limits.max_tilt < 90.0:
         cos_t = math.cos(math.radians(limits.max_tilt))
         socs(n, [(w(allj), -up / cos_t)], [(w(allj), -1.0)], zero_b)  # ‖W‖ ≤ e·W / cos θ
     if limits.max_speed is not None:
         beta = limits.max_speed / vscale
-        for terms, (const, cp, cd) in velocity_points:
+        for terms, const in velocity_points:
             cnt = const.shape[0]
-            body = [(cols, -np.asarray(coef), tp, td) for cols, coef, tp, td in terms]
-            socs(cnt, [(np.zeros((cnt, 1), int), -beta)], body, (const, cp, cd))
+            body = [(cols, -np.asarray(coef)) for cols, coef in terms]
+            socs(cnt, [(np.zeros((cnt, 1), int), -beta)], body, const)
     finite = np.isfinite(grid.caps)
     if np.any(finite):
         cap_nodes = np.concatenate([[0], nodes])[finite]
         cnt = len(cap_nodes)
         coef = -(grid.caps[finite] / vscale)[:, None]
-        socs(cnt, [(np.zeros((cnt, 1), int), coef)], [(vv(cap_nodes), -1.0)], (np.zeros((cnt, 3)), -1, 0))
+        socs(cnt, [(np.zeros((cnt, 1), int), coef)], [(vv(cap_nodes), -1.0)], np.zeros((cnt, 3)))
     if limits.max_thrust_rate is not None:
         rho = limits.max_thrust_rate * unit / amax * d
         socs(
             k,
-            [(np.zeros((k, 1), int), -rho, pc, 1)],
+            [(np.zeros((k, 1), int), -rho)],
             [(w(pk + 1), -1.0), (w(pk), 1.0)],
-            (np.zeros((k, 3)), -1, 0),
+            np.zeros((k, 3)),
         )
     a, b = rows.matrix(n_cols)
-    return _Programme(a, b, cones, k, rows.tags(), delta)
+    return _Programme(a, b, cones, k)
 
 
-def least_peak(
-    grid: Grid, limits: Limits, gravity: np.ndarray, unit: float, gradient: bool = False
-) -> LeastPeak:
+def least_peak(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> LeastPeak:
     """Solve the least-peak programme on ``grid`` (``unit``: the time unit of the scaling, s)."""
     prog = _assemble(grid, limits, gravity, unit)
     q = np.zeros(prog.a.shape[1])
@@ -353,25 +291,7 @@ def least_peak(
         return LeastPeak(math.nan, None, status)
     x = np.asarray(sol.x)
     thrust = x[1 : 1 + 3 * (prog.k + 1)].reshape(prog.k + 1, 3) * limits.accel_max
-    grad = peak_gradient(prog, x, np.asarray(sol.z)) / unit if gradient else None
-    return LeastPeak(float(x[0]), thrust, status, grad)
-
-
-def peak_gradient(prog: _Programme, x: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """``∂m/∂δ_k`` for every ramp, by the envelope theorem.
-
-    Clarabel solves ``min qᵀx`` subject to ``b − A x ∈ K`` with the dual ``z ∈ K*``; at the optimum the
-    Lagrangian ``qᵀx + zᵀ(A x − b)`` equals ``m``, so ``∂m/∂δ = zᵀ (∂A/∂δ x − ∂b/∂δ)``. Each entry is a
-    monomial ``c δ_k^p`` (:class:`_Rows`), whose derivative is ``p c δ_k^(p−1)``.
-    """
-    t = prog.tags
-    k = prog.k
-    on = t.piece >= 0
-    da = z[t.r[on]] * x[t.c[on]] * t.deg[on] * t.v[on] / prog.delta[t.piece[on]]
-    on_b = t.b_piece >= 0
-    rows_b = np.flatnonzero(on_b)
-    db = z[rows_b] * t.b_deg[on_b] * t.b[on_b] / prog.delta[t.b_piece[on_b]]
-    return np.bincount(t.piece[on], da, minlength=k) - np.bincount(t.b_piece[on_b], db, minlength=k)
+    return LeastPeak(float(x[0]), thrust, status)
 
 
 def check_status(result: LeastPeak, what: str) -> None:
@@ -775,137 +695,5 @@ def steer_direct(
     traj = ramp_trajectory(_two_point_grid(r0, v0, rf, vf, T, pieces), res.thrust, limits, gravity, cert)
     # The start velocity is the integration's own start: check the end states and every limit.
     verify(traj, np.full(2, math.inf))
-    verify_limits(traj, limits)
-    return traj
-
-
-# --- Through waypoints: the durations by SLSQP on the least peak ----------------------------------
-
-#: Ramps per segment of a plan under limits.
-PLAN_PIECES = 12
-#: SLSQP's stopping tolerance on the total time (relative) and its iterations at most.
-PLAN_FTOL, PLAN_MAX_ITER = 1e-9, 200
-#: The stationarity a converged plan reaches: ``max_i |1 + μ ∂m/∂τ_i|`` over the segments (the
-#: first-order condition of ``min Σ τ`` subject to ``m(τ) ≤ 1``, with ``μ ≥ 0`` fitted by least squares),
-#: reported as :attr:`OptimizerReport.projected_gradient`.
-PLAN_KKT_TOL = 1e-4
-
-
-def _restore(x: np.ndarray, feasible: Callable[[np.ndarray], bool]) -> np.ndarray | None:
-    """The smallest stretch ``s x`` (``s ≥ 1``, to 1e-9) that is feasible: SLSQP's last iterate may sit
-    a hair outside the constraint. None if no stretch up to 1 % helps."""
-    if feasible(x):
-        return x
-    hi = 1.0 + 1e-9
-    while not feasible(x * hi):
-        hi = 1.0 + 10 * (hi - 1.0)
-        if hi > 1.01:
-            return None
-    lo = 1.0
-    while hi - lo > 1e-9:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if feasible(x * mid) else (mid, hi)
-    return x * hi
-
-
-def plan_direct(
-    waypoints: np.ndarray,
-    limits: Limits,
-    gravity: np.ndarray,
-    start_velocity: np.ndarray,
-    end_velocity: np.ndarray,
-    caps: np.ndarray,
-    durations: np.ndarray,
-    lower_bound: float,
-    pieces_per_segment: int = PLAN_PIECES,
-) -> RampThrustTrajectory:
-    """The least total time through ``waypoints`` on ramps within ``limits``, from the segment
-    ``durations`` of a plan without them (which no limited plan with those waypoint times beats).
-
-    The durations scaled by one factor until the ramps meet the limits are the start; SLSQP then
-    minimises ``Σ τ`` subject to ``m(τ) ≤ 1 −`` :data:`PEAK_MARGIN`, with ``∂m/∂τ`` from the envelope
-    theorem (:func:`peak_gradient`). Every iterate's programme is solved exactly, so the answer is
-    feasible whatever the optimiser does; it is a stationary point, not a proven global minimum. Its
-    :attr:`~tofly.Trajectory.optimizer` says how SLSQP stopped (``projected_gradient`` is the
-    stationarity ``max_i |1 + μ ∂m/∂τ_i|``).
-    """
-    from scipy.optimize import minimize
-
-    m_seg = len(waypoints) - 1
-    ns = pieces_per_segment
-    unit = float(np.sum(durations))
-    nodes = ns * np.arange(1, m_seg + 1)
-    target = 1.0 - PEAK_MARGIN
-    cache: dict[bytes, LeastPeak] = {}
-    count = 0
-
-    def grid(x: np.ndarray) -> Grid:
-        return Grid(np.repeat(x * unit / ns, ns), nodes, waypoints, start_velocity, end_velocity, caps)
-
-    def solve(x: np.ndarray) -> LeastPeak:
-        nonlocal count
-        key = np.asarray(x, float).tobytes()
-        if key not in cache:
-            res = least_peak(grid(x), limits, gravity, unit, gradient=True)
-            check_status(res, "a plan's durations")
-            count += 1
-            cache.clear()
-            cache[key] = res
-        return cache[key]
-
-    def grad(x: np.ndarray) -> np.ndarray:
-        g = solve(x).gradient
-        assert g is not None
-        # h = x unit / ns on each of the segment's ramps: ∂m/∂x_i = Σ ∂m/∂h · unit/ns.
-        return np.add.reduceat(g, np.arange(0, m_seg * ns, ns)) * unit / ns
-
-    x0 = np.asarray(durations, float) / unit
-    scale = 1.0
-    for _ in range(_MAX_SCAN):
-        m = solve(x0 * scale).peak
-        if m <= target:
-            break
-        scale *= min(max(math.sqrt(m), 1.05), 1.5) if math.isfinite(m) else 1.5
-    else:
-        raise SolverError("the direct method found no durations that meet the limits")
-    lo = scale / 1.5 if scale > 1 else 0.0
-    hi = scale
-    while lo > 0 and hi - lo > 1e-3 * hi:
-        mid = 0.5 * (lo + hi)
-        if solve(x0 * mid).peak <= target:
-            hi = mid
-        else:
-            lo = mid
-    start = x0 * hi
-    floor = 1e-6 * start
-    res = minimize(
-        lambda x: float(np.sum(x)),
-        start,
-        jac=lambda x: np.ones_like(x),
-        method="SLSQP",
-        bounds=[(f, None) for f in floor],
-        constraints=[{"type": "ineq", "fun": lambda x: target - solve(x).peak, "jac": lambda x: -grad(x)}],
-        options={"ftol": PLAN_FTOL, "maxiter": PLAN_MAX_ITER},
-    )
-    best = _restore(res.x, lambda x: solve(x).peak <= target)
-    if best is None or np.sum(best) > np.sum(start):
-        best = start  # SLSQP ended outside, and no small stretch brings it back: keep the start
-    gm = grad(best)
-    # ∇Σ τ = 1 = μ ∇(target − m) = −μ ∇m with μ ≥ 0, μ fitted by least squares.
-    mu = float(-np.sum(gm) / np.sum(gm * gm)) if np.any(gm) else 0.0
-    stationarity = float(np.max(np.abs(1.0 + mu * gm))) if mu > 0 else math.inf
-    converged = bool(res.success) and stationarity <= PLAN_KKT_TOL
-    if converged:
-        stop = StopReason.CONVERGED
-    else:
-        stop = StopReason.MAX_ITERATIONS if res.nit >= PLAN_MAX_ITER else StopReason.NO_DESCENT
-    report = OptimizerReport("scaled exact plan", int(res.nit), count, stationarity, stop, PLAN_KKT_TOL)
-    final = solve(best)
-    assert final.thrust is not None
-    cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
-    traj = dataclasses.replace(
-        ramp_trajectory(grid(best), final.thrust, limits, gravity, cert), optimizer=report
-    )
-    verify(traj, caps)
     verify_limits(traj, limits)
     return traj

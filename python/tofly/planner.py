@@ -46,7 +46,7 @@ from .defaults import (
     OPTIMIZER_MAX_ITERATIONS,
     OPTIMIZER_TOLERANCE,
 )
-from .direct import plan_direct
+from .direct_plan import plan_direct
 from .errors import InvalidInputError, SolverError
 from .limits import Limits
 from .nlp import NlpResult, NlpSettings, ProgressCallback, check_nlp_size, nlp_pieces, solve_waypoint_nlp
@@ -128,7 +128,7 @@ def plan(
         Bounds beyond the thrust ball (speed, climb and descent rates, tilt, thrust rate, hover ends),
         with ``method="optimal"``. The plan without them is made first; if it meets every limit
         (:func:`tofly.verify.limit_violation`) it is returned as it is. Otherwise the direct method
-        (:func:`tofly.direct.plan_direct`) optimises the segment durations on continuous thrust ramps,
+        (:func:`tofly.direct_plan.plan_direct`) optimises the segment durations on continuous thrust ramps,
         starting from that plan's durations stretched until they fit, and returns a
         :class:`~tofly.RampThrustTrajectory` (``method == "direct"``) whose
         :attr:`~tofly.Trajectory.optimizer` says how it converged (a stationary point of the total time

@@ -8,7 +8,6 @@ Checked against things the direct method does not use:
 - an ODE integration (DOP853, tests/reference.py) of the returned thrust, which must reach the goal;
 - dense samples of the returned trajectory against every limit (not the Bézier argument the method
   relies on);
-- finite differences of the least peak for its envelope-theorem gradient;
 - the exact solve, which must be returned untouched when the limits are inactive.
 """
 
@@ -228,36 +227,6 @@ def test_the_first_window_of_reachable_times_is_found() -> None:
     assert traj.duration < gap
     check_reaches(traj, r1, v)
     check_dense(traj, lim, G)
-
-
-def test_least_peak_gradient_matches_finite_differences() -> None:
-    """∂m/∂τ by the envelope theorem against central differences of the re-solved programme (step
-    1e-5 s: truncation ~1e-10, the solver's 1e-9 noise over 2e-5 gives ~1e-4, hence rtol 2e-3 on
-    components of size 0.1 and more)."""
-    wp = np.array([[0, 0, 0], [20, 5, 2], [40, -5, 0], [60, 0, 3.0]])
-    lim = tofly.Limits(accel_max=A, max_speed=8.0)
-    ns = 12
-    tau = np.array([3.2, 3.2, 3.2])
-
-    def grid(t: np.ndarray) -> direct.Grid:
-        return direct.Grid(
-            np.repeat(t / ns, ns), ns * np.arange(1, 4), wp, ORIGIN, ORIGIN, np.full(4, np.inf)
-        )
-
-    res = direct.least_peak(grid(tau), lim, G, tau.sum(), gradient=True)
-    got = np.add.reduceat(res.gradient, np.arange(0, 3 * ns, ns)) / ns
-    fd = []
-    for i in range(3):
-        e = np.zeros(3)
-        e[i] = 1e-5
-        up = direct.least_peak(grid(tau + e), lim, G, tau.sum()).peak
-        down = direct.least_peak(grid(tau - e), lim, G, tau.sum()).peak
-        fd.append((up - down) / 2e-5)
-    fd = np.array(fd)
-    big = np.abs(fd) > 0.1
-    assert big.any()
-    np.testing.assert_allclose(got[big], fd[big], rtol=2e-3)
-    assert np.all(np.abs(got[~big] - fd[~big]) <= 2e-3)
 
 
 def test_plan_within_limits() -> None:

@@ -1,0 +1,259 @@
+"""Through waypoints under :class:`~tofly.Limits`: the segment durations by IPOPT, the answer by the
+cone programme.
+
+With the durations fixed, the limits are a cone programme (:mod:`tofly.direct`); the durations are
+the only non-convex part. They are optimised by IPOPT (CasADi) on the same restriction, written out:
+the thrust ramps, their exact dynamics with the ramp durations ``τ_i / n`` as variables, every limit at
+the nodes and at the velocity's Bézier mid points, and ``Σ τ`` as the objective. IPOPT starts from the
+plan without limits, its durations stretched by one factor until the cone programme can meet the
+limits, and from that programme's own trajectory.
+
+IPOPT's answer is not taken on trust: at its durations the cone programme is solved again, stretched by
+the least factor that meets the limits if IPOPT ended a hair outside, and its thrust, polished and
+re-integrated, is the trajectory returned (:func:`tofly.direct.ramp_trajectory`). So the answer
+always meets every limit; its optimality is IPOPT's, a KKT point of the discretised problem (a local
+minimum: the durations are non-convex), which :attr:`~tofly.Trajectory.optimizer` reports.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import casadi as ca
+import numpy as np
+
+from .direct import PEAK_MARGIN, Certificate, Grid, LeastPeak, check_status, least_peak, ramp_trajectory
+from .errors import SolverError
+from .limits import Limits
+from .nlp import _Progress, _SigintDuringSolve
+from .trajectory import OptimizerReport, RampThrustTrajectory, StopReason
+from .verify import verify, verify_limits
+
+__all__ = ["PLAN_PIECES", "plan_direct"]
+
+#: Ramps per segment of a plan under limits.
+PLAN_PIECES = 12
+#: IPOPT works inside the limits by twice the cone programme's margin, so that the programme at
+#: IPOPT's durations has room to meet them.
+_IPOPT_MARGIN = 2 * PEAK_MARGIN
+#: IPOPT's tolerance and iterations at most.
+_IPOPT_TOL, _IPOPT_MAX_ITER = 1e-8, 1000
+#: Stretches of the start at most (each by 5 % to 50 %).
+_MAX_STRETCH = 400
+
+
+def plan_direct(
+    waypoints: np.ndarray,
+    limits: Limits,
+    gravity: np.ndarray,
+    start_velocity: np.ndarray,
+    end_velocity: np.ndarray,
+    caps: np.ndarray,
+    durations: np.ndarray,
+    lower_bound: float,
+    pieces_per_segment: int = PLAN_PIECES,
+) -> RampThrustTrajectory:
+    """The least total time through ``waypoints`` on thrust ramps within ``limits``, verified.
+
+    ``durations``: the segment times of the plan without limits (the start); ``lower_bound``: a proven
+    lower bound on the total, kept in the certificate.
+    """
+    m_seg = len(waypoints) - 1
+    ns = pieces_per_segment
+    unit = float(np.mean(durations))  # a segment's time: every scaled variable is O(1)
+    nodes = ns * np.arange(1, m_seg + 1)
+    target = 1.0 - PEAK_MARGIN
+    count = 0
+
+    def grid(x: np.ndarray) -> Grid:
+        return Grid(np.repeat(x * unit / ns, ns), nodes, waypoints, start_velocity, end_velocity, caps)
+
+    def solve(x: np.ndarray) -> LeastPeak:
+        nonlocal count
+        res = least_peak(grid(x), limits, gravity, unit)
+        check_status(res, "a plan's durations")
+        count += 1
+        return res
+
+    # The start: the plan without limits, stretched until the programme meets them. IPOPT shrinks
+    # it again, so the first stretch that fits will do.
+    x0 = np.asarray(durations, float) / unit
+    scale, best = 1.0, solve(x0)
+    for _ in range(_MAX_STRETCH):
+        if best.peak <= target:
+            break
+        m = best.peak
+        scale *= min(max(math.sqrt(m), 1.05), 1.5) if math.isfinite(m) else 1.5
+        best = solve(x0 * scale)
+    else:
+        raise SolverError("the direct method found no durations that meet the limits")
+    start = x0 * scale
+    assert best.thrust is not None
+    guess = ramp_trajectory(grid(start), best.thrust, limits, gravity, None)
+
+    x_opt, status, iterations, inf_du = _ipopt(guess, start, unit, ns, limits, gravity, caps)
+    final_x = _restore(x_opt, lambda x: solve(x).peak <= target)
+    if final_x is None or np.sum(final_x) > np.sum(start):
+        final_x, status = start, f"{status}; kept the stretched start"
+    final = solve(final_x)
+    assert final.thrust is not None
+    converged = status == "Solve_Succeeded"
+    stop = (
+        StopReason.CONVERGED
+        if converged
+        else (StopReason.MAX_ITERATIONS if status == "Maximum_Iterations_Exceeded" else StopReason.NO_DESCENT)
+    )
+    report = OptimizerReport("stretched plan without limits", iterations, count, inf_du, stop, _IPOPT_TOL)
+    cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
+    traj = dataclasses.replace(
+        ramp_trajectory(grid(final_x), final.thrust, limits, gravity, cert), optimizer=report
+    )
+    verify(traj, caps)
+    verify_limits(traj, limits)
+    return traj
+
+
+def _restore(x: np.ndarray, feasible: Callable[[np.ndarray], bool]) -> np.ndarray | None:
+    """The smallest stretch ``s x`` (``s ≥ 1``, to 1e-9) that is feasible: IPOPT's answer may sit a
+    hair outside the programme's limits. None if no stretch up to 1 % helps."""
+    if feasible(x):
+        return x
+    hi = 1.0 + 1e-9
+    while not feasible(x * hi):
+        hi = 1.0 + 10 * (hi - 1.0)
+        if hi > 1.01:
+            return None
+    lo = 1.0
+    while hi - lo > 1e-9:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if feasible(x * mid) else (mid, hi)
+    return x * hi
+
+
+def _ipopt(
+    guess: RampThrustTrajectory,
+    x_start: np.ndarray,
+    unit: float,
+    ns: int,
+    limits: Limits,
+    gravity: np.ndarray,
+    caps: np.ndarray,
+) -> tuple[np.ndarray, str, int, float]:
+    """IPOPT on the scaled durations and ramps; returns (durations, status, iterations, dual infeasibility).
+
+    Scaled as the cone programme (:mod:`tofly.direct`): ``W = u/A``, ``Ṽ = v/(A τ)``,
+    ``R̃ = (r − r_0)/(A τ²)`` with ``τ = unit``; ramp ``k`` of segment ``i`` lasts ``δ_k = x_i / n``.
+    """
+    amax = limits.accel_max
+    m_seg = len(x_start)
+    k = m_seg * ns
+    n = k + 1
+    gam = gravity / amax
+    gnorm = float(np.linalg.norm(gravity))
+    up = ca.DM(-gravity / gnorm if gnorm > 0 else np.zeros(3))
+    vscale, rscale = amax * unit, amax * unit * unit
+    s = 1.0 - _IPOPT_MARGIN
+
+    x = ca.SX.sym("x", m_seg)
+    w = ca.SX.sym("W", 3, n)
+    v = ca.SX.sym("V", 3, n)
+    r = ca.SX.sym("R", 3, n)
+    select = np.zeros((k, m_seg))
+    select[np.arange(k), np.repeat(np.arange(m_seg), ns)] = 1.0 / ns
+    delta = ca.mtimes(ca.DM(select), x).T  # (1, k)
+    d = ca.repmat(delta, 3, 1)
+    g3 = ca.repmat(ca.DM(gam), 1, k)
+    w0, w1, v0, r0 = w[:, :-1], w[:, 1:], v[:, :-1], r[:, :-1]
+    eqs = [
+        ca.vec(v[:, 1:] - v0 - d * (w0 + w1) / 2 - d * g3),
+        ca.vec(r[:, 1:] - r0 - d * v0 - d**2 * (w0 / 3 + w1 / 6) - d**2 * g3 / 2),
+    ]
+    ineqs: list[ca.SX] = [ca.sum1(w**2).T - s**2]  # ‖W‖ ≤ 1
+    if limits.max_tilt is not None:
+        ineqs.append(-ca.mtimes(up.T, w).T)  # thrust upwards
+        if limits.max_tilt < 90.0:
+            cos2 = math.cos(math.radians(limits.max_tilt)) ** 2
+            ineqs.append(cos2 * ca.sum1(w**2).T - ca.mtimes(up.T, w).T ** 2)
+    mids = v0 + d * (w0 + g3) / 2
+    points = ca.horzcat(v, mids)
+    if limits.max_speed is not None:
+        beta = limits.max_speed / vscale
+        ineqs.append(ca.sum1(points**2).T / beta**2 - s**2)
+    if limits.max_climb is not None:
+        ineqs.append(ca.mtimes(up.T, points).T / (limits.max_climb / vscale) - s)
+    if limits.max_descent is not None:
+        ineqs.append(-ca.mtimes(up.T, points).T / (limits.max_descent / vscale) - s)
+    if limits.max_thrust_rate is not None:
+        rho = limits.max_thrust_rate * unit / amax
+        ineqs.append(ca.sum1((w1 - w0) ** 2).T - (s * rho) ** 2 * delta.T**2)
+    cap_nodes = np.concatenate([[0], ns * np.arange(1, m_seg + 1)])
+    finite = np.isfinite(caps)
+    if np.any(finite):
+        cap_v = v[:, cap_nodes[finite].tolist()]
+        ineqs.append(ca.sum1(cap_v**2).T / ca.DM((caps[finite] / vscale) ** 2) - s**2)
+    g_eq = ca.vertcat(*eqs)
+    g_in = ca.vertcat(*ineqs)
+    z = ca.vertcat(x, ca.vec(w), ca.vec(v), ca.vec(r))
+    nlp = {"x": z, "f": ca.sum1(x), "g": ca.vertcat(g_eq, g_in)}
+    opts = {
+        "print_time": False,
+        "ipopt": {
+            "tol": _IPOPT_TOL,
+            "max_iter": _IPOPT_MAX_ITER,
+            "print_level": 0,
+            "sb": "yes",
+            "honor_original_bounds": "no",
+        },
+    }
+    cb = _Progress(z.numel(), g_eq.numel() + g_in.numel(), 0)
+    opts["iteration_callback"] = cb
+    solver = ca.nlpsol("tofly_limited_plan", "ipopt", nlp, opts)
+
+    # Bounds: the boundary states and the hover ends as fixed variables; durations positive.
+    big = np.inf
+    lbx = np.full(z.numel(), -big)
+    ubx = np.full(z.numel(), big)
+    lbx[:m_seg] = 1e-3 * x_start
+    off_w, off_v, off_r = m_seg, m_seg + 3 * n, m_seg + 6 * n
+
+    def fix(offset: int, node: int, value: np.ndarray) -> None:
+        lbx[offset + 3 * node : offset + 3 * node + 3] = value
+        ubx[offset + 3 * node : offset + 3 * node + 3] = value
+
+    wp = guess.waypoints
+    fix(off_v, 0, guess.waypoint_velocities[0] / vscale)
+    fix(off_r, 0, np.zeros(3))
+    for i, node in enumerate(cap_nodes[1:], start=1):
+        fix(off_r, int(node), (wp[i] - wp[0]) / rscale)
+    fix(off_v, k, guess.waypoint_velocities[-1] / vscale)
+    if limits.hover_ends:
+        fix(off_w, 0, -gam)
+        fix(off_w, k, -gam)
+    lbg = np.concatenate([np.zeros(g_eq.numel()), np.full(g_in.numel(), -big)])
+    ubg = np.zeros(g_eq.numel() + g_in.numel())
+    pos, vel = guess.node_states()
+    z0 = np.concatenate(
+        [
+            x_start,
+            (guess.node_thrust / amax).ravel(),
+            (vel / vscale).ravel(),
+            ((pos - wp[0]) / rscale).ravel(),
+        ]
+    )
+    counter = [0]
+    with _SigintDuringSolve() as sigint:
+        cb.arm(None, counter, lbg, ubg, unit, sigint)
+        try:
+            sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        finally:
+            cb.disarm()
+    if sigint.requested:
+        sigint.reraise()
+        raise KeyboardInterrupt
+    stats = solver.stats()
+    iters = stats.get("iterations", {})
+    inf_du = float(iters["inf_du"][-1]) if iters and iters.get("inf_du") else math.nan
+    x_opt = np.asarray(sol["x"]).ravel()[:m_seg]
+    return x_opt, str(stats.get("return_status", "unknown")), int(stats.get("iter_count", 0)), inf_du
