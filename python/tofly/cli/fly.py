@@ -117,7 +117,10 @@ def plot_flight(r: TrackResult, png: Path) -> None:
     rot = fig.add_subplot(2, 2, 4)
     for i in range(r.rotor_speeds.shape[1]):
         rot.plot(r.time, r.rotor_speeds[:, i], lw=0.8, label=f"rotor {i + 1}")
-    rot.axhline(float(np.max(r.rotor_speeds)), color="gray", ls=":", lw=0.8)
+    lo, hi = r.rotor_speed_range
+    commanded = np.clip(r.commanded_rotor_speeds, lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+    rot.plot(r.time, commanded.max(axis=1), color="gray", lw=0.5, alpha=0.6, label="highest commanded")
+    rot.axhline(hi, color="k", ls=":", lw=0.8, label="rotor limit")
     rot.set_xlabel("time (s)")
     rot.set_ylabel("rotor speed (rad/s)")
     rot.set_title(f"saturated {100 * r.saturation:.1f} % of the time, max body rate "

@@ -71,6 +71,8 @@ class TrackResult:
     attitude : (N, 4) flown quaternions (x, y, z, w), body to world
     body_rates : (N, 3) flown, rad/s in the body frame
     rotor_speeds, commanded_rotor_speeds : (N, n) rad/s
+    rotor_speed_range : (float, float)
+        The rotors' ``(rotor_speed_min, rotor_speed_max)``, rad/s.
     reference_position, reference_velocity : (N, 3) the reference at the same times
     error : (N,) ``‖position − reference_position‖``, m
     max_error, max_error_time, rms_error : float
@@ -102,6 +104,7 @@ class TrackResult:
     body_rates: np.ndarray
     rotor_speeds: np.ndarray
     commanded_rotor_speeds: np.ndarray
+    rotor_speed_range: tuple[float, float]
     reference_position: np.ndarray
     reference_velocity: np.ndarray
     error: np.ndarray
@@ -260,6 +263,7 @@ def _result(v: Vehicle, ctrl_name: str, ref: RotorpyTrajectory, settle: float, r
         time=np.asarray(time, float), position=x, velocity=np.asarray(state["v"], float),
         attitude=np.asarray(state["q"], float), body_rates=w,
         rotor_speeds=np.asarray(state["rotor_speeds"], float), commanded_rotor_speeds=cmd,
+        rotor_speed_range=(lo, hi),
         reference_position=xr, reference_velocity=np.asarray(flat["x_dot"], float), error=err,
         max_error=float(err[k]), max_error_time=float(time[k]), rms_error=float(np.sqrt(np.mean(err**2))),
         saturation=float(np.mean(clipped)), max_body_rate=float(np.max(np.linalg.norm(w, axis=1))),
