@@ -21,11 +21,13 @@ So its time is an upper bound on the true minimum, which it approaches as the gr
 
 Least peak
 ----------
-At a fixed time grid the programme minimises a scale ``t`` with ``‖u_j‖ ≤ t A``, speeds ``≤ t V``,
-climb ``≤ t c``, descent ``≤ t d``, thrust rates ``≤ t J`` and waypoint speeds ``≤ t`` cap; the tilt
-cone, the hover ends and the boundary states are exact. It is always feasible (take ``t`` large), and
-the limits can be met on that grid exactly when ``m = min t ≤ 1``. A pure feasibility programme
-fails numerically near the boundary (math.md, "An independent reference for tests").
+At a fixed time grid the programme minimises a scale ``t`` with ``‖u_j‖ ≤ t A`` and thrust rates
+``≤ t J``; the velocity limits (speed, climb, descent, waypoint caps), the tilt cone, the hover ends
+and the boundary states are hard. The limits can be met on that grid exactly when ``m = min t ≤ 1``;
+a grid that cannot meet the hard ones at all is reported infeasible (``m = inf``). A pure
+feasibility programme fails numerically near the boundary (math.md, "An independent reference for
+tests"); the thrust is the limit that binds there. Velocity limits scaled by ``t`` would pin ``m`` at
+1 whenever a boundary speed sits on its limit (a drone cruising at its top speed).
 
 Scaling
 -------
@@ -38,6 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import clarabel
@@ -227,21 +230,21 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
         for terms, const in velocity_points:
             cnt = const.shape[0]
             at = np.arange(cnt)[:, None]
-            # s = t·bound/vscale − sign·e·P ≥ 0.
-            ent = [(at, np.zeros((cnt, 1), int), -bound / vscale)]
-            ent += [(np.repeat(at, 3, 1), cols, sign * np.asarray(coef) * up) for cols, coef in terms]
-            rows.add(cnt, ent, -sign * const @ up)
+            # s = bound/vscale − sign·e·P ≥ 0.
+            ent = [(np.repeat(at, 3, 1), cols, sign * np.asarray(coef) * up) for cols, coef in terms]
+            rows.add(cnt, ent, bound / vscale - sign * const @ up)
     if limits.max_tilt is not None and limits.max_tilt >= 90.0:
         rows.add(n, [(np.repeat(np.arange(n)[:, None], 3, 1), w(np.arange(n)), -up)], 0.0)
     if rows.n > lin_start:
         cones.append(clarabel.NonnegativeConeT(rows.n - lin_start))
 
     # --- Second-order cones, 4 rows each: s = (scale, vector). ---
-    def socs(count: int, head: list, body: list, b_body: np.ndarray) -> None:
+    def socs(count: int, head: list, body: list, b_body: np.ndarray, b_head: object = 0.0) -> None:
         """``count`` cones; head entries act on row 0, body entries on rows 1..3 (local (count, 3))."""
         loc4 = 4 * np.arange(count)[:, None]
         ent = [(loc4, *e) for e in head] + [(loc4 + 1 + j3, *e) for e in body]
         b = np.zeros((count, 4))
+        b[:, 0] = b_head
         b[:, 1:] = b_body
         rows.add(4 * count, ent, b.ravel())
         cones.extend(clarabel.SecondOrderConeT(4) for _ in range(count))
@@ -258,13 +261,12 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
         for terms, const in velocity_points:
             cnt = const.shape[0]
             body = [(cols, -np.asarray(coef)) for cols, coef in terms]
-            socs(cnt, [(np.zeros((cnt, 1), int), -beta)], body, const)
+            socs(cnt, [], body, const, beta)  # ‖P‖ ≤ β
     finite = np.isfinite(grid.caps)
     if np.any(finite):
         cap_nodes = np.concatenate([[0], nodes])[finite]
         cnt = len(cap_nodes)
-        coef = -(grid.caps[finite] / vscale)[:, None]
-        socs(cnt, [(np.zeros((cnt, 1), int), coef)], [(vv(cap_nodes), -1.0)], np.zeros((cnt, 3)))
+        socs(cnt, [], [(vv(cap_nodes), -1.0)], np.zeros((cnt, 3)), grid.caps[finite] / vscale)
     if limits.max_thrust_rate is not None:
         rho = limits.max_thrust_rate * unit / amax * d
         socs(
@@ -308,13 +310,14 @@ def check_status(result: LeastPeak, what: str) -> None:
 #: for the exact polish of the boundary states (a correction of the solver's ~1e-9 residuals). It
 #: costs about half of it in time.
 PEAK_MARGIN = 1e-6
-#: Ramps of the coarse scan and of the final grid (a multiple of it, so that the final grid contains
-#: the coarse one and a coarse-feasible time stays feasible).
-COARSE_PIECES, PIECES = 12, 96
+#: Ramps of the coarse scan and of the fine grid (a multiple of it, so that the fine grid contains
+#: the coarse one and a coarse-feasible time stays feasible), and the rounds of refinement at the
+#: thrust's kinks after it (:func:`refine`).
+COARSE_PIECES, PIECES, REFINEMENTS = 12, 48, 2
 #: The final bracket's relative width.
 TIME_RTOL = 1e-7
-#: Scan steps at most (each grows T by 3 % to 50 %: from the lower bound to 10^4 of it).
-_MAX_SCAN = 400
+#: Scan steps at most (each grows T by 3 % to 50 %: from the lower bound to at least 7000 times it).
+_MAX_SCAN = 300
 
 
 @dataclass(frozen=True)
@@ -339,8 +342,82 @@ class Certificate:
     pieces: int
 
 
-def _two_point_grid(r0: np.ndarray, v0: np.ndarray, rf: np.ndarray, vf: np.ndarray, T: float, k: int) -> Grid:
-    return Grid(np.full(k, T / k), np.array([k]), np.stack([r0, rf]), v0, vf, np.full(2, math.inf))
+def kinematic_bound(displacements: np.ndarray, limits: Limits, gravity: np.ndarray) -> float:
+    """A proven lower bound on the time to fly the (M, 3) ``displacements`` one after the other: each
+    takes at least its length over ``max_speed``, its rise over ``max_climb`` and its drop over
+    ``max_descent`` (a mean velocity is within every convex velocity limit)."""
+    d = np.atleast_2d(displacements)
+    gnorm = float(np.linalg.norm(gravity))
+    rise = d @ (-gravity / gnorm) if gnorm > 0 else np.zeros(len(d))
+    each = np.zeros(len(d))
+    if limits.max_speed is not None:
+        each = np.maximum(each, np.linalg.norm(d, axis=1) / limits.max_speed)
+    if limits.max_climb is not None:
+        each = np.maximum(each, rise / limits.max_climb)
+    if limits.max_descent is not None:
+        each = np.maximum(each, -rise / limits.max_descent)
+    return float(np.sum(each))
+
+
+def _two_point_grid(
+    r0: np.ndarray, v0: np.ndarray, rf: np.ndarray, vf: np.ndarray, T: float, fractions: np.ndarray
+) -> Grid:
+    """Ramps of durations ``T · fractions`` (the fractions sum to 1) from ``(r0, v0)`` to ``(rf, vf)``."""
+    k = len(fractions)
+    return Grid(T * fractions, np.array([k]), np.stack([r0, rf]), v0, vf, np.full(2, math.inf))
+
+
+def uniform(k: int) -> np.ndarray:
+    """``k`` equal fractions of the flight."""
+    return np.full(k, 1.0 / k)
+
+
+def refine(fractions: np.ndarray, thrust: np.ndarray) -> np.ndarray:
+    """Split the ramps next to the thrust's sharpest kinks into three (a grid that contains the old one).
+
+    A kink at node j is the change of the thrust's slope there, weighted by the local spacing: about
+    how far the true thrust strays from a straight ramp. The ramps on either side of every kink above
+    5 % of the largest one are split, at most half of all ramps; a smooth thrust is left as it is.
+    """
+    h = fractions
+    slope = np.diff(thrust, axis=0) / h[:, None]
+    kink = np.linalg.norm(np.diff(slope, axis=0), axis=1) * (h[:-1] + h[1:]) / 2
+    if kink.size == 0 or not np.any(kink > 0):
+        return fractions
+    score = np.zeros(len(h))
+    score[:-1] = np.maximum(score[:-1], kink)
+    score[1:] = np.maximum(score[1:], kink)
+    chosen = np.argsort(-score)[: len(h) // 2]
+    chosen = chosen[score[chosen] >= 0.05 * score.max()]
+    split = np.zeros(len(h), bool)
+    split[chosen] = True
+    parts = np.where(split, 3, 1)
+    return np.repeat(h / parts, parts)
+
+
+def _illinois(
+    lo: float, f_lo: float, hi: float, f_hi: float, res_hi: LeastPeak, peak: Callable[[float], LeastPeak]
+) -> tuple[float, LeastPeak]:
+    """Narrow ``[lo, hi]`` (infeasible, feasible) to :data:`TIME_RTOL` by the Illinois method on
+    ``f = m − target``: regula falsi, halving the weight of an end kept twice."""
+    target = 1.0 - PEAK_MARGIN
+    side = 0
+    while hi - lo > TIME_RTOL * hi:
+        mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if math.isfinite(f_lo) else 0.5 * (lo + hi)
+        mid = min(max(mid, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
+        res = peak(mid)
+        f = res.peak - target
+        if f <= 0:
+            hi, f_hi, res_hi = mid, f, res
+            if side == 1:
+                f_lo /= 2
+            side = 1
+        else:
+            lo, f_lo = mid, f
+            if side == -1:
+                f_hi /= 2
+            side = -1
+    return hi, res_hi
 
 
 def min_time(
@@ -352,69 +429,80 @@ def min_time(
     gravity: np.ndarray,
     lower_bound: float,
     pieces: int = PIECES,
-) -> tuple[float, LeastPeak]:
-    """The least time at which ``pieces`` ramps meet the limits, and the programme's answer there.
+    refinements: int = REFINEMENTS,
+) -> tuple[float, LeastPeak, np.ndarray]:
+    """The least time at which the ramps meet the limits, the programme's answer there, and the grid
+    (fractions of the flight).
 
     A scan on :data:`COARSE_PIECES` ramps from ``lower_bound`` upwards, with steps of 3 % to 50 %
     (larger while ``m`` is far above 1), finds the first feasible time; the set of reachable times
     need not be an interval, so the scan starts at the proven bound and never bisects across a wide
-    bracket. The bracket is then refined on the final grid by the Illinois method on ``m(T) − 1``.
+    bracket. The bracket is then narrowed on ``pieces`` equal ramps by the Illinois method on
+    ``m(T) − 1``. Each of ``refinements`` rounds then splits the ramps at the thrust's kinks
+    (:func:`refine`; the finer grid contains the coarser, so the time found stays feasible), steps
+    back until infeasible and narrows again.
     """
     target = 1.0 - PEAK_MARGIN
 
-    def peak(T: float, k: int) -> LeastPeak:
-        res = least_peak(_two_point_grid(r0, v0, rf, vf, T, k), limits, gravity, T)
-        check_status(res, f"T = {T:.6g} s on {k} ramps")
-        return res
+    def peak(T: float, frac: np.ndarray) -> LeastPeak:
+        res = least_peak(_two_point_grid(r0, v0, rf, vf, T, frac), limits, gravity, T)
+        # A numerical failure is taken as "not feasible here": the search goes on, and whatever it
+        # returns is verified.
+        return res if not math.isnan(res.peak) else dataclasses.replace(res, peak=math.inf)
 
-    coarse = min(COARSE_PIECES, pieces)
+    coarse = uniform(min(COARSE_PIECES, pieces))
     lo, hi = 0.0, lower_bound
     for _ in range(_MAX_SCAN):
         m = peak(hi, coarse).peak
         if m <= target:
             break
-        lo, hi = hi, hi * min(max(math.sqrt(m), 1.03), 1.5)
+        # An infeasible grid says nothing of how far the next window is: 3 % steps. A finite m far
+        # above 1 allows longer ones.
+        lo, hi = hi, hi * (min(max(math.sqrt(m), 1.03), 1.5) if math.isfinite(m) else 1.03)
     else:
         raise SolverError(f"the direct method found no feasible time up to {hi:.6g} s")
-    fine_hi = peak(hi, pieces)
+    frac = uniform(pieces)
+    fine_hi = peak(hi, frac)
     if fine_hi.peak > target:  # not nested (pieces not a multiple of the coarse grid): scan on
         for _ in range(_MAX_SCAN):
             lo, hi = hi, hi * 1.03
-            fine_hi = peak(hi, pieces)
+            fine_hi = peak(hi, frac)
             if fine_hi.peak <= target:
                 break
     # The fine grid may meet the limits earlier than the coarse scan did: step back.
     while lo > 0:
-        fine_lo = peak(lo, pieces)
+        fine_lo = peak(lo, frac)
         if fine_lo.peak > target:
             break
         hi, fine_hi = lo, fine_lo
         lo = lo / 1.03 if lo / 1.03 > lower_bound else 0.0
-    f_lo = peak(lo, pieces).peak - target if lo > 0 else math.inf
     if lo == 0:
         lo = lower_bound
-        f_lo = peak(lo, pieces).peak - target
-        if f_lo <= 0:
-            return lo, peak(lo, pieces)
-    f_hi = fine_hi.peak - target
-    side = 0
-    while hi - lo > TIME_RTOL * hi:
-        # Illinois: regula falsi, halving the weight of an end that is kept twice.
-        mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if math.isfinite(f_lo) else 0.5 * (lo + hi)
-        mid = min(max(mid, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
-        res = peak(mid, pieces)
-        f = res.peak - target
-        if f <= 0:
-            hi, f_hi, fine_hi = mid, f, res
-            if side == 1:
-                f_lo /= 2
-            side = 1
-        else:
-            lo, f_lo = mid, f
-            if side == -1:
-                f_hi /= 2
-            side = -1
-    return hi, fine_hi
+        at_bound = peak(lo, frac)
+        if at_bound.peak <= target:
+            return lo, at_bound, frac
+    f_lo = peak(lo, frac).peak - target
+    hi, res = _illinois(lo, f_lo, hi, fine_hi.peak - target, fine_hi, lambda T: peak(T, frac))
+    for _ in range(refinements):
+        assert res.thrust is not None
+        finer = refine(frac, res.thrust)
+        if len(finer) == len(frac):
+            break
+        at_hi = peak(hi, finer)
+        if at_hi.peak > target:  # pragma: no cover - nested grids keep feasibility
+            break
+        frac, res = finer, at_hi
+        step = 1e-4 * hi
+        lo = max(hi - step, lower_bound)
+        at_lo = peak(lo, frac)
+        while at_lo.peak <= target and lo > lower_bound:
+            hi, res, step = lo, at_lo, 4 * step
+            lo = max(hi - step, lower_bound)
+            at_lo = peak(lo, frac)
+        if at_lo.peak <= target:
+            return lo, at_lo, frac
+        hi, res = _illinois(lo, at_lo.peak - target, hi, res.peak - target, res, lambda T, f=frac: peak(T, f))
+    return hi, res, frac
 
 
 # --- A proof that a time is too short: the relaxation --------------------------------------------
@@ -562,7 +650,7 @@ def relaxed_peak(
     q[0] = 1.0
     sol = _solver(a, b, cones, q).solve()
     status = str(sol.status)
-    if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+    if status == "PrimalInfeasible":  # a certificate of infeasibility: a proof as good as m > 1
         return math.inf
     if "Solved" not in status:
         return math.nan
@@ -688,11 +776,11 @@ def steer_direct(
 
     ``lower_bound`` is the exact minimum with the thrust ball alone, which no limited trajectory beats.
     """
-    T, res = min_time(r0, v0, rf, vf, limits, gravity, lower_bound, pieces)
-    proof = prove_too_short(r0, v0, rf, vf, T, limits, gravity, pieces) if certify else None
-    cert = Certificate(lower_bound=lower_bound, infeasible_at=proof, pieces=pieces)
+    T, res, frac = min_time(r0, v0, rf, vf, limits, gravity, lower_bound, pieces)
+    proof = prove_too_short(r0, v0, rf, vf, T, limits, gravity, len(frac)) if certify else None
+    cert = Certificate(lower_bound=lower_bound, infeasible_at=proof, pieces=len(frac))
     assert res.thrust is not None  # min_time returns solved programmes only
-    traj = ramp_trajectory(_two_point_grid(r0, v0, rf, vf, T, pieces), res.thrust, limits, gravity, cert)
+    traj = ramp_trajectory(_two_point_grid(r0, v0, rf, vf, T, frac), res.thrust, limits, gravity, cert)
     # The start velocity is the integration's own start: check the end states and every limit.
     verify(traj, np.full(2, math.inf))
     verify_limits(traj, limits)

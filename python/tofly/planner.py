@@ -46,11 +46,12 @@ from .defaults import (
     OPTIMIZER_MAX_ITERATIONS,
     OPTIMIZER_TOLERANCE,
 )
+from .direct import kinematic_bound
 from .direct_plan import plan_direct
 from .errors import InvalidInputError, SolverError
 from .limits import Limits
 from .nlp import NlpResult, NlpSettings, ProgressCallback, check_nlp_size, nlp_pieces, solve_waypoint_nlp
-from .steering import check_up, limits_from
+from .steering import check_up, check_velocity, limits_from
 from .trajectory import ExactTrajectory, OptimizerReport, PiecewiseThrustTrajectory, StopReason, Trajectory
 from .verify import limit_violation, verify
 
@@ -132,8 +133,10 @@ def plan(
         starting from that plan's durations stretched until they fit, and returns a
         :class:`~tofly.RampThrustTrajectory` (``method == "direct"``) whose
         :attr:`~tofly.Trajectory.optimizer` says how it converged (a stationary point of the total time
-        within the limits) and whose :attr:`~tofly.Trajectory.certificate` holds a proven lower bound
-        (the exact two-point minimum from the start to the end state, ignoring the waypoints).
+        within the limits) and whose :attr:`~tofly.Trajectory.certificate` holds a proven lower bound:
+        the larger of the exact two-point minimum from the start to the end state (the waypoints
+        ignored) and the path's length over ``max_speed`` (and its rises and drops over the climb and
+        descent rates).
 
     Raises
     ------
@@ -158,6 +161,8 @@ def plan(
         waypoints, lim.accel_max, gravity, start_velocity, end_velocity, speed_cap
     )
     check_up(lim, g)
+    check_velocity(lim, v0, g, "start_velocity")
+    check_velocity(lim, vf, g, "end_velocity")
     n = len(wp)
     if n > MAX_WAYPOINTS:
         raise InvalidInputError(
@@ -187,7 +192,8 @@ def _within_limits(traj: Trajectory, lim: Limits, caps: np.ndarray) -> Trajector
         return dataclasses.replace(traj, limits=lim)
     wp = traj.waypoints
     v0, vf = traj.waypoint_velocities[0], traj.waypoint_velocities[-1]
-    lower = _core.steer(wp[0], v0, wp[-1], vf, accel_max=lim.accel_max, gravity=traj.gravity).duration
+    direct_time = _core.steer(wp[0], v0, wp[-1], vf, accel_max=lim.accel_max, gravity=traj.gravity).duration
+    lower = max(direct_time, kinematic_bound(np.diff(wp, axis=0), lim, traj.gravity))
     return plan_direct(wp, lim, traj.gravity, v0, vf, caps, traj.segment_durations, lower)
 
 

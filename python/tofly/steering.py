@@ -6,7 +6,9 @@ and returns a :class:`~tofly.Segment`. With limits it returns a verified :class:
 of two waypoints:
 
 1. The exact solve gives the minimum time with the thrust ball alone. No trajectory within the limits
-   can be faster, so it is a proven lower bound (:attr:`tofly.direct.Certificate.lower_bound`).
+   can be faster, so it is a proven lower bound (:attr:`tofly.direct.Certificate.lower_bound`), and so
+   is the distance over ``max_speed`` (and the rise or drop over the climb or descent rate): the
+   larger of the two is kept, and the direct method's scan starts there.
 2. If the exact trajectory meets every limit (:func:`tofly.verify.limit_violation`, a proof), it is
    the answer: an :class:`~tofly.ExactTrajectory` with ``method == "exact"``.
 3. Otherwise the direct method (:mod:`tofly.direct`) gives the least time on a grid of thrust ramps,
@@ -22,13 +24,13 @@ from numpy.typing import ArrayLike
 from . import _core
 from ._validate import finite_array, positive_float
 from .defaults import GRAVITY
-from .direct import PIECES, Certificate, steer_direct
-from .errors import InvalidInputError
+from .direct import PIECES, Certificate, kinematic_bound, steer_direct
+from .errors import InfeasibleError, InvalidInputError
 from .limits import Limits
 from .trajectory import ExactTrajectory, RampThrustTrajectory
-from .verify import limit_violation
+from .verify import LIMIT_RTOL, limit_violation
 
-__all__ = ["limits_from", "steer"]
+__all__ = ["check_up", "check_velocity", "limits_from", "steer"]
 
 
 def steer(
@@ -103,6 +105,8 @@ def steer(
         start_position, start_velocity, end_position, end_velocity, accel_max=lim.accel_max, gravity=g
     )
     r0, v0, rf, vf = seg.start_position, seg.start_velocity, seg.end_position, seg.end_velocity
+    check_velocity(lim, v0, g, "start_velocity")
+    check_velocity(lim, vf, g, "end_velocity")
     exact = ExactTrajectory(
         method="exact",
         waypoints=np.stack([r0, rf]),
@@ -116,7 +120,8 @@ def steer(
     )
     if limit_violation(exact, lim) is None:
         return exact
-    return steer_direct(r0, v0, rf, vf, lim, g, seg.duration, pieces, certify)
+    lower = max(seg.duration, kinematic_bound(rf - r0, lim, g))
+    return steer_direct(r0, v0, rf, vf, lim, g, lower, pieces, certify)
 
 
 def limits_from(accel_max: float | None, limits: Limits | None) -> Limits:
@@ -133,6 +138,24 @@ def limits_from(accel_max: float | None, limits: Limits | None) -> Limits:
             f"accel_max={accel_max!r} disagrees with limits.accel_max={limits.accel_max!r}: give one of them"
         )
     return limits
+
+
+def check_velocity(limits: Limits, velocity: np.ndarray, gravity: np.ndarray, name: str) -> None:
+    """InfeasibleError if a boundary velocity already breaks a velocity limit (relative slack
+    :data:`~tofly.verify.LIMIT_RTOL`, the verifier's)."""
+    gnorm = float(np.linalg.norm(gravity))
+    vz = float(velocity @ (-gravity / gnorm)) if gnorm > 0 else 0.0
+    tol = 1.0 + LIMIT_RTOL
+    for what, value, bound in (
+        ("speed", float(np.linalg.norm(velocity)), limits.max_speed),
+        ("climb rate", vz, limits.max_climb),
+        ("descent rate", -vz, limits.max_descent),
+    ):
+        if bound is not None and value > bound * tol:
+            raise InfeasibleError(
+                f"{name} has a {what} of {value:.6g} m/s, above the limit of {bound:.6g} m/s: no trajectory "
+                "within the limits starts or ends there"
+            )
 
 
 def check_up(limits: Limits, gravity: np.ndarray) -> None:

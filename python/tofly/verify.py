@@ -140,7 +140,8 @@ def _verify_ramps(traj: RampThrustTrajectory, tol: np.ndarray) -> np.ndarray:
 #: Relative slack on every limit of a verified trajectory. The direct method aims 1e-6 inside the
 #: scaled limits and its cone solver is accurate to 1e-9; the exact polish of the boundary states
 #: moves the thrust by about the solver's residual, so 1e-7 holds with two orders to spare. The tilt
-#: cone is checked as ``u·e ≥ ‖u‖ (cos θ − 1e-7)``.
+#: cone is checked as ``u·e ≥ ‖u‖ (cos θ − 1e-7) − 1e-7 accel_max`` (a thrust of 1e-7 accel_max, as at a
+#: coasting node, may point anywhere: it is the solver's rounding).
 LIMIT_RTOL = 1e-7
 #: Samples of each exact segment for the speed and climb limits (with the Lipschitz margin of
 #: :func:`limit_violation`), tried in turn while the verdict is undecided.
@@ -203,7 +204,9 @@ def _first_violation(
     if limits.max_tilt is not None:
         norms = _norms(thrust)
         cos_t = math.cos(math.radians(limits.max_tilt))
-        short = thrust @ up - norms * (cos_t - LIMIT_RTOL)
+        # Slack LIMIT_RTOL relative to the thrust and absolute in accel_max: a coasting node's thrust
+        # is a rounding error whose direction means nothing.
+        short = thrust @ up - norms * (cos_t - LIMIT_RTOL) + LIMIT_RTOL * amax
         if float(np.min(short)) < 0:
             i = int(np.argmin(short))
             tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(thrust[i] @ up) / norms[i]))))

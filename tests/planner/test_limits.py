@@ -183,7 +183,18 @@ def test_each_limit_is_met_and_costs_time(lim: tofly.Limits, move: int) -> None:
     traj = tofly.steer(r0, v0, r1, v1, limits=lim, gravity=G)
     assert traj.duration >= seg.duration * (1 - 1e-12)
     cert = traj.certificate
-    assert cert.lower_bound == seg.duration
+    # The proven bound: the exact time, or the distance over the top speed, or the drop over the
+    # descent rate, whichever is larger (each computed here from the move itself).
+    drop = -(r1 - r0)[2]
+    bounds = [seg.duration]
+    if lim.max_speed is not None:
+        bounds.append(float(np.linalg.norm(r1 - r0)) / lim.max_speed)
+    if lim.max_descent is not None:
+        bounds.append(drop / lim.max_descent)
+    if lim.max_climb is not None:
+        bounds.append(-drop / lim.max_climb)
+    assert cert.lower_bound == pytest.approx(max(bounds), rel=1e-12)
+    assert cert.lower_bound <= traj.duration
     if traj.method == "direct" and cert.infeasible_at is not None:
         assert cert.infeasible_at < traj.duration
     check_dense(traj, lim, G)
@@ -223,7 +234,12 @@ def test_the_first_window_of_reachable_times_is_found() -> None:
     # again from 3 s. 1.5 s is in the gap, 4 s in the late window.
     gap, late = 1.5, 4.0
     assert direct.relaxed_peak(ORIGIN, v, r1, v, gap, lim, G, 96) > 1 + direct.RELAXED_MARGIN
-    assert direct.least_peak(direct._two_point_grid(ORIGIN, v, r1, v, late, 96), lim, G, late).peak < 1
+    assert (
+        direct.least_peak(
+            direct._two_point_grid(ORIGIN, v, r1, v, late, direct.uniform(96)), lim, G, late
+        ).peak
+        < 1
+    )
     assert traj.duration < gap
     check_reaches(traj, r1, v)
     check_dense(traj, lim, G)
