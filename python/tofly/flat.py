@@ -103,8 +103,10 @@ from . import _core
 from ._validate import as_float_array, is_integer, is_real, number, show
 from .defaults import MAX_SAMPLES
 from .errors import InvalidInputError
+from .limits import Limits
 from .minsnap import MinSnapTrajectory
-from .trajectory import ExactTrajectory, PiecewiseThrustTrajectory, sample_times
+from .trajectory import ExactTrajectory, PiecewiseThrustTrajectory, RampThrustTrajectory, sample_times
+from .verify import LIMIT_RTOL
 
 __all__ = [
     "DEFAULT_SAMPLES",
@@ -513,6 +515,24 @@ def _piece_arc(traj: PiecewiseThrustTrajectory, start: float, dt: float, u: np.n
     return _Arc(start, dt, evaluate, constant_thrust=True)
 
 
+def _ramp_arc(traj: RampThrustTrajectory, start: float, h: float, u0: np.ndarray, u1: np.ndarray,
+              total: float) -> _Arc:
+    jerk = (u1 - u0) / h
+
+    def evaluate(local: np.ndarray) -> _Kin:
+        s = traj.sample(np.clip(start + local, 0.0, total))
+        u = s.thrust
+        f = np.linalg.norm(u, axis=1)
+        j = np.tile(jerk, (local.size, 1))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            b = u / f[:, None]
+            bdot = (j - np.sum(j * b, axis=1)[:, None] * b) / f[:, None]
+        return _Kin(local.copy(), s.position, s.velocity, s.acceleration, u, j, np.zeros_like(j), bdot,
+                    np.zeros(local.size, bool))
+
+    return _Arc(start, h, evaluate)
+
+
 def _minsnap_arc(traj: MinSnapTrajectory, start: float, dt: float, g: np.ndarray, total: float) -> _Arc:
     def evaluate(local: np.ndarray) -> _Kin:
         t = np.clip(start + local, 0.0, total)
@@ -554,6 +574,16 @@ def _model(traj: Trajectoryish) -> _Model:
         thrusts = np.array([u for _, u in pieces])
         return _Model(name, tuple(a for a, _ in pieces), _frame(traj.gravity), traj.duration,
                       float(traj.accel_max), lambda: (thrusts[:-1], thrusts[1:]))
+    if isinstance(traj, RampThrustTrajectory):
+        # Continuous thrust: no jumps. The jerk is constant on each ramp and steps at the nodes (snap 0
+        # inside a ramp, an impulse at a node).
+        times, u = traj.node_times, traj.node_thrust
+        keep = np.flatnonzero(traj.piece_durations > 0)
+        arcs = tuple(_ramp_arc(traj, float(times[i]), float(traj.piece_durations[i]), u[i], u[i + 1],
+                               traj.duration) for i in keep)
+        inner = u[keep[1:]]
+        return _Model(name, arcs, _frame(traj.gravity), traj.duration, float(traj.accel_max),
+                      lambda: (inner, inner))
     if isinstance(traj, MinSnapTrajectory):
         g = np.asarray(traj.gravity, float)
         total = traj.duration
@@ -568,8 +598,8 @@ def _model(traj: Trajectoryish) -> _Model:
         return _Model(name, arcs, _frame(g), total, max(scale, FREE_FALL_THRUST),
                       lambda: (end[:-1], start[1:]))
     raise InvalidInputError(
-        "flat outputs need a tofly.Segment, ExactTrajectory, PiecewiseThrustTrajectory or "
-        f"MinSnapTrajectory, got {name}"
+        "flat outputs need a tofly.Segment, ExactTrajectory, PiecewiseThrustTrajectory, "
+        f"RampThrustTrajectory or MinSnapTrajectory, got {name}"
     )
 
 
@@ -825,6 +855,8 @@ class FeasibilityReport:
     max_speed, max_climb_rate, max_descent_rate : Extreme
         ``‖v‖``, ``v·up`` and ``−v·up``, m/s (the descent rate is negative if the flight never
         descends).
+    max_thrust : Extreme
+        ``‖u‖`` over the samples, m/s².
     thrust_jumps : tuple of ThrustJump
     near_switch_samples, free_fall_samples, heading_singular_samples : int
         How many samples carry each flag of :class:`FlatOutputs`.
@@ -851,11 +883,34 @@ class FeasibilityReport:
     max_speed: Extreme
     max_climb_rate: Extreme
     max_descent_rate: Extreme
+    max_thrust: Extreme
     thrust_jumps: tuple[ThrustJump, ...]
     near_switch_samples: int
     free_fall_samples: int
     heading_singular_samples: int
     notes: tuple[str, ...]
+
+    def within(self, limits: Limits) -> dict[str, bool]:
+        """Whether each bound of ``limits`` that is set holds along the flight, by name (``accel_max``,
+        ``max_speed``, ``max_climb``, ``max_descent``, ``max_tilt``, ``max_thrust_rate``), from the
+        largest values found here and with :data:`tofly.verify.LIMIT_RTOL` of slack. A thrust jump
+        breaks any thrust-rate limit. Sampled, so a ``True`` is as good as the samples; the proof for a
+        plan is :func:`tofly.verify.limit_violation`, which every limited plan has passed.
+        """
+        tol = 1.0 + LIMIT_RTOL
+        checks = {
+            "max_speed": self.max_speed.value,
+            "max_climb": self.max_climb_rate.value,
+            "max_descent": self.max_descent_rate.value,
+            "max_tilt": self.max_tilt.value,
+            "max_thrust_rate": self.max_thrust_rate.value,
+        }
+        out = {"accel_max": bool(self.max_thrust.value <= limits.accel_max * tol)}
+        for name, value in checks.items():
+            bound = getattr(limits, name)
+            if bound is not None:
+                out[name] = bool(value <= bound * tol)
+        return out
 
     _ROWS = (
         ("max_tilt", "tilt", "deg"),
@@ -868,6 +923,7 @@ class FeasibilityReport:
         ("max_speed", "speed", "m/s"),
         ("max_climb_rate", "climb rate", "m/s"),
         ("max_descent_rate", "descent rate", "m/s"),
+        ("max_thrust", "thrust", "m/s²"),
     )
 
     def as_dict(self) -> dict[str, Any]:
@@ -1052,7 +1108,8 @@ def feasibility(traj: Trajectoryish, *, samples: int = DEFAULT_SAMPLES, yaw: Yaw
         max_smooth_body_rate=body_rate, max_thrust_rate=max_thrust_rate, max_smooth_thrust_rate=thrust_rate,
         largest_thrust_jump=largest_jump, largest_direction_jump=direction_jump,
         max_speed=found["max_speed"], max_climb_rate=found["max_climb_rate"],
-        max_descent_rate=found["max_descent_rate"], thrust_jumps=jumps,
+        max_descent_rate=found["max_descent_rate"],
+        max_thrust=_extreme(np.linalg.norm(kin.thrust, axis=1), t)[0], thrust_jumps=jumps,
         near_switch_samples=int(np.sum(kin.near_switch)), free_fall_samples=int(np.sum(flat.free_fall)),
         heading_singular_samples=int(np.sum(flat.heading_singular)), notes=tuple(notes),
     )

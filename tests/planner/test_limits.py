@@ -309,3 +309,24 @@ def test_bad_limit_combinations_are_named() -> None:
         tofly.steer(ORIGIN, ORIGIN, [10, 0, 0], ORIGIN, limits={"accel_max": A})
     with pytest.raises(InvalidInputError, match="accel_max"):
         tofly.steer(ORIGIN, ORIGIN, [10, 0, 0], ORIGIN)
+
+
+def test_flat_outputs_of_ramps() -> None:
+    """The direct method's jerk is each ramp's slope: against central differences of the sampled thrust
+    inside the ramps (step 1e-6 s on a linear function: exact up to rounding, ~1e-16 A / 1e-6 = 1e-9),
+    and the feasibility report says the limits hold."""
+    from tofly import flat
+
+    lim = tofly.Limits(accel_max=A, max_speed=8.0, max_tilt=40.0, max_thrust_rate=50.0, hover_ends=True)
+    traj = tofly.steer(ORIGIN, ORIGIN, np.array([40.0, 10.0, 6.0]), ORIGIN, limits=lim, gravity=G)
+    mids = (traj.node_times[:-1] + traj.node_times[1:]) / 2
+    fo = flat.flat_outputs(traj, mids)
+    h = 1e-6
+    fd = (traj.sample(mids + h).thrust - traj.sample(mids - h).thrust) / (2 * h)
+    np.testing.assert_allclose(fo.jerk, fd, atol=1e-6 * lim.max_thrust_rate)
+    report = flat.feasibility(traj)
+    assert all(report.within(lim).values())
+    # The exact solve breaks them, and the report says which.
+    seg = tofly.steer(ORIGIN, ORIGIN, np.array([40.0, 10.0, 6.0]), ORIGIN, accel_max=A, gravity=G)
+    verdict = flat.feasibility(seg).within(lim)
+    assert not verdict["max_speed"] and not verdict["max_tilt"]
