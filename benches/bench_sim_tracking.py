@@ -72,7 +72,11 @@ def run_one(job: Job) -> dict[str, Any] | None:
     vehicle, case, planner, margin, limits, aero = job
     v = Vehicle.preset(vehicle)
     t0 = time.perf_counter()
-    traj = make_plan(case, planner, v.accel_max(margin), limits)
+    try:
+        traj = make_plan(case, planner, v.accel_max(margin), limits)
+    except tofly.ToflyError as exc:  # reported as a row, so that one failed plan does not end the sweep
+        print(f"plan failed: {case} {planner} {margin} {limits}: {type(exc).__name__}: {exc}", flush=True)
+        return None
     if traj is None:
         return None
     t1 = time.perf_counter()
@@ -88,7 +92,9 @@ def run_one(job: Job) -> dict[str, Any] | None:
 def _limits_text(limits: dict[str, float] | None) -> str:
     if not limits:
         return ""
-    return ", ".join(f"{k.replace('max_', '')} {v:g}" for k, v in limits.items() if not isinstance(v, bool))
+    units = {"max_tilt": "°", "max_thrust_rate": " m/s³", "max_speed": " m/s"}
+    return ", ".join(f"{k.replace('max_', '')} {v:g}{units.get(k, '')}" for k, v in limits.items()
+                     if v is not None and not isinstance(v, bool))
 
 
 def _exit_text(status: str) -> str:
@@ -102,17 +108,19 @@ def main() -> None:
     ap.add_argument("--planners", nargs="+", default=PLANNERS, choices=PLANNERS)
     ap.add_argument("--cases", nargs="+", default=CASES, choices=CASES)
     ap.add_argument("--limits", action="store_true", help="also plan with tofly.Limits (issue 15)")
-    ap.add_argument("--tilts", type=float, nargs="+", default=(30.0, 45.0), help="max_tilt values, deg")
-    ap.add_argument("--thrust-rates", type=float, nargs="+", default=(20.0, 40.0),
-                    help="max_thrust_rate values, m/s³")
+    ap.add_argument("--tilts", type=float, nargs="+", default=(0.0, 35.0),
+                    help="max_tilt values, deg (0: none)")
+    ap.add_argument("--thrust-rates", type=float, nargs="+", default=(10.0, 20.0),
+                    help="max_thrust_rate values, m/s³ (with hover_ends)")
+    ap.add_argument("--limits-only", action="store_true", help="only the limited plans")
     ap.add_argument("--no-aero", action="store_true",
                     help="rotorpy's aerodynamic forces off (rotor and frame drag; on by default)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", help="also write the rows to this JSON file")
     args = ap.parse_args()
     aero = not args.no_aero
-    jobs: list[Job] = [(args.vehicle, c, p, m, None, aero) for c in args.cases for p in args.planners
-                       for m in args.margins]
+    jobs: list[Job] = [] if args.limits_only else [
+        (args.vehicle, c, p, m, None, aero) for c in args.cases for p in args.planners for m in args.margins]
     if args.limits:
         if "limits" not in inspect.signature(tofly.plan).parameters:
             raise SystemExit("tofly.plan has no limits= yet (issue 15)")
@@ -121,8 +129,8 @@ def main() -> None:
                 for m in args.margins:
                     for tilt in args.tilts:
                         for rate in args.thrust_rates:
-                            jobs.append((args.vehicle, c, p, m, {"max_tilt": tilt, "max_thrust_rate": rate,
-                                                                 "hover_ends": True}, aero))
+                            lim = {"max_tilt": tilt or None, "max_thrust_rate": rate, "hover_ends": True}
+                            jobs.append((args.vehicle, c, p, m, lim, aero))
     v = Vehicle.preset(args.vehicle)
     print(f"{v.describe()}; margins above {v.hover_margin:.3f} can climb; rotorpy SE3Control, 100 Hz, "
           f"aerodynamics {'on' if aero else 'off'}\n")

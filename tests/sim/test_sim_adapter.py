@@ -253,8 +253,6 @@ def test_bad_input(trajs):
         RotorpyTrajectory(np.zeros((3, 3)))
     with pytest.raises(InvalidInputError, match="fixed yaw"):
         RotorpyTrajectory(trajs["sampled"], yaw="velocity")
-    with pytest.raises(InvalidInputError, match="fixed yaw"):
-        RotorpyTrajectory(trajs["ramp"], yaw=lambda t: t)
     with pytest.raises(InvalidInputError):
         RotorpyTrajectory(trajs["segment"], rate_hz=0.0)
     with pytest.raises(InvalidInputError):
@@ -285,3 +283,25 @@ def test_against_rotorpys_minsnap():
     for key in ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot"):
         ref = np.array([theirs.update(x)[key] for x in t])
         assert np.max(np.abs(mine[key] - ref)) <= 1e-8 * scale(ref), key
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rotorpy") is None, reason="rotorpy is the extra tofly[sim]")
+def test_rotorpys_se3_wants_tofly_flats_attitude(trajs):
+    """On the reference (no error), rotorpy's SE3 controller builds its desired attitude from the adapter's
+    acceleration and yaw as Mellinger and Kumar do; that is tofly.flat's ``attitude="mellinger"`` in the
+    same frame (z up, yaw about z from x). Both are orthonormal frames from the same two vectors, so they
+    agree to rounding: 1e-12 on the quaternion (up to its sign)."""
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.vehicles.crazyflie_params import quad_params
+
+    traj = trajs["optimal"]
+    ad = RotorpyTrajectory(traj, yaw="velocity")
+    ctrl = SE3Control(quad_params)
+    t = np.linspace(0.0, traj.duration, 41)
+    f = flat_outputs(traj, ad.grid, yaw="velocity", attitude="mellinger")
+    for x in t:
+        k = int(np.argmin(np.abs(ad.grid - x)))
+        out = ad.update(ad.grid[k])
+        state = {"x": out["x"], "v": out["x_dot"], "q": f.attitude[k], "w": f.body_rates[k]}
+        q = ctrl.update(ad.grid[k], state, out)["cmd_q"]
+        assert min(np.max(np.abs(q - f.attitude[k])), np.max(np.abs(q + f.attitude[k]))) <= 1e-12

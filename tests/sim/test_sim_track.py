@@ -139,12 +139,22 @@ def test_a_custom_controller_is_called():
 @pytest.mark.parametrize(
     "kwargs",
     [{"controller": "lqr"}, {"controller": 3}, {"vehicle": Vehicle.from_thrust(0.03, 0.6)}, {"settle": -1.0},
-     {"rate_hz": 0.0}, {"seed": True}, {"aero": 1}, {"vehicle": "crazyfly"}],
+     {"rate_hz": 0.0}, {"seed": True}, {"aero": 1}, {"vehicle": "crazyfly"},
+     {"vehicle": "crazyfliebrushless", "rate_hz": 200.0}],  # SE3 chatters there (MAX_KD_ATT_STEP)
 )
 def test_bad_input(kwargs):
     hold = tofly.steer((0, 0, 1), (0, 0, 0), (0, 0, 1), (0, 0, 0), **CF.plan_kwargs(0.6))
     with pytest.raises(InvalidInputError):
         track(hold, **kwargs)
+
+
+def test_default_rate_keeps_se3s_attitude_loop_stable():
+    from tofly.sim._rotorpy import load_params
+    from tofly.sim.track import MAX_KD_ATT_STEP, default_rate
+
+    rates = {n: default_rate(load_params(Vehicle.preset(n))) for n in ("crazyflie", "crazyfliebrushless")}
+    assert rates == {"crazyflie": 100.0, "crazyfliebrushless": 300.0}  # kd_att 57 and 361.6 /s
+    assert 361.58 / 300.0 <= MAX_KD_ATT_STEP < 361.58 / 200.0
 
 
 def test_without_rotorpy():

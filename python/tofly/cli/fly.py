@@ -30,21 +30,28 @@ OUTPUTS = ("fly.png", "summary.json")
 def add_parser(sub: Subparsers) -> None:
     """Register ``tofly fly``."""
     p = sub.add_parser(
-        "fly", help="fly a trajectory.json in rotorpy's simulator and measure the tracking",
+        "fly",
+        help="fly a trajectory.json in rotorpy's simulator and measure the tracking",
         description="Fly a trajectory.json (tofly plan --trajectory, tofly survey) on a rotorpy vehicle with "
-                    "its stock SE3 controller, and write a plot of the reference against the flown path "
-                    f"and summary.json. Trackable: max error <= {TRACKABLE_ERROR:g} m and rotor saturation "
-                    f"<= {100 * TRACKABLE_SATURATION:g} %. Needs rotorpy: pip install 'tofly[sim]'.",
+        "its stock SE3 controller, and write a plot of the reference against the flown path "
+        f"and summary.json. Trackable: max error <= {TRACKABLE_ERROR:g} m and rotor saturation "
+        f"<= {100 * TRACKABLE_SATURATION:g} %. Needs rotorpy: pip install 'tofly[sim]'.",
     )
     p.add_argument("trajectory", help="a trajectory.json, planned with gravity 0 0 -9.81 (rotorpy's)")
-    p.add_argument("--vehicle", choices=tuple(PRESETS), default="crazyflie",
-                   help="rotorpy vehicle (default crazyflie)")
+    p.add_argument(
+        "--vehicle", choices=tuple(PRESETS), default="crazyflie", help="rotorpy vehicle (default crazyflie)"
+    )
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--yaw", type=float, default=0.0, help="fixed yaw, rad (default 0: body x east)")
-    p.add_argument("--rate", type=float, default=100.0,
-                   help="simulator and controller rate, Hz (default 100)")
-    p.add_argument("--settle", type=float, default=DEFAULT_SETTLE,
-                   help=f"seconds flown after the end, holding the final state (default {DEFAULT_SETTLE:g})")
+    p.add_argument("--rate", type=float, default=None,
+                   help="simulator and controller rate, Hz (default 100, or what the vehicle's attitude gain "
+                        "needs: 300 for crazyfliebrushless)")
+    p.add_argument(
+        "--settle",
+        type=float,
+        default=DEFAULT_SETTLE,
+        help=f"seconds flown after the end, holding the final state (default {DEFAULT_SETTLE:g})",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -76,13 +83,17 @@ def run(args: argparse.Namespace) -> int:
     print(f"tofly fly: {args.trajectory} on {vehicle.describe()}, rotorpy {result.controller}")
     print(f"  flight time        {result.duration:.3f} s (+{result.settle:g} s holding the end)")
     print(f"  peak thrust        {100 * result.thrust_fraction:.1f} % of the vehicle's")
-    print(f"  max error          {result.max_error:.3f} m at t = {result.max_error_time:.2f} s "
-          f"(rms {result.rms_error:.3f} m)")
+    print(
+        f"  max error          {result.max_error:.3f} m at t = {result.max_error_time:.2f} s "
+        f"(rms {result.rms_error:.3f} m)"
+    )
     print(f"  rotor saturation   {100 * result.saturation:.1f} % of the time")
     print(f"  max body rate      {result.max_body_rate:.2f} rad/s")
     print(f"  rotorpy            {result.exit_status}{'' if result.completed else ' (stopped early)'}")
-    print(f"  verdict            {verdict} (max error <= {TRACKABLE_ERROR:g} m, saturation <= "
-          f"{100 * TRACKABLE_SATURATION:g} %)")
+    print(
+        f"  verdict            {verdict} (max error <= {TRACKABLE_ERROR:g} m, saturation <= "
+        f"{100 * TRACKABLE_SATURATION:g} %)"
+    )
     print(f"  written to         {out}/")
     return 0
 
@@ -123,8 +134,9 @@ def plot_flight(r: TrackResult, png: Path) -> None:
     rot.axhline(hi, color="k", ls=":", lw=0.8, label="rotor limit")
     rot.set_xlabel("time (s)")
     rot.set_ylabel("rotor speed (rad/s)")
-    rot.set_title(f"saturated {100 * r.saturation:.1f} % of the time, max body rate "
-                  f"{r.max_body_rate:.1f} rad/s")
+    rot.set_title(
+        f"saturated {100 * r.saturation:.1f} % of the time, max body rate {r.max_body_rate:.1f} rad/s"
+    )
     rot.legend(loc="best", fontsize=7)
     rot.grid(alpha=0.3)
     fig.savefig(png, dpi=110)

@@ -17,8 +17,8 @@ Where the outputs come from
   exactly, which :attr:`tofly.flat.FlatOutputs.near_switch` flags) jerk and snap are given as 0.
 - :class:`~tofly.RampThrustTrajectory` (the direct method's plans under :class:`tofly.Limits`): its
   ``sample``, the constant jerk of each ramp (``piece_jerk``; right limits at the nodes, the left at the end)
-  and zero snap (the thrust is piecewise linear), exact; a fixed yaw only (:func:`tofly.flat.flat_outputs`
-  does not take it yet).
+  and zero snap (the thrust is piecewise linear), exact; a fixed yaw only. Where
+  :func:`tofly.flat.flat_outputs` takes it, from that instead, as above (the same jerk and snap).
 - Any other :class:`tofly.Flight` (for example the :class:`tofly.io.SampledTrajectory` that
   ``trajectory.json`` reads back as): position, velocity and acceleration from its ``sample``, jerk and snap
   by central differences of the sampled acceleration with step :data:`FD_STEP` (the stencil moved inside
@@ -73,7 +73,16 @@ _KEYS = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
 
 
 def _exact_type(traj: object) -> bool:
-    return isinstance(traj, (_core.Segment, ExactTrajectory, PiecewiseThrustTrajectory, MinSnapTrajectory))
+    """Whether :func:`tofly.flat.flat_outputs` takes ``traj``."""
+    if isinstance(traj, (_core.Segment, ExactTrajectory, PiecewiseThrustTrajectory, MinSnapTrajectory)):
+        return True
+    if isinstance(traj, RampThrustTrajectory):  # taken by flat_outputs in later versions of tofly.flat
+        try:
+            flat_outputs(traj, [0.0])
+        except InvalidInputError:
+            return False
+        return True
+    return False
 
 
 def _gravity_of(traj: Any) -> np.ndarray:
@@ -159,8 +168,13 @@ class RotorpyTrajectory:
         if self.exact:
             f = flat_outputs(self.traj, t, yaw=self.yaw_policy if with_yaw else 0.0)
             # NaN only where the thrust direction is undefined (‖q‖ = 0 exactly, a zero-length segment).
-            out.update(x=f.position, x_dot=f.velocity, x_ddot=f.acceleration,
-                       x_dddot=np.nan_to_num(f.jerk, nan=0.0), x_ddddot=np.nan_to_num(f.snap, nan=0.0))
+            out.update(
+                x=f.position,
+                x_dot=f.velocity,
+                x_ddot=f.acceleration,
+                x_dddot=np.nan_to_num(f.jerk, nan=0.0),
+                x_ddddot=np.nan_to_num(f.snap, nan=0.0),
+            )
             if self.duration == 0.0:  # nothing to fly: the hold of the end (below), from the start
                 for k in ("x_ddot", "x_dddot", "x_ddddot"):
                     out[k] = np.zeros_like(out[k])
@@ -173,8 +187,13 @@ class RotorpyTrajectory:
             edges = self.traj.node_times
             k = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(self.traj.piece_durations) - 1)
             jerk = self.traj.piece_jerk[k]
-            out.update(x=np.asarray(s.position, float), x_dot=np.asarray(s.velocity, float),
-                       x_ddot=np.asarray(s.acceleration, float), x_dddot=jerk, x_ddddot=np.zeros_like(jerk))
+            out.update(
+                x=np.asarray(s.position, float),
+                x_dot=np.asarray(s.velocity, float),
+                x_ddot=np.asarray(s.acceleration, float),
+                x_dddot=jerk,
+                x_ddddot=np.zeros_like(jerk),
+            )
             if with_yaw:
                 out.update(yaw=np.full(t.size, float(self.yaw_policy)), yaw_dot=np.zeros(t.size))
             return out
@@ -188,8 +207,13 @@ class RotorpyTrajectory:
             snap = (a_p - 2.0 * a_c + a_m) / (h * h)
         else:
             snap = np.zeros_like(jerk)
-        out.update(x=np.asarray(s.position, float), x_dot=np.asarray(s.velocity, float),
-                   x_ddot=np.asarray(s.acceleration, float), x_dddot=jerk, x_ddddot=snap)
+        out.update(
+            x=np.asarray(s.position, float),
+            x_dot=np.asarray(s.velocity, float),
+            x_ddot=np.asarray(s.acceleration, float),
+            x_dddot=jerk,
+            x_ddddot=snap,
+        )
         if with_yaw:
             out.update(yaw=np.full(t.size, float(self.yaw_policy)), yaw_dot=np.zeros(t.size))
         return out

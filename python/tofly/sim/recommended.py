@@ -63,13 +63,15 @@ class Measurement:
 
 
 #: The measured recommendations, by rotorpy preset name (see the module for how they were found).
-MEASURED: Mapping[str, Measurement] = MappingProxyType({
-    "crazyflie": Measurement(
-        margin=0.58,
-        note="benches/bench_sim_tracking.py: survey optimal trackable up to 0.58 (24.62 s, 0.483 m), "
-             "0.59 fails (0.502 m); SE3Control, aero on, 100 Hz",
-    ),
-})
+MEASURED: Mapping[str, Measurement] = MappingProxyType(
+    {
+        "crazyflie": Measurement(
+            margin=0.58,
+            note="benches/bench_sim_tracking.py: survey optimal trackable up to 0.58 (24.62 s, 0.483 m), "
+            "0.59 fails (0.502 m); SE3Control, aero on, 100 Hz",
+        ),
+    }
+)
 
 
 def recommended_limits(vehicle: Vehicle | str = "crazyflie") -> Limits:
@@ -92,5 +94,10 @@ def recommended_limits(vehicle: Vehicle | str = "crazyflie") -> Limits:
             "benches/bench_sim_tracking.py, or tofly.sim.track on your own plans"
         )
     m = MEASURED[key]
-    return Limits(accel_max=v.accel_max(m.margin), max_tilt=m.max_tilt, max_thrust_rate=m.max_thrust_rate,
-                  max_speed=m.max_speed, hover_ends=m.hover_ends)
+    return Limits(
+        accel_max=v.accel_max(m.margin),
+        max_tilt=m.max_tilt,
+        max_thrust_rate=m.max_thrust_rate,
+        max_speed=m.max_speed,
+        hover_ends=m.hover_ends,
+    )

@@ -41,12 +41,28 @@ from ._rotorpy import load_params, require_rotorpy
 from .adapter import ROTORPY_GRAVITY, RotorpyTrajectory
 from .vehicle import Vehicle, as_vehicle
 
-__all__ = ["TRACKABLE_ERROR", "TRACKABLE_SATURATION", "TrackResult", "track"]
+__all__ = [
+    "MAX_KD_ATT_STEP",
+    "TRACKABLE_ERROR",
+    "TRACKABLE_SATURATION",
+    "TrackResult",
+    "default_rate",
+    "track",
+]
 
 #: Largest tracking error of a trackable flight, m (issue 16).
 TRACKABLE_ERROR = 0.5
 #: Largest fraction of time with a rotor at its limit of a trackable flight (issue 16).
 TRACKABLE_SATURATION = 0.05
+#: SE3Control's attitude D gain where the vehicle's params give none (rotorpy 3.0.0).
+_SE3_KD_ATT = 57.0
+#: Largest ``kd_att / rate_hz`` of a flight with rotorpy's SE3 controller. Its attitude loop commands a
+#: moment ``−kd_att ω`` held over each step, stable as a discrete loop only for ``kd_att × step`` below
+#: about 2 (``|1 − kd_att × step| < 1``), and the motor lag shrinks that. Measured on the Crazyflie Brushless
+#: (kd_att 361.6 /s), a 2 s minimum-snap hop: rotors chatter between their limits at 1.8 (200 Hz: 30 %
+#: saturated), 2.4 (150 Hz) and 3.6 (100 Hz: 83 %), and the flight is the same to 1 mm at 1.2 (300 Hz),
+#: 0.9 and 0.72 (500 Hz: 0 %).
+MAX_KD_ATT_STEP = 1.25
 #: Default time flown after the end, s: several times the closed loop's settling time (the SE3 gains
 #: kp = 6.5, kd = 4 per s² and s give a time constant of about 0.6 s horizontally).
 DEFAULT_SETTLE = 1.0
@@ -125,25 +141,35 @@ class TrackResult:
     def as_dict(self) -> dict[str, Any]:
         """The figures (no arrays) as plain Python values, for a JSON summary."""
         return {
-            "vehicle": self.vehicle, "controller": self.controller, "duration_s": self.duration,
-            "settle_s": self.settle, "rate_hz": self.rate_hz, "steps": int(self.time.size),
-            "max_error_m": self.max_error, "max_error_time_s": self.max_error_time,
-            "rms_error_m": self.rms_error, "saturation": self.saturation,
+            "vehicle": self.vehicle,
+            "controller": self.controller,
+            "duration_s": self.duration,
+            "settle_s": self.settle,
+            "rate_hz": self.rate_hz,
+            "steps": int(self.time.size),
+            "max_error_m": self.max_error,
+            "max_error_time_s": self.max_error_time,
+            "rms_error_m": self.rms_error,
+            "saturation": self.saturation,
             "max_body_rate_rad_s": self.max_body_rate,
-            "reference_peak_thrust_m_s2": self.reference_peak_thrust, "thrust_fraction": self.thrust_fraction,
+            "reference_peak_thrust_m_s2": self.reference_peak_thrust,
+            "thrust_fraction": self.thrust_fraction,
             "final_error_m": float(self.error[-1]),
-            "exit_status": self.exit_status, "completed": self.completed,
+            "exit_status": self.exit_status,
+            "completed": self.completed,
             "trackable": self.trackable(),
             "criterion": {"max_error_m": TRACKABLE_ERROR, "saturation": TRACKABLE_SATURATION},
         }
 
     def __str__(self) -> str:
         verdict = "trackable" if self.trackable() else "NOT trackable"
-        return (f"{self.vehicle} / {self.controller}: {self.duration:.3f} s (+{self.settle:g} s settle), "
-                f"max error {self.max_error:.3f} m at {self.max_error_time:.2f} s, "
-                f"rms {self.rms_error:.3f} m, "
-                f"saturation {100 * self.saturation:.1f} %, max body rate {self.max_body_rate:.2f} rad/s, "
-                f"{self.exit_status}: {verdict}")
+        return (
+            f"{self.vehicle} / {self.controller}: {self.duration:.3f} s (+{self.settle:g} s settle), "
+            f"max error {self.max_error:.3f} m at {self.max_error_time:.2f} s, "
+            f"rms {self.rms_error:.3f} m, "
+            f"saturation {100 * self.saturation:.1f} %, max body rate {self.max_body_rate:.2f} rad/s, "
+            f"{self.exit_status}: {verdict}"
+        )
 
 
 def _controller(controller: Any, params: dict[str, Any]) -> tuple[Any, str]:
@@ -163,9 +189,17 @@ def _controller(controller: Any, params: dict[str, Any]) -> tuple[Any, str]:
     return controller, type(controller).__name__
 
 
-def track(traj: Any, vehicle: Vehicle | str = "crazyflie", controller: Any = "se3", *, yaw: Any = 0.0,
-          rate_hz: float = 100.0, settle: float = DEFAULT_SETTLE, seed: int = 0,
-          aero: bool = True) -> TrackResult:
+def track(
+    traj: Any,
+    vehicle: Vehicle | str = "crazyflie",
+    controller: Any = "se3",
+    *,
+    yaw: Any = 0.0,
+    rate_hz: float | None = None,
+    settle: float = DEFAULT_SETTLE,
+    seed: int = 0,
+    aero: bool = True,
+) -> TrackResult:
     """Fly ``traj`` in rotorpy on ``vehicle`` with ``controller`` and measure the tracking (see the module).
 
     Parameters
@@ -179,8 +213,10 @@ def track(traj: Any, vehicle: Vehicle | str = "crazyflie", controller: Any = "se
         returning ``cmd_motor_speeds``.
     yaw
         The yaw policy of the reference (:class:`~tofly.sim.adapter.RotorpyTrajectory`).
-    rate_hz : float
-        Simulator and controller rate, Hz (rotorpy's default 100).
+    rate_hz : float, optional
+        Simulator and controller rate, Hz. Default: rotorpy's 100, or for the ``"se3"`` controller the
+        smallest multiple of 100 Hz at which its attitude loop is stable (:func:`default_rate`): 300 Hz for
+        ``crazyfliebrushless``. A rate too low for SE3's attitude gain is refused.
     settle : float
         Seconds flown after the end of the trajectory (default 1).
     seed : int
@@ -196,16 +232,18 @@ def track(traj: Any, vehicle: Vehicle | str = "crazyflie", controller: Any = "se
         A bad argument, a vehicle without a rotorpy model, or a trajectory planned in another gravity.
     """
     v = as_vehicle(vehicle)
-    rate = positive_float("rate_hz", rate_hz)
+    if rate_hz is not None:
+        positive_float("rate_hz", rate_hz)
     settle = non_negative_float("settle", settle)
     if not is_integer(seed) or seed < 0:
         raise InvalidInputError(f"seed must be a non-negative integer, got {show(seed)}")
     if not isinstance(aero, bool):
         raise InvalidInputError(f"aero must be True or False, got {show(aero)}")
-    ref = RotorpyTrajectory(traj, yaw=yaw, rate_hz=rate)
     require_rotorpy()
     params = load_params(v)
     ctrl, ctrl_name = _controller(controller, params)
+    rate = _rate(rate_hz, params, ctrl_name == "se3")
+    ref = RotorpyTrajectory(traj, yaw=yaw, rate_hz=rate)
 
     from rotorpy.estimators.nullestimator import NullEstimator
     from rotorpy.sensors.external_mocap import MotionCapture
@@ -220,22 +258,60 @@ def track(traj: Any, vehicle: Vehicle | str = "crazyflie", controller: Any = "se
     hover = math.sqrt(params["mass"] * ROTORPY_GRAVITY / (n_rot * params["k_eta"]))
     psi = float(start["yaw"])
     initial = {
-        "x": np.array(start["x"], float), "v": np.array(start["x_dot"], float),
-        "q": np.array([0.0, 0.0, math.sin(psi / 2), math.cos(psi / 2)]), "w": np.zeros(3),
-        "wind": np.zeros(3), "rotor_speeds": np.full(n_rot, hover),
+        "x": np.array(start["x"], float),
+        "v": np.array(start["x_dot"], float),
+        "q": np.array([0.0, 0.0, math.sin(psi / 2), math.cos(psi / 2)]),
+        "w": np.zeros(3),
+        "wind": np.zeros(3),
+        "rotor_speeds": np.full(n_rot, hover),
     }
     model = Multirotor(params, initial_state=initial, control_abstraction="cmd_motor_speeds", aero=aero)
     world = World.empty(_extents(ref))
     state_before = np.random.get_state()
     np.random.seed(seed)
     try:
-        out = simulate(world, initial, model, ctrl, ref, NoWind(), Imu(sampling_rate=rate),
-                       MotionCapture(sampling_rate=rate, with_artifacts=False), NullEstimator(),
-                       ref.duration + settle, 1.0 / rate, 0.25, False, terminate=False)
+        out = simulate(
+            world,
+            initial,
+            model,
+            ctrl,
+            ref,
+            NoWind(),
+            Imu(sampling_rate=rate),
+            MotionCapture(sampling_rate=rate, with_artifacts=False),
+            NullEstimator(),
+            ref.duration + settle,
+            1.0 / rate,
+            0.25,
+            False,
+            terminate=False,
+        )
     finally:
         np.random.set_state(state_before)
     time, state, control, flat, exit_status = out[0], out[1], out[2], out[3], out[8]
     return _result(v, ctrl_name, ref, settle, rate, params, time, state, control, flat, exit_status)
+
+
+def default_rate(params: dict[str, Any]) -> float:
+    """The simulator rate for rotorpy's SE3 controller on a vehicle, Hz: the smallest multiple of 100 Hz with
+    ``kd_att / rate ≤`` :data:`MAX_KD_ATT_STEP` (100 Hz for the Crazyflie, Hummingbird and PX4 SIH,
+    300 Hz for the Crazyflie Brushless, whose ``kd_att`` is 361.6 /s)."""
+    kd = float(params.get("kd_att", _SE3_KD_ATT))
+    return 100.0 * max(1, math.ceil(kd / (MAX_KD_ATT_STEP * 100.0)))
+
+
+def _rate(rate_hz: float | None, params: dict[str, Any], se3: bool) -> float:
+    if rate_hz is None:
+        return default_rate(params) if se3 else 100.0
+    rate = positive_float("rate_hz", rate_hz)
+    kd = float(params.get("kd_att", _SE3_KD_ATT))
+    if se3 and kd / rate > MAX_KD_ATT_STEP:
+        raise InvalidInputError(
+            f"at {show(rate)} Hz rotorpy's SE3 attitude loop (kd_att = {show(kd)} /s) chatters between the "
+            f"rotor limits (kd_att / rate = {show(kd / rate)} > {MAX_KD_ATT_STEP:g}): use rate_hz >= "
+            f"{show(math.ceil(kd / MAX_KD_ATT_STEP))}, or leave it out for {show(default_rate(params))}"
+        )
+    return rate
 
 
 def _extents(ref: RotorpyTrajectory) -> tuple[float, ...]:
@@ -245,9 +321,19 @@ def _extents(ref: RotorpyTrajectory) -> tuple[float, ...]:
     return (lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])
 
 
-def _result(v: Vehicle, ctrl_name: str, ref: RotorpyTrajectory, settle: float, rate: float,
-            params: dict[str, Any], time: np.ndarray, state: dict[str, np.ndarray],
-            control: dict[str, np.ndarray], flat: dict[str, np.ndarray], exit_status: Any) -> TrackResult:
+def _result(
+    v: Vehicle,
+    ctrl_name: str,
+    ref: RotorpyTrajectory,
+    settle: float,
+    rate: float,
+    params: dict[str, Any],
+    time: np.ndarray,
+    state: dict[str, np.ndarray],
+    control: dict[str, np.ndarray],
+    flat: dict[str, np.ndarray],
+    exit_status: Any,
+) -> TrackResult:
     x, xr = np.asarray(state["x"], float), np.asarray(flat["x"], float)
     err = np.linalg.norm(x - xr, axis=1)
     k = int(np.argmax(err))
@@ -259,14 +345,29 @@ def _result(v: Vehicle, ctrl_name: str, ref: RotorpyTrajectory, settle: float, r
     peak = float(np.max(np.linalg.norm(np.asarray(flat["x_ddot"], float) - g, axis=1)))
     name = getattr(exit_status, "name", str(exit_status))
     return TrackResult(
-        vehicle=v.name, controller=ctrl_name, duration=ref.duration, settle=settle, rate_hz=rate,
-        time=np.asarray(time, float), position=x, velocity=np.asarray(state["v"], float),
-        attitude=np.asarray(state["q"], float), body_rates=w,
-        rotor_speeds=np.asarray(state["rotor_speeds"], float), commanded_rotor_speeds=cmd,
+        vehicle=v.name,
+        controller=ctrl_name,
+        duration=ref.duration,
+        settle=settle,
+        rate_hz=rate,
+        time=np.asarray(time, float),
+        position=x,
+        velocity=np.asarray(state["v"], float),
+        attitude=np.asarray(state["q"], float),
+        body_rates=w,
+        rotor_speeds=np.asarray(state["rotor_speeds"], float),
+        commanded_rotor_speeds=cmd,
         rotor_speed_range=(lo, hi),
-        reference_position=xr, reference_velocity=np.asarray(flat["x_dot"], float), error=err,
-        max_error=float(err[k]), max_error_time=float(time[k]), rms_error=float(np.sqrt(np.mean(err**2))),
-        saturation=float(np.mean(clipped)), max_body_rate=float(np.max(np.linalg.norm(w, axis=1))),
-        reference_peak_thrust=peak, thrust_fraction=peak / v.full_thrust_accel, exit_status=name,
+        reference_position=xr,
+        reference_velocity=np.asarray(flat["x_dot"], float),
+        error=err,
+        max_error=float(err[k]),
+        max_error_time=float(time[k]),
+        rms_error=float(np.sqrt(np.mean(err**2))),
+        saturation=float(np.mean(clipped)),
+        max_body_rate=float(np.max(np.linalg.norm(w, axis=1))),
+        reference_peak_thrust=peak,
+        thrust_fraction=peak / v.full_thrust_accel,
+        exit_status=name,
         completed=name == "TIMEOUT",
     )

@@ -49,16 +49,32 @@ class Preset:
 
 #: rotorpy 3.0.0's vehicles, by name. Thrust to weight (with g = 9.81): crazyflie 1.95, crazyfliebrushless
 #: 3.61, hummingbird 10.2, px4_sihsim_quadx 2.04.
-PRESETS: Mapping[str, Preset] = MappingProxyType({
-    "crazyflie": Preset("rotorpy.vehicles.crazyflie_params", 0.03, 2.3e-08, 2500.0, 4,
-                        "Crazyflie 2.0 (30 g, Forster 2015)"),
-    "crazyfliebrushless": Preset("rotorpy.vehicles.crazyfliebrushless_params", 0.044, 4.052e-08, 3100.0, 4,
-                                 "Crazyflie Brushless with guards (44 g)"),
-    "hummingbird": Preset("rotorpy.vehicles.hummingbird_params", 0.5, 5.57e-06, 1500.0, 4,
-                          "AscTec Hummingbird (500 g)"),
-    "px4_sihsim_quadx": Preset("rotorpy.vehicles.px4_sihsim_quadx_params", 1.0, 5e-06, 1000.0, 4,
-                               "PX4 SIH quad-X (1 kg)"),
-})
+PRESETS: Mapping[str, Preset] = MappingProxyType(
+    {
+        "crazyflie": Preset(
+            "rotorpy.vehicles.crazyflie_params",
+            0.03,
+            2.3e-08,
+            2500.0,
+            4,
+            "Crazyflie 2.0 (30 g, Forster 2015)",
+        ),
+        "crazyfliebrushless": Preset(
+            "rotorpy.vehicles.crazyfliebrushless_params",
+            0.044,
+            4.052e-08,
+            3100.0,
+            4,
+            "Crazyflie Brushless with guards (44 g)",
+        ),
+        "hummingbird": Preset(
+            "rotorpy.vehicles.hummingbird_params", 0.5, 5.57e-06, 1500.0, 4, "AscTec Hummingbird (500 g)"
+        ),
+        "px4_sihsim_quadx": Preset(
+            "rotorpy.vehicles.px4_sihsim_quadx_params", 1.0, 5e-06, 1000.0, 4, "PX4 SIH quad-X (1 kg)"
+        ),
+    }
+)
 
 
 def _rotor_thrust(k_eta: float, rotor_speed_max: float, num_rotors: int) -> float:
@@ -107,14 +123,28 @@ class Vehicle:
 
     # ---------------------------------------------------------------------------- constructors
     @classmethod
-    def from_thrust(cls, mass: float, max_thrust: float, *, name: str = "custom",
-                    gravity: tuple[float, float, float] = GRAVITY) -> Vehicle:
+    def from_thrust(
+        cls,
+        mass: float,
+        max_thrust: float,
+        *,
+        name: str = "custom",
+        gravity: tuple[float, float, float] = GRAVITY,
+    ) -> Vehicle:
         """A vehicle of ``mass`` (kg) whose rotors give at most ``max_thrust`` (N) together."""
         return cls(name, mass, max_thrust, gravity)
 
     @classmethod
-    def from_rotors(cls, mass: float, *, k_eta: float, rotor_speed_max: float, num_rotors: int = 4,
-                    name: str = "custom", gravity: tuple[float, float, float] = GRAVITY) -> Vehicle:
+    def from_rotors(
+        cls,
+        mass: float,
+        *,
+        k_eta: float,
+        rotor_speed_max: float,
+        num_rotors: int = 4,
+        name: str = "custom",
+        gravity: tuple[float, float, float] = GRAVITY,
+    ) -> Vehicle:
         """A vehicle of ``mass`` (kg) with ``num_rotors`` rotors of thrust ``k_eta ω²`` (N, ω in rad/s) up to
         ``rotor_speed_max`` (rad/s), rotorpy's rotor model."""
         return cls(name, mass, _rotor_thrust(k_eta, rotor_speed_max, num_rotors), gravity)
@@ -180,8 +210,10 @@ class Vehicle:
 
     def describe(self) -> str:
         """One line: name, mass, thrust and thrust to weight."""
-        return (f"{self.name}: {self.mass * 1e3:.4g} g, {self.max_thrust:.4g} N of thrust "
-                f"({self.full_thrust_accel:.4g} m/s², thrust/weight {self.thrust_to_weight:.3g})")
+        return (
+            f"{self.name}: {self.mass * 1e3:.4g} g, {self.max_thrust:.4g} N of thrust "
+            f"({self.full_thrust_accel:.4g} m/s², thrust/weight {self.thrust_to_weight:.3g})"
+        )
 
 
 def as_vehicle(vehicle: Vehicle | str) -> Vehicle:
