@@ -15,6 +15,7 @@ from typing import NoReturn
 from ..defaults import PAPER_DRONE
 from ..errors import InvalidInputError, OutputError
 from ..io.files import PathLike
+from ..limits import Limits
 from ..nlp import ProgressCallback
 
 Subparsers = argparse._SubParsersAction
@@ -42,6 +43,27 @@ def add_vehicle_args(p: argparse.ArgumentParser, *, scalar_gravity: bool = False
     else:
         p.add_argument("--gravity", type=float, nargs=3, default=drone.gravity, metavar=("GX", "GY", "GZ"),
                        help="gravity, m/s² (default {:g} {:g} {:g})".format(*drone.gravity))
+
+
+def add_limit_args(p: argparse.ArgumentParser) -> None:
+    """The optional :class:`~tofly.Limits` beyond ``--accel-max``; read them with :func:`limits_of`."""
+    g = p.add_argument_group("limits (tofly.Limits; none by default: the paper's model)")
+    g.add_argument("--max-speed", type=float, help="speed limit along the whole path, m/s")
+    g.add_argument("--max-climb", type=float, help="climb-rate limit, m/s")
+    g.add_argument("--max-descent", type=float, help="descent-rate limit, m/s")
+    g.add_argument("--max-tilt", type=float, help="largest angle of the thrust from up, degrees (at most 90)")
+    g.add_argument("--max-thrust-rate", type=float, help="bound on the rate of change of the thrust, m/s³")
+    g.add_argument("--hover-ends", action="store_true",
+                   help="start and end the thrust at hover (needs --max-thrust-rate)")
+
+
+def limits_of(args: argparse.Namespace) -> Limits | None:
+    """The :class:`~tofly.Limits` of the flags of :func:`add_limit_args`, or None when none is given."""
+    names = ("max_speed", "max_climb", "max_descent", "max_tilt", "max_thrust_rate")
+    given = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    if not given and not args.hover_ends:
+        return None
+    return Limits(accel_max=args.accel_max, hover_ends=args.hover_ends, **given)
 
 
 def gravity_of(args: argparse.Namespace) -> tuple[float, float, float]:

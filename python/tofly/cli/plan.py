@@ -18,7 +18,15 @@ from ..io.files import check_not_inputs
 from ..io.readers import read_waypoints
 from ..io.samples import TIME_EPS, write_trajectory_csv, write_trajectory_json
 from ..planner import plan
-from ._common import Subparsers, add_vehicle_args, gravity_of, ipopt_progress, write_together
+from ._common import (
+    Subparsers,
+    add_limit_args,
+    add_vehicle_args,
+    gravity_of,
+    ipopt_progress,
+    limits_of,
+    write_together,
+)
 
 #: Default ``--dt`` of the CSV, s: 100 samples a second, a usual rate for streaming setpoints to a
 #: flight controller; a 30 s flight is then 3,001 rows, far below MAX_SAMPLES.
@@ -33,6 +41,7 @@ def add_parser(sub: Subparsers) -> None:
     p = sub.add_parser("plan", help="minimum-time flight through waypoints (paper, section III)")
     p.add_argument("waypoints", help="file of x, y, z rows in metres (CSV or whitespace)")
     add_vehicle_args(p)
+    add_limit_args(p)
     p.add_argument("--method", choices=("optimal", "pmp", "nlp"), default="optimal",
                    help="optimal: exact segments, optimal waypoint velocities (default); pmp: exact "
                         "segments, the NLP's velocities; nlp: the paper's NLP")
@@ -62,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     with ipopt_progress(not args.quiet and uses_nlp) as progress:
         traj = plan(wp, accel_max=args.accel_max, gravity=gravity_of(args), speed_cap=args.speed_cap,
                     method=args.method, init=args.init, switching_points=args.switching_points,
-                    progress=progress)
+                    progress=progress, limits=limits_of(args))
     summary: dict[str, object] = {
         "method": traj.method,
         "waypoints": len(wp),
@@ -74,6 +83,10 @@ def run(args: argparse.Namespace) -> int:
         summary["nlp_iterations"] = traj.nlp.iterations
     if traj.optimizer is not None:
         summary["optimizer"] = dataclasses.asdict(traj.optimizer)
+    if traj.limits is not None:
+        summary["limits"] = dataclasses.asdict(traj.limits)
+    if traj.certificate is not None:
+        summary["lower_bound_s"] = traj.certificate.lower_bound
     if outputs:
         # Rows: the multiples of dt below the duration, and the end.
         rows = math.ceil(traj.duration / args.dt) + 1
@@ -101,10 +114,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"tofly plan: {len(wp)} waypoints, method {traj.method}")
     nlp = f"   (NLP: {traj.nlp.total_time:.6f} s)" if traj.nlp is not None else ""
     print(f"  flight time   {traj.duration:.6f} s{nlp}")
+    if traj.limits is not None:
+        print(f"  limits        {traj.limits.describe()}")
+    if traj.certificate is not None:
+        print(f"  lower bound   {traj.certificate.lower_bound:.6f} s (proven)")
     if traj.optimizer is not None:
         o = traj.optimizer
-        print(f"  optimiser     {o.stop} after {o.iterations} Newton iterations, "
-              f"largest costate jump {o.projected_gradient:.1e}")
+        what = ("IPOPT iterations, dual infeasibility" if traj.method == "direct"
+                else "Newton iterations, largest costate jump")
+        print(f"  optimiser     {o.stop} after {o.iterations} {what} {o.projected_gradient:.1e}")
     if args.csv:
         print(f"  trajectory    {args.csv}")
     if args.trajectory:

@@ -13,6 +13,7 @@ an autopilot takes for the same mission at its DO_CHANGE_SPEED values
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -29,7 +30,7 @@ from ..io.samples import write_trajectory_csv, write_trajectory_json
 from ..plots import plot_survey, require_matplotlib
 from ..report import build_report
 from ..survey import CAMERAS, PATTERNS, Camera, Region, SurveyPlan, plan_survey
-from ._common import Subparsers, add_vehicle_args, gravity_of, ipopt_progress
+from ._common import Subparsers, add_limit_args, add_vehicle_args, gravity_of, ipopt_progress, limits_of
 
 #: The files that ``tofly survey`` writes into ``--out`` (and ``report/`` with ``--report``).
 OUTPUTS = ("survey.plan", "survey.waypoints", "trajectory.csv", "trajectory.json", "survey.png",
@@ -66,6 +67,7 @@ def add_parser(sub: Subparsers) -> None:
     p.add_argument("--angle", type=float, default=0.0, help="grid angle, degrees clockwise from north")
     p.add_argument("--entry", type=int, default=0, choices=range(4), help="entry corner 0..3")
     add_vehicle_args(p, scalar_gravity=True)
+    add_limit_args(p)
     p.add_argument("--cruise-speed", type=float, default=5.0, help="QGC cruise speed for its time estimate")
     p.add_argument("--exposure", type=float, default=None, help="exposure time, s (sets a blur speed cap)")
     p.add_argument("--blur-px", type=float, default=1.0, help="allowed motion blur, px (default 1)")
@@ -133,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
             overlap=tuple(args.overlap), pattern=args.pattern, angle_deg=args.angle, entry=args.entry,
             center=args.center, radius=args.radius, layer_altitudes=args.layer_altitudes, wall=args.wall,
             heights=args.heights, cruise_speed=args.cruise_speed, exposure=args.exposure,
-            blur_px=args.blur_px, method=args.method, progress=progress,
+            blur_px=args.blur_px, method=args.method, progress=progress, limits=limits_of(args),
         )
     spec = SurveySpec(
         polygon_enu=np.asarray(_exterior(region)), camera=camera, distance_to_surface=sp.distance_to_surface,
@@ -183,6 +185,8 @@ def _summary(sp: SurveyPlan) -> dict[str, Any]:
         "max_off_transect_m": q.max_off_transect,
         "max_capture_speed_m_s": float(np.max(q.capture_speeds)),
         "caps_respected": q.caps_respected,
+        "method": sp.trajectory.method,
+        "limits": None if sp.trajectory.limits is None else dataclasses.asdict(sp.trajectory.limits),
     }
 
 
@@ -190,7 +194,9 @@ def _print(sp: SurveyPlan, cruise_speed: float, out: Path) -> None:
     q = sp.quality
     print(f"tofly survey: {len(sp.capture_points)} capture points, lanes {sp.lane_spacing:.2f} m apart, "
           f"shots every {sp.trigger_distance:.2f} m")
-    print(f"  flight time              {q.flight_time:.3f} s")
+    print(f"  flight time              {q.flight_time:.3f} s ({sp.trajectory.method})")
+    if sp.trajectory.limits is not None:
+        print(f"  limits                   {sp.trajectory.limits.describe()}")
     print(f"  constant-speed estimate  {q.constant_speed_time:.3f} s at {cruise_speed} m/s (QGC style)")
     print(f"  autopilot at the mission's speeds {sp.autopilot_time:.3f} s ({len(sp.mission.speeds)} speed "
           "items; PX4 model)")

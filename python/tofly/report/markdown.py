@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,14 @@ def summary(p: ReportPlans) -> dict[str, Any]:
             "waypoints": len(p.waypoints),
             "waypoints_m": p.waypoints.tolist(),
         },
-        "total_time_s": {"minsnap": t_ms, "nlp": t_nlp, "pmp": t_pmp, "optimal": t_opt},
+        "total_time_s": {"minsnap": t_ms, "nlp": t_nlp, "pmp": t_pmp, "optimal": t_opt,
+                         "limited": p.limited.duration},
+        "limited": {
+            "limits": dataclasses.asdict(p.limited.limits) if p.limited.limits is not None else None,
+            "method": p.limited.method,
+            "lower_bound_s": p.limited.certificate.lower_bound if p.limited.certificate else None,
+            "cost_percent": (p.limited.duration / t_opt - 1.0) * 100.0,
+        },
         "compute_time_s": dict(p.compute_seconds),
         "minsnap_penalty_percent": (t_ms / t_opt - 1.0) * 100.0,
         "minsnap_note": p.minsnap_note,
@@ -129,6 +137,12 @@ def _total_times(p: ReportPlans, s: dict[str, Any]) -> list[str]:
         f"| NLP, direct interpolation, K = 1 | {tot['nlp']:.4f} | {sec['nlp']:.3f} |",
         f"| PMP extension, K = 1 | {tot['pmp']:.4f} | {sec['pmp']:.3f} |",
         f"| tofly optimal | {tot['optimal']:.4f} | {sec['optimal']:.3f} |",
+        f"| tofly within limits ({p.limited.limits.describe() if p.limited.limits else 'none'}) | "
+        f"{tot['limited']:.4f} | {sec['limited']:.3f} |",
+        "",
+        f"The limited plan ({p.limited.method} method) is what a quadrotor's attitude loop can follow: "
+        f"its limits cost {s['limited']['cost_percent']:.1f} % over the unlimited optimum, and every limit "
+        "was verified on it before it was returned.",
         "",
         "Compute times are wall-clock (`time.perf_counter`) around each planning call, in this order; the "
         "PMP extension's includes its own NLP solve, and the first NLP call may include building the "

@@ -14,13 +14,14 @@ from numpy.typing import ArrayLike
 from .._core import Sample
 from .._validate import waypoint_problem
 from ..defaults import PAPER_DRONE
+from ..limits import Limits
 from ..minsnap import MinSnapTrajectory, min_snap_plan
 from ..nlp import check_nlp_size
 from ..planner import plan
 from ..survey.mission import zigzag
 from ..trajectory import Flight, Trajectory
 
-__all__ = ["SAMPLES", "SWITCHING_POINTS", "ReportPlans", "plan_methods"]
+__all__ = ["REPORT_LIMITS", "SAMPLES", "SWITCHING_POINTS", "ReportPlans", "plan_methods"]
 
 #: Switching points of the NLP swept in figure 6.
 SWITCHING_POINTS = (1, 2, 3, 4, 5, 6)
@@ -28,6 +29,10 @@ SWITCHING_POINTS = (1, 2, 3, 4, 5, 6)
 #: summary's largest minimum-snap thrust. On the built-in survey's ~30 s that is one every ~10 ms,
 #: finer than a figure resolves; the thrust bound itself is met exactly by minimum snap's own fit.
 SAMPLES = 3000
+#: The limits of the report's limited plan, beside the thrust bound: a top speed of 5 m/s (QGC's default
+#: survey speed), the thrust within 45° of up, a thrust rate of 20 m/s³ (a quarter turn of the thrust
+#: in about 0.8 s at hover) and hover at both ends: a plan that a quadrotor's attitude loop can follow.
+REPORT_LIMITS = {"max_speed": 5.0, "max_tilt": 45.0, "max_thrust_rate": 20.0, "hover_ends": True}
 
 
 @dataclass(frozen=True)
@@ -52,9 +57,11 @@ class ReportPlans:
         NLP and PMP-extension plans by number of switching points K.
     optimal : Trajectory
         tofly's optimal method.
+    limited : Trajectory
+        tofly's plan within :data:`REPORT_LIMITS` (``plan(..., limits=...)``).
     compute_seconds : dict of str to float
         Wall-clock time (``time.perf_counter``) of the calls for ``"minsnap"``, ``"nlp"`` (K = 1),
-        ``"pmp"`` (K = 1, including its own NLP solve) and ``"optimal"``.
+        ``"pmp"`` (K = 1, including its own NLP solve), ``"optimal"`` and ``"limited"``.
     """
 
     waypoints: np.ndarray
@@ -66,6 +73,7 @@ class ReportPlans:
     nlp: dict[int, Trajectory]
     pmp: dict[int, Trajectory]
     optimal: Trajectory
+    limited: Trajectory
     compute_seconds: dict[str, float]
 
 
@@ -118,6 +126,8 @@ def plan_methods(
     nlp1, seconds["nlp"] = _timed(lambda: plan(wp, method="nlp", speed_cap=speed_cap, **common))
     pmp1, seconds["pmp"] = _timed(lambda: plan(wp, method="pmp", speed_cap=speed_cap, **common))
     opt, seconds["optimal"] = _timed(lambda: plan(wp, method="optimal", speed_cap=speed_cap, **common))
+    limits = Limits(accel_max=amax, **REPORT_LIMITS)
+    lim, seconds["limited"] = _timed(lambda: plan(wp, speed_cap=speed_cap, limits=limits, gravity=tuple(g)))
     nlp, pmp = {1: nlp1}, {1: pmp1}
     for k in ks:
         if k != 1:
@@ -126,7 +136,7 @@ def plan_methods(
     return ReportPlans(
         waypoints=wp, accel_max=amax, gravity=(float(g[0]), float(g[1]), float(g[2])),
         speed_cap=None if speed_cap is None else float(speed_cap), minsnap=ms, minsnap_note=note,
-        nlp=nlp, pmp=pmp, optimal=opt, compute_seconds=seconds,
+        nlp=nlp, pmp=pmp, optimal=opt, limited=lim, compute_seconds=seconds,
     )
 
 

@@ -45,6 +45,7 @@ from .._validate import finite_float, finite_rows, is_integer, show
 from ..analysis import SurveyQuality, autopilot_mission_time, survey_quality
 from ..defaults import GRAVITY
 from ..errors import InvalidInputError
+from ..limits import Limits
 from ..nlp import ProgressCallback
 from ..planner import plan
 from ..trajectory import Trajectory
@@ -321,6 +322,7 @@ def plan_survey(
     blur_px: float = 1.0,
     method: Literal["optimal", "pmp", "nlp"] = "optimal",
     progress: ProgressCallback | None = None,
+    limits: Limits | None = None,
 ) -> SurveyPlan:
     """Plan a minimum-time survey of ``region`` with ``camera``.
 
@@ -356,6 +358,10 @@ def plan_survey(
         The waypoint-velocity method of :func:`tofly.plan`.
     progress : callable, optional
         IPOPT progress callback of :func:`tofly.plan` (methods ``"pmp"`` and ``"nlp"``).
+    limits : Limits, optional
+        :class:`~tofly.Limits` of the whole flight (its ``accel_max`` must equal ``accel_max``). With a
+        ``max_speed``, the transects are flown at the lesser of it and the camera's capture speed
+        (the waypoint caps above), and so is everything between them.
 
     Raises
     ------
@@ -388,7 +394,7 @@ def plan_survey(
     if exposure is not None:
         cap = min(cap, blur_speed_cap(gsd_cm, exposure, blur_px))
     traj = plan(points, accel_max=accel_max, gravity=gravity, speed_cap=None if not np.isfinite(cap) else cap,
-                method=method, progress=progress)
+                method=method, progress=progress, limits=limits)
     quality = survey_quality(traj, region, cruise_speed=cruise_speed, trigger_distance=trigger,
                              speed_caps=cap, transect_angle_deg=angle_deg if pattern in _GRIDDED else None)
     blur = blur_speed_cap(gsd_cm, exposure, blur_px) if exposure is not None else np.inf
