@@ -5,16 +5,20 @@ from __future__ import annotations
 import enum
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from . import _core
+from ._validate import as_float_array, is_integer
 from .defaults import GRAVITY, MAX_ROWS
-from .errors import InvalidInputError
+from .errors import InfeasibleError, InvalidInputError, ToflyError
+from .limits import Limits
+from .steering import steer
+from .trajectory import Trajectory
 
-__all__ = ["MAX_ROWS", "BatchStatus", "SteerStatus", "steer_many"]
-
+__all__ = ["MAX_ROWS", "BatchStatus", "LimitedBatchResult", "SteerStatus", "steer_many"]
 
 
 class BatchStatus(enum.IntEnum):
@@ -49,10 +53,11 @@ def steer_many(
     end_positions: Any,
     end_velocities: Any,
     *,
-    accel_max: float | np.ndarray,
+    accel_max: float | np.ndarray | None = None,
     gravity: Any = GRAVITY,
     progress: bool | Callable[[int, int], None] = False,
-) -> _core.BatchResult:
+    limits: Limits | None = None,
+) -> _core.BatchResult | LimitedBatchResult:
     """Solve B independent two-point problems in parallel, without a Python loop.
 
     Parameters
@@ -60,12 +65,17 @@ def steer_many(
     start_positions, start_velocities, end_positions, end_velocities
         (B, 3) arrays, B at most :data:`MAX_ROWS` (split larger sweeps into several calls).
     accel_max
-        A scalar or a (B,) array (m/s²).
+        A scalar or a (B,) array (m/s²). Give it or ``limits``.
     gravity
         One gravity vector for the whole batch (m/s²).
     progress
         ``True`` for a text progress bar on stderr, or a callable ``(done, total)``
-        called after each chunk of 65,536 problems.
+        called after each chunk of 65,536 problems (with ``limits``: after each problem).
+    limits
+        One :class:`~tofly.Limits` for the whole batch. Each row is then solved by
+        :func:`tofly.steer` with those limits, one after the other in Python (the exact solve is
+        microseconds; the direct method, where the exact trajectory breaks a limit, tenths of a
+        second), and the result is a :class:`LimitedBatchResult`.
 
     Returns
     -------
@@ -86,6 +96,14 @@ def steer_many(
     if not (isinstance(progress, bool) or callable(progress)):
         raise InvalidInputError(f"progress must be True, False or a callable (done, total), got {progress!r}")
     cb = _text_bar if progress is True else (progress or None)
+    if limits is not None:
+        if accel_max is not None:
+            raise InvalidInputError("steer_many: give accel_max or limits (limits.accel_max), not both")
+        return _steer_many_limited(
+            (start_positions, start_velocities, end_positions, end_velocities), limits, gravity, cb
+        )
+    if accel_max is None:
+        raise InvalidInputError("steer_many needs accel_max= (or limits=tofly.Limits(...))")
     return _core.steer_many(
         start_positions,
         start_velocities,
@@ -95,3 +113,82 @@ def steer_many(
         gravity=gravity,
         progress=cb,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class LimitedBatchResult:
+    """The results of ``steer_many(..., limits=...)``, one per problem in the order of the inputs.
+
+    Attributes
+    ----------
+    duration : numpy.ndarray, shape (B,)
+        s, NaN where unsolved; read-only.
+    status : numpy.ndarray of uint8, shape (B,)
+        :class:`BatchStatus` codes; read-only.
+    """
+
+    duration: np.ndarray
+    status: np.ndarray
+    _trajectories: tuple[Trajectory | None, ...]
+    _messages: tuple[str | None, ...]
+
+    def __len__(self) -> int:
+        return len(self._trajectories)
+
+    def _index(self, i: object) -> int:
+        if not is_integer(i) or not 0 <= int(i) < len(self):  # type: ignore[call-overload]
+            raise InvalidInputError(f"index must be an integer in 0..{len(self) - 1}, got {i!r}")
+        return int(i)  # type: ignore[call-overload]
+
+    def segment(self, i: int) -> Trajectory | None:
+        """The verified trajectory of problem ``i`` (an ExactTrajectory or RampThrustTrajectory), or
+        None if it was not solved."""
+        return self._trajectories[self._index(i)]
+
+    def message(self, i: int) -> str | None:
+        """Why problem ``i`` was not solved, or None if it was."""
+        return self._messages[self._index(i)]
+
+
+def _steer_many_limited(
+    arrays: tuple[Any, Any, Any, Any],
+    limits: Limits,
+    gravity: Any,
+    progress: Callable[[int, int], None] | None,
+) -> LimitedBatchResult:
+    names = ("start_positions", "start_velocities", "end_positions", "end_velocities")
+    rows = [as_float_array(a, n, (None, 3)) for a, n in zip(arrays, names, strict=True)]
+    b = len(rows[0])
+    if any(len(r) != b for r in rows):
+        raise InvalidInputError(
+            f"the four arrays must have the same number of rows, got {[len(r) for r in rows]}"
+        )
+    if b > MAX_ROWS:
+        raise InvalidInputError(f"{b:,} rows, more than the limit of {MAX_ROWS:,}")
+    duration = np.full(b, np.nan)
+    status = np.zeros(b, np.uint8)
+    trajs: list[Trajectory | None] = []
+    messages: list[str | None] = []
+    for i in range(b):
+        try:
+            traj = steer(*(r[i] for r in rows), limits=limits, gravity=gravity)
+        except ToflyError as exc:
+            kind = (
+                BatchStatus.INFEASIBLE
+                if isinstance(exc, InfeasibleError)
+                else BatchStatus.INVALID_INPUT
+                if isinstance(exc, InvalidInputError)
+                else BatchStatus.SOLVER_FAILURE
+            )
+            status[i] = kind
+            trajs.append(None)
+            messages.append(str(exc))
+        else:
+            duration[i] = traj.duration
+            trajs.append(traj)  # type: ignore[arg-type]
+            messages.append(None)
+        if progress is not None:
+            progress(i + 1, b)
+    duration.flags.writeable = False
+    status.flags.writeable = False
+    return LimitedBatchResult(duration, status, tuple(trajs), tuple(messages))

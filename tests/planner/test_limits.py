@@ -330,3 +330,24 @@ def test_flat_outputs_of_ramps() -> None:
     seg = tofly.steer(ORIGIN, ORIGIN, np.array([40.0, 10.0, 6.0]), ORIGIN, accel_max=A, gravity=G)
     verdict = flat.feasibility(seg).within(lim)
     assert not verdict["max_speed"] and not verdict["max_tilt"]
+
+
+def test_steer_many_with_limits_row_by_row() -> None:
+    """Each row as steer gives it (the same function per row: the batch adds only the bookkeeping), a
+    bad row gets its status and message, the others are unspoilt."""
+    lim = tofly.Limits(accel_max=A, max_speed=8.0)
+    p0 = np.zeros((3, 3))
+    v0 = np.array([[0.0, 0.0, 0.0], [9.0, 0.0, 0.0], [0.0, 0.0, 0.0]])  # row 1 starts above max_speed
+    p1 = np.array([[30.0, 0.0, 0.0], [30.0, 0.0, 0.0], [0.0, 20.0, 5.0]])
+    v1 = np.zeros((3, 3))
+    res = tofly.steer_many(p0, v0, p1, v1, limits=lim, gravity=G)
+    assert len(res) == 3
+    assert list(res.status) == [tofly.BatchStatus.SOLVED, tofly.BatchStatus.INFEASIBLE, tofly.BatchStatus.SOLVED]
+    assert np.isnan(res.duration[1]) and "above the limit of 8 m/s" in res.message(1)
+    assert res.segment(1) is None and res.message(0) is None
+    for i in (0, 2):
+        one = tofly.steer(p0[i], v0[i], p1[i], v1[i], limits=lim, gravity=G)
+        assert res.duration[i] == one.duration
+        check_dense(res.segment(i), lim, G)
+    with pytest.raises(InvalidInputError, match="not both"):
+        tofly.steer_many(p0, v0, p1, v1, accel_max=A, limits=lim)
