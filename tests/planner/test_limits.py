@@ -342,7 +342,11 @@ def test_steer_many_with_limits_row_by_row() -> None:
     v1 = np.zeros((3, 3))
     res = tofly.steer_many(p0, v0, p1, v1, limits=lim, gravity=G)
     assert len(res) == 3
-    assert list(res.status) == [tofly.BatchStatus.SOLVED, tofly.BatchStatus.INFEASIBLE, tofly.BatchStatus.SOLVED]
+    assert list(res.status) == [
+        tofly.BatchStatus.SOLVED,
+        tofly.BatchStatus.INFEASIBLE,
+        tofly.BatchStatus.SOLVED,
+    ]
     assert np.isnan(res.duration[1]) and "above the limit of 8 m/s" in res.message(1)
     assert res.segment(1) is None and res.message(0) is None
     for i in (0, 2):
