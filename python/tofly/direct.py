@@ -314,8 +314,12 @@ PEAK_MARGIN = 1e-6
 #: the coarse one and a coarse-feasible time stays feasible), and the rounds of refinement at the
 #: thrust's kinks after it (:func:`refine`).
 COARSE_PIECES, PIECES, REFINEMENTS = 12, 48, 2
-#: The final bracket's relative width.
-TIME_RTOL = 1e-7
+#: The final bracket's relative width, and how close to the target a feasible end's peak may stop it
+#: (``m`` changes by O(1) per unit of ``ln T``, so either puts the time within about 1e-7 of the
+#: grid's least).
+TIME_RTOL, PEAK_TOL = 1e-7, 1e-7
+#: The widths of the bracket before each refinement (the kinks need only be roughly placed).
+_ROUGH_RTOL = (1e-3, 1e-4)
 #: Scan steps at most (each grows T by 3 % to 50 %: from the lower bound to at least 7000 times it).
 _MAX_SCAN = 300
 
@@ -396,13 +400,21 @@ def refine(fractions: np.ndarray, thrust: np.ndarray) -> np.ndarray:
 
 
 def _illinois(
-    lo: float, f_lo: float, hi: float, f_hi: float, res_hi: LeastPeak, peak: Callable[[float], LeastPeak]
+    lo: float,
+    f_lo: float,
+    hi: float,
+    f_hi: float,
+    res_hi: LeastPeak,
+    peak: Callable[[float], LeastPeak],
+    rtol: float = 0.0,
 ) -> tuple[float, LeastPeak]:
-    """Narrow ``[lo, hi]`` (infeasible, feasible) to :data:`TIME_RTOL` by the Illinois method on
-    ``f = m − target``: regula falsi, halving the weight of an end kept twice."""
+    """Narrow ``[lo, hi]`` (infeasible, feasible) by the Illinois method on ``f = m − target``
+    (regula falsi, halving the weight of an end kept twice) until it is ``rtol`` (default
+    :data:`TIME_RTOL`) of ``hi`` wide, or ``m(hi)`` is within :data:`PEAK_TOL` of the target."""
     target = 1.0 - PEAK_MARGIN
+    rtol = rtol or TIME_RTOL
     side = 0
-    while hi - lo > TIME_RTOL * hi:
+    while hi - lo > rtol * hi and f_hi < -PEAK_TOL:
         mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if math.isfinite(f_lo) else 0.5 * (lo + hi)
         mid = min(max(mid, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
         res = peak(mid)
@@ -482,16 +494,11 @@ def min_time(
         if at_bound.peak <= target:
             return lo, at_bound, frac
     f_lo = peak(lo, frac).peak - target
-    hi, res = _illinois(lo, f_lo, hi, fine_hi.peak - target, fine_hi, lambda T: peak(T, frac))
-    for _ in range(refinements):
-        assert res.thrust is not None
-        finer = refine(frac, res.thrust)
-        if len(finer) == len(frac):
-            break
-        at_hi = peak(hi, finer)
-        if at_hi.peak > target:  # pragma: no cover - nested grids keep feasibility
-            break
-        frac, res = finer, at_hi
+    rough = _ROUGH_RTOL[0] if refinements else 0.0
+    hi, res = _illinois(lo, f_lo, hi, fine_hi.peak - target, fine_hi, lambda T: peak(T, frac), rough)
+
+    def narrow(hi: float, res: LeastPeak, frac: np.ndarray, rtol: float) -> tuple[float, LeastPeak]:
+        """From a feasible ``hi``: step back until infeasible, then Illinois to ``rtol``."""
         step = 1e-4 * hi
         lo = max(hi - step, lower_bound)
         at_lo = peak(lo, frac)
@@ -500,8 +507,24 @@ def min_time(
             lo = max(hi - step, lower_bound)
             at_lo = peak(lo, frac)
         if at_lo.peak <= target:
-            return lo, at_lo, frac
-        hi, res = _illinois(lo, at_lo.peak - target, hi, res.peak - target, res, lambda T, f=frac: peak(T, f))
+            return lo, at_lo
+        return _illinois(lo, at_lo.peak - target, hi, res.peak - target, res, lambda T: peak(T, frac), rtol)
+
+    precise = not refinements
+    for round_ in range(refinements):
+        assert res.thrust is not None
+        finer = refine(frac, res.thrust)
+        if len(finer) == len(frac):
+            break
+        at_hi = peak(hi, finer)
+        if at_hi.peak > target:  # pragma: no cover - nested grids keep feasibility
+            break
+        frac = finer
+        precise = round_ == refinements - 1
+        rough = 0.0 if precise else _ROUGH_RTOL[min(round_ + 1, len(_ROUGH_RTOL) - 1)]
+        hi, res = narrow(hi, at_hi, frac, rough)
+    if not precise:
+        hi, res = narrow(hi, res, frac, 0.0)
     return hi, res, frac
 
 
