@@ -5,19 +5,30 @@
 
 For every case, planner and margin it plans with ``accel_max = margin × max_thrust / mass`` of the vehicle
 (gravity (0, 0, −9.81), rotorpy's) and flies the plan with :func:`tofly.sim.track`: rotorpy 3.0.0's
-``Multirotor`` model of the vehicle and its stock ``SE3Control``, 100 Hz, aerodynamics on, a fixed yaw of 0,
-one second of hover after the end. It prints one markdown row per flight (flight time, largest and rms
-tracking error, fraction of steps with a rotor commanded beyond its range, largest body rate) and, per case
-and planner, the largest margin up to which every flight was trackable (max error ≤ 0.5 m, saturation
-≤ 5 %) with its flight time.
+``Multirotor`` model of the vehicle and its stock ``SE3Control`` at track's default rate (100 Hz; 300 Hz
+for the Crazyflie Brushless), aerodynamics on (``--no-aero`` for off), a fixed yaw of 0, one second of
+hover after the end. It prints one markdown row per flight (flight time, largest and rms tracking error,
+fraction of steps with a rotor commanded beyond its range, largest body rate) and, per case and planner,
+the largest margin up to which every flight was trackable (max error ≤ 0.5 m, saturation ≤ 5 %) with its
+flight time.
 
 Cases: ``survey`` is the paper's 5 × 4 zig-zag (:func:`tofly.survey.zigzag`, 10 m × 8 m cells, from rest to
 rest); ``climb`` a two-point steer from rest to rest 4 m east and 3 m up; ``flying`` a steer from 3 m/s east
 to rest 4 m north. Planners: tofly's ``optimal``, ``pmp`` and ``nlp`` methods (``tofly.plan``; for the
 steers, ``optimal`` is ``tofly.steer`` and the others are skipped) and minimum snap
 (``tofly.minsnap.min_snap_plan``, thrust-fitted; for the flying start, whose minimum-snap baseline
-starts at rest, skipped). With ``--limits`` it also plans with ``tofly.plan(..., limits=...)`` where that
-exists (issue 15), over the given ``--tilts`` and ``--thrust-rates``.
+starts at rest, skipped). With ``--limits`` it also plans with ``tofly.plan(..., limits=...)`` and
+``tofly.steer(..., limits=...)`` (issue 15; method ``optimal``, ``hover_ends=True``) over every combination
+of ``--tilts``, ``--thrust-rates`` and ``--speeds`` (``--limits-only``: those alone).
+
+The tables of ``tofly.sim.recommended`` came from::
+
+    bench_sim_tracking.py --planners optimal minsnap --jobs 2                      # every case
+    bench_sim_tracking.py --planners pmp nlp --cases survey --margins 0.55 0.6 0.65 0.7
+    bench_sim_tracking.py --planners optimal --cases survey --margins 0.53 0.56 0.57 0.58 0.59
+    bench_sim_tracking.py --planners optimal minsnap --cases survey --no-aero
+    bench_sim_tracking.py --cases survey --limits --limits-only --margins 0.6 0.65 0.7 0.75 0.8 \
+        --tilts 0 35 --thrust-rates 5 10 20 --jobs 2
 """
 
 from __future__ import annotations
@@ -33,6 +44,8 @@ import numpy as np
 import tofly
 from tofly.minsnap import min_snap_plan
 from tofly.sim import Vehicle, track
+from tofly.sim._rotorpy import load_params
+from tofly.sim.track import default_rate
 from tofly.survey import zigzag
 
 GRAVITY = (0.0, 0.0, -9.81)
@@ -112,6 +125,7 @@ def main() -> None:
                     help="max_tilt values, deg (0: none)")
     ap.add_argument("--thrust-rates", type=float, nargs="+", default=(10.0, 20.0),
                     help="max_thrust_rate values, m/s³ (with hover_ends)")
+    ap.add_argument("--speeds", type=float, nargs="+", default=(0.0,), help="max_speed values, m/s (0: none)")
     ap.add_argument("--limits-only", action="store_true", help="only the limited plans")
     ap.add_argument("--no-aero", action="store_true",
                     help="rotorpy's aerodynamic forces off (rotor and frame drag; on by default)")
@@ -129,10 +143,13 @@ def main() -> None:
                 for m in args.margins:
                     for tilt in args.tilts:
                         for rate in args.thrust_rates:
-                            lim = {"max_tilt": tilt or None, "max_thrust_rate": rate, "hover_ends": True}
-                            jobs.append((args.vehicle, c, p, m, lim, aero))
+                            for speed in args.speeds:
+                                lim = {"max_tilt": tilt or None, "max_thrust_rate": rate, "hover_ends": True,
+                                       "max_speed": speed or None}
+                                jobs.append((args.vehicle, c, p, m, lim, aero))
     v = Vehicle.preset(args.vehicle)
-    print(f"{v.describe()}; margins above {v.hover_margin:.3f} can climb; rotorpy SE3Control, 100 Hz, "
+    rate = default_rate(load_params(v))
+    print(f"{v.describe()}; margins above {v.hover_margin:.3f} can climb; rotorpy SE3Control, {rate:g} Hz, "
           f"aerodynamics {'on' if aero else 'off'}\n")
     print("| case | planner | limits | margin | accel_max (m/s²) | flight time (s) | max error (m) "
           "| rms error (m) | saturation | max body rate (rad/s) | trackable |")

@@ -20,7 +20,15 @@ import tofly
 from scipy.signal import impulse
 from tofly import InvalidInputError, ToflyError
 from tofly.minsnap import minimum_snap
-from tofly.sim import TRACKABLE_ERROR, TRACKABLE_SATURATION, SimUnavailableError, Vehicle, track
+from tofly.sim import (
+    TRACKABLE_ERROR,
+    TRACKABLE_SATURATION,
+    SimUnavailableError,
+    Vehicle,
+    recommended_limits,
+    track,
+)
+from tofly.survey import zigzag
 
 pytest.importorskip("rotorpy", reason="rotorpy is the optional extra tofly[sim]")
 
@@ -118,6 +126,28 @@ def test_more_thrust_than_the_rotors_have_is_saturated_and_untrackable():
     assert fine.thrust_fraction == pytest.approx(0.55, rel=1e-9)
     assert fine.trackable() and fine.saturation <= TRACKABLE_SATURATION
     assert fine.as_dict()["trackable"] is True and over.as_dict()["trackable"] is False
+
+
+def test_recommended_limits_fly_a_climb_trackably():
+    """The measured recommendation (tofly.sim.recommended) on a case of its sweep: the climb, 4 m east and
+    3 m up from rest to rest, measured at 0.151 m (2.77 s); the bound is the criterion itself."""
+    lim = recommended_limits("crazyflie")
+    assert lim.accel_max == pytest.approx(0.8 * CF.full_thrust_accel, rel=1e-15)
+    assert (lim.max_tilt, lim.max_thrust_rate, lim.hover_ends) == (35.0, 7.5, True)
+    climb = tofly.steer((0, 0, 0), (0, 0, 0), (4, 0, 3), (0, 0, 0), limits=lim, gravity=G)
+    r = track(climb, CF)
+    assert r.trackable() and r.max_error < TRACKABLE_ERROR / 2
+    with pytest.raises(InvalidInputError, match="no measured limits"):
+        recommended_limits("hummingbird")
+
+
+@pytest.mark.slow
+def test_recommended_limits_fly_the_survey_trackably():
+    """The survey of the measurement (about 25 s of simulation): trackable, faster than the fastest
+    trackable plan without limits (24.62 s at a margin of 0.58)."""
+    traj = tofly.plan(zigzag(), limits=recommended_limits("crazyflie"), gravity=G)
+    r = track(traj, CF)
+    assert r.trackable() and traj.duration < 24.62
 
 
 def test_a_custom_controller_is_called():

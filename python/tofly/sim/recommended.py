@@ -2,39 +2,58 @@
 
 How they were found
 -------------------
-By flying plans, not by a formula: ``benches/bench_sim_tracking.py`` plans each case with
-``accel_max = margin × max_thrust / mass`` over a sweep of margins, flies every plan with
+By flying plans, not by a formula: ``benches/bench_sim_tracking.py`` (its docstring lists the runs) plans
+each case with ``accel_max = margin × max_thrust / mass`` over a sweep of margins, with and without
+further :class:`~tofly.Limits` (``tofly.plan(..., limits=)``, issue 15's direct method), flies every plan with
 :func:`tofly.sim.track` (rotorpy 3.0.0's ``Multirotor`` with its default aerodynamics, its stock
 ``SE3Control``, 100 Hz, fixed yaw 0, one second of hover after the end) and calls a plan trackable when the
 largest position error is at most 0.5 m and a rotor is commanded beyond its range at most 5 % of the time
-(:data:`~tofly.sim.TRACKABLE_ERROR`, :data:`~tofly.sim.TRACKABLE_SATURATION`). The recommended margin is the
-largest at which every plan of the sweep, and every smaller margin, was trackable. The cases are the
-paper's 5 × 4 survey (:func:`tofly.survey.zigzag`, 10 m × 8 m cells, rest to rest), a climb (rest to rest,
-4 m east and 3 m up) and a flying start (3 m/s east to rest 4 m north); the planners ``optimal``, ``pmp``
-and ``nlp`` (which track alike, within 0.02 m).
+(:data:`~tofly.sim.TRACKABLE_ERROR`, :data:`~tofly.sim.TRACKABLE_SATURATION`). The cases are the paper's
+5 × 4 survey (:func:`tofly.survey.zigzag`, 10 m × 8 m cells, rest to rest), a climb (rest to rest, 4 m east
+and 3 m up) and a flying start (3 m/s east to rest 4 m north).
 
-Crazyflie (:data:`MEASURED`; thrust to weight 1.95, so a margin must exceed 0.512 to climb at all):
+Crazyflie (thrust to weight 1.95: a margin must exceed 0.512 to climb at all), the survey:
 
-====================  =======================  ==============  =============================
-case                  largest trackable margin  flight time      first untrackable margin
-====================  =======================  ==============  =============================
-survey, optimal       0.58                      24.62 s         0.59: 0.502 m
-survey, pmp / nlp     0.55 (0.60 fails)         28.69 / 28.88 s  0.60: 0.536 / 0.530 m
-climb, optimal        0.55                      3.03 s          0.60: 1.04 m, 13.7 % saturated
-flying start, optimal 0.60                      1.73 s          0.65: 0.52 m
-survey, minimum snap  0.75                      20.43 s         0.80: 0.545 m
-====================  =======================  ==============  =============================
+====================================  ======  ===========  =========  ==========  =========
+plan                                  margin  flight time  max error  saturation  trackable
+====================================  ======  ===========  =========  ==========  =========
+optimal, thrust ball only             0.55    28.66 s      0.417 m    0.0 %       yes
+optimal, thrust ball only             0.58    24.62 s      0.483 m    0.0 %       yes
+optimal, thrust ball only             0.59    23.74 s      0.502 m    0.2 %       no
+optimal, thrust ball only             0.70    18.62 s      0.693 m    6.8 %       no
+pmp / nlp, thrust ball only           0.60    23.0-23.2 s  0.53 m     ≤ 0.2 %     no
+minimum snap                          0.75    20.43 s      0.493 m    0.0 %       yes
+minimum snap                          0.80    19.29 s      0.545 m    0.0 %       no
+optimal, rate 20 m/s³, hover ends     0.60    23.26 s      0.502 m    0.0 %       no
+optimal, rate 10 m/s³, hover ends     0.60    23.62 s      0.462 m    0.0 %       yes
+optimal, rate 10 m/s³, hover ends     0.80    18.99 s      0.546 m    0.0 %       no
+optimal, tilt 35°, rate 10 m/s³       0.65    22.38 s      0.500 m    0.0 %       no
+optimal, tilt 35°, rate 10 m/s³       0.80    22.20 s      0.475 m    0.0 %       yes
+optimal, tilt 35°, rate 7.5 m/s³      0.70    22.77 s      0.449 m    0.0 %       yes
+optimal, tilt 35°, rate 7.5 m/s³ (*)  0.80    22.74 s      0.441 m    0.0 %       yes
+optimal, tilt 35°, rate 7.5 m/s³      0.90    22.74 s      0.441 m    0.0 %       yes
+optimal, tilt 35°, rate 5 m/s³        0.80    24.25 s      0.397 m    0.0 %       yes
+====================================  ======  ===========  =========  ==========  =========
 
-So the bang-bang plans of the paper's model (the thrust at ``accel_max`` throughout, its direction jumping
-at waypoints and flipping at switches) are trackable only with about 45 % of the thrust left to the
-controller: the limit is the time the thrust direction takes to turn (motor lag 72 ms, attitude loop
-``kd/kp`` = 0.18 s), not the thrust itself, which saturates only above 0.6. Minimum snap, whose thrust turns
-smoothly, tracks at 0.75. With rotorpy's aerodynamics off (``aero=False``) minimum snap tracks up to 0.85
-(19.29 s at 0.80, issue 16's figure) and tofly's optimal plan only up to 0.55.
+(*) the recommendation. Every limited plan has ``hover_ends``.
 
-The recommendation for a vehicle is the survey's margin, the most demanding case that is trackable at its
-margin on every planner. Plans flown at rotorpy's 20 m/s safety speed on an axis are stopped by rotorpy
-(``OVER_SPEED``): the survey reaches it at margins of 0.75 and more.
+What it shows. The bang-bang plans of the paper's model (the thrust at ``accel_max`` throughout, its
+direction jumping at waypoints and flipping at switches) are trackable only with about 42 % of the thrust
+left to the controller; ``optimal``, ``pmp`` and ``nlp`` track alike (within 0.04 m). Once the thrust rate
+is bounded, saturation vanishes and the error is set by the thrust rate (SE3 lags the commanded
+acceleration by the motor lag and its attitude loop, about 0.26 s) and by rotor drag at speed, which SE3
+does not compensate (with ``aero=False`` the recommended plan errs by 0.22 m, not 0.44 m); the margin then
+hardly matters. Capping the speed (10 or 12 m/s, with a rate of 10 or 20 m/s³) gave nothing faster. The
+recommendation is the fastest setting that was trackable at every margin tried, with 0.06 m to spare:
+``max_tilt`` 35°, ``max_thrust_rate`` 7.5 m/s³ with hover at both ends, at a margin of 0.8, 22.74 s on the
+survey (7.6 % faster than the fastest trackable thrust-ball plan, 24.62 s, but 11 % slower than minimum snap's
+20.43 s: issue 16's target, 10 % faster than minimum snap, is not met by today's planners). The same limits
+fly the climb in 2.77 s (0.15 m; unlimited: 3.03 s at 0.55, minimum snap 2.12 s at 0.85) and the flying start
+in 2.97 s (0.15 m; unlimited: 1.73 s at 0.60). With rotorpy's aerodynamics off minimum snap tracks up to
+0.85 (19.29 s at 0.80, issue 16's figure) and the thrust-ball plans only up to 0.55.
+
+rotorpy stops a flight faster than 20 m/s on an axis (``OVER_SPEED``): the thrust-ball survey reaches that
+at margins of 0.75 and more.
 """
 
 from __future__ import annotations
@@ -66,9 +85,12 @@ class Measurement:
 MEASURED: Mapping[str, Measurement] = MappingProxyType(
     {
         "crazyflie": Measurement(
-            margin=0.58,
-            note="benches/bench_sim_tracking.py: survey optimal trackable up to 0.58 (24.62 s, 0.483 m), "
-            "0.59 fails (0.502 m); SE3Control, aero on, 100 Hz",
+            margin=0.8,
+            max_tilt=35.0,
+            max_thrust_rate=7.5,
+            hover_ends=True,
+            note="benches/bench_sim_tracking.py: the survey in 22.74 s, max error 0.441 m, no saturation "
+            "(trackable at margins 0.7, 0.8 and 0.9); SE3Control, aero on, 100 Hz",
         ),
     }
 )
