@@ -65,6 +65,10 @@ class Segment:
         """Exact gradients of the duration with respect to the problem data."""
     def sample(self, times: float | npt.ArrayLike) -> Sample:
         """State and thrust at times in [0, duration]."""
+    def extremes(self, samples: int) -> tuple[float, float, float, float, float, float]:
+        """Over ``samples`` (2 to 10^6) equally spaced instants: the largest sampled speed, climb and
+        descent rate (m/s), the velocity's largest change between samples (add it for a bound), the
+        smallest cosine of the tilt from up (exact) and the largest thrust rate (m/s³, exact)."""
     def costates(self, times: float | npt.ArrayLike) -> tuple[F64, F64]:
         """(p, q): position costate (3,) and velocity costate (N, 3), scaled so that H = 0."""
     def hamiltonian(self, times: float | npt.ArrayLike) -> F64:

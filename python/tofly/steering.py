@@ -18,6 +18,8 @@ of two waypoints:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -143,11 +145,15 @@ def limits_from(accel_max: float | None, limits: Limits | None) -> Limits:
 def check_velocity(limits: Limits, velocity: np.ndarray, gravity: np.ndarray, name: str) -> None:
     """InfeasibleError if a boundary velocity already breaks a velocity limit (relative slack
     :data:`~tofly.verify.LIMIT_RTOL`, the verifier's)."""
-    gnorm = float(np.linalg.norm(gravity))
-    vz = float(velocity @ (-gravity / gnorm)) if gnorm > 0 else 0.0
+    if limits.max_speed is None and limits.max_climb is None and limits.max_descent is None:
+        return
+    v = [float(x) for x in velocity]
+    g = [float(x) for x in gravity]
+    gnorm = math.hypot(*g)
+    vz = -sum(a * b for a, b in zip(v, g, strict=True)) / gnorm if gnorm > 0 else 0.0
     tol = 1.0 + LIMIT_RTOL
     for what, value, bound in (
-        ("speed", float(np.linalg.norm(velocity)), limits.max_speed),
+        ("speed", math.hypot(*v), limits.max_speed),
         ("climb rate", vz, limits.max_climb),
         ("descent rate", -vz, limits.max_descent),
     ):
@@ -161,11 +167,13 @@ def check_velocity(limits: Limits, velocity: np.ndarray, gravity: np.ndarray, na
 def check_up(limits: Limits, gravity: np.ndarray) -> None:
     """Climb, descent, tilt and hover are measured against up, ``−g/‖g‖``: refuse zero gravity for
     them, and hover ends where the thrust cannot hover."""
-    gnorm = float(np.linalg.norm(gravity))
     needs_up = [n for n in ("max_climb", "max_descent", "max_tilt") if getattr(limits, n) is not None]
     if limits.hover_ends:
         needs_up.append("hover_ends")
-    if needs_up and gnorm == 0:
+    if not needs_up:
+        return
+    gnorm = math.hypot(*(float(x) for x in gravity))
+    if gnorm == 0:
         raise InvalidInputError(f"{', '.join(needs_up)} need a direction up, but gravity is zero")
     if limits.hover_ends and gnorm > limits.accel_max:
         raise InvalidInputError(

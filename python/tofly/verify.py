@@ -9,6 +9,7 @@ failure is a :class:`~tofly.SolverError` that names the segment and the miss.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -151,76 +152,26 @@ _LIMIT_SAMPLES = (65, 1025, 16385)
 def limit_violation(traj: Trajectory, limits: Limits) -> str | None:
     """The first limit that ``traj`` breaks, as a sentence, or None when it meets all of them.
 
-    Exact segments: the speed and vertical speed at samples plus the largest change between samples,
-    ``(accel_max + ‖g‖) Δt/2`` (so a pass is a proof), on 65 samples per segment, then 1025 and 16385
-    while a bound is undecided (met at the samples, not with the margin); the tilt at the samples,
-    which is a proof too, since the thrust is along ``−q(t)`` with ``q`` a line, and the segment between
-    two points of the convex tilt cone stays in it; the thrust rate in closed form,
-    ``accel_max ‖q × p‖ / min ‖q‖²`` (math.md, "Limits beyond the ball"). Ramps
+    Exact segments (:meth:`tofly.Segment.extremes`, in Rust): the speed and vertical speed at samples
+    plus the largest change between samples, ``(accel_max + ‖g‖) Δt/2`` (so a pass is a proof), on 65
+    samples per segment, then 1025 and 16385 while a bound is undecided (met at the samples, not with
+    the margin); the tilt at the samples, which is a proof too, since the thrust is along a line
+    ``d(t)`` and the segment between two points of the convex tilt cone stays in it; the thrust rate
+    in closed form, ``accel_max ‖b × a‖ / min ‖d‖²`` (math.md, "Limits beyond the ball"). Ramps
     (:class:`~tofly.trajectory.RampThrustTrajectory`): every node for the ball and the tilt, every ramp
     for the rate, and the nodes' velocities and each ramp's Bézier mid point (re-integrated from the
     thrust, not taken from the solver) for the speed, climb and descent.
     """
-    g = np.asarray(traj.gravity, float)
-    gnorm = float(np.linalg.norm(g))
-    up = -g / gnorm if gnorm > 0 else np.zeros(3)
     if isinstance(traj, RampThrustTrajectory):
-        return _first_violation(_ramp_limit_data(traj), limits, up, g)[0]
+        return _first_violation(_ramp_peaks(traj, limits), limits)[0]
     if not isinstance(traj, ExactTrajectory):
         raise TypeError(f"cannot check the limits of a {type(traj).__name__}")
     problem = None
     for k in _LIMIT_SAMPLES:
-        problem, undecided = _first_violation(
-            _exact_limit_data(traj, limits.accel_max, gnorm, k), limits, up, g
-        )
+        problem, undecided = _first_violation(_exact_peaks(traj, k, limits), limits)
         if not undecided:
             break
     return problem
-
-
-def _first_violation(
-    data: tuple[np.ndarray, np.ndarray, float, float, np.ndarray],
-    limits: Limits,
-    up: np.ndarray,
-    g: np.ndarray,
-) -> tuple[str | None, bool]:
-    """The first limit broken by the sampled ``data``, and whether the verdict is undecided (the
-    samples meet that bound, and only the between-samples margin breaks it)."""
-    vel, thrust, slack, rate, ends = data
-    amax = limits.accel_max
-    tol = 1.0 + LIMIT_RTOL
-    peak = float(np.max(_norms(thrust)))
-    if peak > amax * tol:
-        return f"thrust {peak:.6g} m/s² exceeds accel_max {amax:.6g}", False
-    vz = vel @ up
-    bounds = (
-        ("speed", "max_speed", limits.max_speed, float(np.max(_norms(vel)))),
-        ("climb rate", "max_climb", limits.max_climb, float(np.max(vz))),
-        ("descent rate", "max_descent", limits.max_descent, float(-np.min(vz))),
-    )
-    for what, name, bound, top in bounds:
-        if bound is not None and top + slack > bound * tol:
-            return f"{what} reaches {top + slack:.6g} m/s, above {name} {bound:.6g}", top <= bound * tol
-    if limits.max_tilt is not None:
-        norms = _norms(thrust)
-        cos_t = math.cos(math.radians(limits.max_tilt))
-        # Slack LIMIT_RTOL relative to the thrust and absolute in accel_max: a coasting node's thrust
-        # is a rounding error whose direction means nothing.
-        short = thrust @ up - norms * (cos_t - LIMIT_RTOL) + LIMIT_RTOL * amax
-        if float(np.min(short)) < 0:
-            i = int(np.argmin(short))
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(thrust[i] @ up) / norms[i]))))
-            return f"tilt reaches {tilt:.6g}°, above max_tilt {limits.max_tilt:.6g}°", False
-    if limits.max_thrust_rate is not None and rate > limits.max_thrust_rate * tol:
-        return (
-            f"thrust rate reaches {rate:.6g} m/s³, above max_thrust_rate {limits.max_thrust_rate:.6g}",
-            False,
-        )
-    if limits.hover_ends:
-        miss = float(np.max(_norms(ends + g)))
-        if miss > LIMIT_RTOL * amax:
-            return f"the thrust is {miss:.3g} m/s² from hover at an end (hover_ends)", False
-    return None, False
 
 
 def verify_limits(traj: Trajectory, limits: Limits) -> None:
@@ -230,35 +181,96 @@ def verify_limits(traj: Trajectory, limits: Limits) -> None:
         raise SolverError(f"verification failed: {problem}")
 
 
-def _exact_limit_data(
-    traj: ExactTrajectory, amax: float, gnorm: float, k: int
-) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray]:
-    n = len(traj.segments)
-    seg_idx = np.repeat(np.arange(n, dtype=np.int64), k)
-    local = (np.linspace(0.0, 1.0, k)[None, :] * traj.segment_durations[:, None]).ravel()
-    s = _core.sample_segments(list(traj.segments), seg_idx, local)
-    slack = (amax + gnorm) * float(np.max(traj.segment_durations, initial=0.0)) / (k - 1) / 2
-    rate = 0.0
-    for seg in traj.segments:
-        if seg.duration <= 0:
-            continue
-        p, q = seg.costates(np.array([0.0]))
-        q0 = q[0]
-        pp = float(p @ p)
-        t_min = min(max(float(q0 @ p) / pp, 0.0), seg.duration) if pp > 0 else 0.0
-        q_min = q0 - p * t_min
-        cross = float(np.linalg.norm(np.cross(q0, p)))
-        qq = float(q_min @ q_min)
-        # A line through q = 0 flips the thrust at once (a vertical bang-bang switch): no finite rate.
-        rate = max(rate, amax * cross / qq if qq > 0 else math.inf)
-    ends = np.stack([s.thrust[0], s.thrust[-1]])
-    return s.velocity, s.thrust, slack, rate, ends
+@dataclass(frozen=True)
+class _Peaks:
+    """The largest values along a trajectory that the limits bound; ``margin`` is how far the
+    velocity's may exceed the sampled ones (0 where they are bounds already)."""
+
+    thrust: float
+    speed: float
+    climb: float
+    descent: float
+    margin: float
+    tilt: float  # deg, of the worst node or sample
+    tilt_ok: bool
+    rate: float
+    hover_miss: float  # m/s², the ends' distance from hover
 
 
-def _ramp_limit_data(traj: RampThrustTrajectory) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray]:
+def _first_violation(pk: _Peaks, limits: Limits) -> tuple[str | None, bool]:
+    """The first limit broken, and whether the verdict is undecided (the samples meet that bound, and
+    only the between-samples margin breaks it)."""
+    amax = limits.accel_max
+    tol = 1.0 + LIMIT_RTOL
+    if pk.thrust > amax * tol:
+        return f"thrust {pk.thrust:.6g} m/s² exceeds accel_max {amax:.6g}", False
+    for what, name, bound, top in (
+        ("speed", "max_speed", limits.max_speed, pk.speed),
+        ("climb rate", "max_climb", limits.max_climb, pk.climb),
+        ("descent rate", "max_descent", limits.max_descent, pk.descent),
+    ):
+        if bound is not None and top + pk.margin > bound * tol:
+            return f"{what} reaches {top + pk.margin:.6g} m/s, above {name} {bound:.6g}", top <= bound * tol
+    if limits.max_tilt is not None and not pk.tilt_ok:
+        return f"tilt reaches {pk.tilt:.6g}°, above max_tilt {limits.max_tilt:.6g}°", False
+    if limits.max_thrust_rate is not None and pk.rate > limits.max_thrust_rate * tol:
+        return (
+            f"thrust rate reaches {pk.rate:.6g} m/s³, above max_thrust_rate {limits.max_thrust_rate:.6g}",
+            False,
+        )
+    if limits.hover_ends and pk.hover_miss > LIMIT_RTOL * amax:
+        return f"the thrust is {pk.hover_miss:.3g} m/s² from hover at an end (hover_ends)", False
+    return None, False
+
+
+def _up(gravity: np.ndarray) -> np.ndarray:
+    gnorm = float(np.linalg.norm(gravity))
+    return -gravity / gnorm if gnorm > 0 else np.zeros(3)
+
+
+def _exact_peaks(traj: ExactTrajectory, k: int, limits: Limits) -> _Peaks:
+    """From each segment's extremes (Rust, ``k`` samples). The thrust norm of an exact segment is
+    accel_max throughout, so its ends hover only if accel_max = ‖g‖. (Plain floats: this runs on
+    every limited solve that the exact path serves.)"""
+    ext = [seg.extremes(k) for seg in traj.segments]
+    speed, climb, descent, margin = (max(e[i] for e in ext) for i in range(4))
+    cos_min = min(e[4] for e in ext)
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_min))))
+    # Slack LIMIT_RTOL relative and LIMIT_RTOL of accel_max absolute, as for the ramps (‖u‖ = A here).
+    ok = limits.max_tilt is None or cos_min >= math.cos(math.radians(limits.max_tilt)) - 2 * LIMIT_RTOL
+    hover = abs(traj.accel_max - math.hypot(*(float(x) for x in traj.gravity)))
+    return _Peaks(traj.accel_max, speed, climb, descent, margin, tilt, ok, max(e[5] for e in ext), hover)
+
+
+def _ramp_peaks(traj: RampThrustTrajectory, limits: Limits) -> _Peaks:
     _, v = traj.node_states()
     h = traj.piece_durations[:, None]
-    mids = v[:-1] + h * (traj.node_thrust[:-1] + traj.gravity) / 2
+    u = traj.node_thrust
+    points = np.concatenate([v, v[:-1] + h * (u[:-1] + traj.gravity) / 2])
+    up = _up(np.asarray(traj.gravity, float))
+    vz = points @ up
+    norms = _norms(u)
+    tilt, ok = 0.0, True
+    if limits.max_tilt is not None:
+        cos_t = math.cos(math.radians(limits.max_tilt))
+        # Slack LIMIT_RTOL relative to the thrust and absolute in accel_max: a coasting node's thrust
+        # is a rounding error whose direction means nothing.
+        short = u @ up - norms * (cos_t - LIMIT_RTOL) + LIMIT_RTOL * limits.accel_max
+        i = int(np.argmin(short))
+        ok = bool(short[i] >= 0)
+        tilt = (
+            math.degrees(math.acos(max(-1.0, min(1.0, float(u[i] @ up) / norms[i])))) if norms[i] > 0 else 0.0
+        )
     rate = float(np.max(_norms(traj.piece_jerk), initial=0.0))
-    ends = traj.node_thrust[[0, -1]]
-    return np.concatenate([v, mids]), traj.node_thrust, 0.0, rate, ends
+    hover = float(np.max(_norms(u[[0, -1]] + traj.gravity)))
+    return _Peaks(
+        float(np.max(norms)),
+        float(np.max(_norms(points))),
+        float(np.max(vz)),
+        float(-np.min(vz)),
+        0.0,
+        tilt,
+        ok,
+        rate,
+        hover,
+    )

@@ -355,3 +355,20 @@ def test_steer_many_with_limits_row_by_row() -> None:
         check_dense(res.segment(i), lim, G)
     with pytest.raises(InvalidInputError, match="not both"):
         tofly.steer_many(p0, v0, p1, v1, accel_max=A, limits=lim)
+
+
+def test_segment_extremes_bound_dense_samples_and_refuse_bad_counts() -> None:
+    """Segment.extremes (Rust): the sampled maxima plus the margin bound 200,001 numpy samples of the
+    same segment; the tilt cosine from 65 samples is the dense minimum (convexity, to 1e-12)."""
+    seg = tofly.steer(
+        ORIGIN, np.array([3.0, -2.0, 1.0]), np.array([30.0, 20.0, -5.0]), ORIGIN, accel_max=A, gravity=G
+    )
+    speed, climb, descent, margin, cos_tilt, _ = seg.extremes(65)
+    s = seg.sample(np.linspace(0, seg.duration, 200_001))
+    assert np.max(np.linalg.norm(s.velocity, axis=1)) <= speed + margin
+    assert np.max(s.velocity[:, 2]) <= climb + margin and np.max(-s.velocity[:, 2]) <= descent + margin
+    dense_cos = np.min(s.thrust[:, 2] / np.linalg.norm(s.thrust, axis=1))
+    assert abs(dense_cos - cos_tilt) <= 1e-12
+    for bad in (1, 0, -5, 10**7, 2.5, "65", None):
+        with pytest.raises(InvalidInputError, match="samples"):
+            seg.extremes(bad)

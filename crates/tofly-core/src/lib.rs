@@ -50,6 +50,7 @@
 
 mod batch;
 mod error;
+mod extremes;
 mod linalg;
 mod line_integrals;
 mod parallel;
@@ -62,6 +63,7 @@ pub mod waypoints;
 
 pub use batch::{steer_many, BatchStatus};
 pub use error::Error;
+pub use extremes::Extremes;
 pub use problem::{Problem, MAX_MAGNITUDE};
 pub use segment::{Sample, Segment, Sensitivities, VelocityHessian};
 pub use steer::{steer, steer_with_hint, PRECISION_MARGIN};

@@ -220,6 +220,31 @@ impl Segment {
             .map(|(e, x)| (array3(py, &e), array3(py, &x)))
     }
 
+    /// Extremes over `samples` (2 to 10^6) equally spaced instants, for a limits check: the largest
+    /// sampled speed, climb and descent rate, the velocity's largest change between samples (add it
+    /// for a bound), the smallest cosine of the tilt (exact), and the largest thrust rate (exact).
+    fn extremes(&self, samples: &Bound<'_, PyAny>) -> PyResult<(f64, f64, f64, f64, f64, f64)> {
+        let n: usize = samples
+            .extract()
+            .ok()
+            .filter(|n| (2..=1_000_000).contains(n))
+            .ok_or_else(|| {
+                InvalidInputError::new_err(format!(
+                    "samples must be an integer from 2 to 10^6, got {}",
+                    repr(samples)
+                ))
+            })?;
+        let e = self.inner.extremes(n);
+        Ok((
+            e.speed,
+            e.climb,
+            e.descent,
+            e.margin,
+            e.min_cos_tilt,
+            e.thrust_rate,
+        ))
+    }
+
     /// State and thrust at the given times, in closed form (the GIL released).
     fn sample(&self, py: Python<'_>, times: &Bound<'_, PyAny>) -> PyResult<Sample> {
         let ts = self.checked_times(times)?;
