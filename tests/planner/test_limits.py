@@ -62,7 +62,18 @@ def check_dense(traj: tofly.Trajectory, lim: tofly.Limits, gravity: np.ndarray) 
     if lim.max_descent is not None:
         assert got["descent"] <= lim.max_descent * tol
     if lim.max_tilt is not None:
-        assert got["tilt"] <= lim.max_tilt + 1e-4  # degrees: acos near the rim amplifies rounding
+        # The cone as the verifier reads it: u·e ≥ ‖u‖ (cos θ − 1e-7) − 1e-7 A. The absolute part lets
+        # a coasting node's rounding-size thrust point anywhere (its angle means nothing), and the
+        # ramps next to it then start at that direction with a thrust of the same tiny size.
+        s = traj.sample(np.linspace(0.0, traj.duration, 20001))
+        up = -gravity / np.linalg.norm(gravity)
+        u = s.thrust
+        short = u @ up - np.linalg.norm(u, axis=1) * (math.cos(math.radians(lim.max_tilt)) - 1e-7)
+        assert np.min(short) >= -1e-7 * lim.accel_max * (1 + 1e-9)
+        # Above a tenth of A the slack turns the thrust by at most 1e-6/sin θ rad (5e-5° at 30°).
+        big = np.linalg.norm(u, axis=1) > 0.1 * lim.accel_max
+        cos_big = (u[big] @ up) / np.linalg.norm(u[big], axis=1)
+        assert math.degrees(math.acos(min(1.0, float(np.min(cos_big))))) <= lim.max_tilt + 1e-3
     if lim.max_thrust_rate is not None and isinstance(traj, tofly.RampThrustTrajectory):
         assert np.max(np.linalg.norm(traj.piece_jerk, axis=1)) <= lim.max_thrust_rate * tol
 
@@ -372,3 +383,37 @@ def test_segment_extremes_bound_dense_samples_and_refuse_bad_counts() -> None:
     for bad in (1, 0, -5, 10**7, 2.5, "65", None):
         with pytest.raises(InvalidInputError, match="samples"):
             seg.extremes(bad)
+
+
+PMM_LIMITS = {"accel_max": 34.32, "max_speed": 15.0, "max_tilt": 60.0, "max_thrust_rate": 200.0}
+
+
+def _pmm_track_within_limits(name: str) -> None:
+    from cases import PMM_TRACK_DIR, load_pmm_track
+
+    path = PMM_TRACK_DIR / f"{name}.yaml"
+    if not path.exists():
+        pytest.skip(f"{path} not found")
+    wp = load_pmm_track(path)
+    g = np.array([0.0, 0.0, -9.8066])
+    free = tofly.plan(wp, accel_max=34.32, gravity=g)
+    lim = tofly.Limits(**PMM_LIMITS)
+    traj = tofly.plan(wp, limits=lim, gravity=g)
+    assert traj.method == "direct" and traj.optimizer.converged
+    assert free.duration <= traj.duration and traj.certificate.lower_bound <= traj.duration
+    check_dense(traj, lim, g)
+    pos = traj.sample(traj.waypoint_times).position
+    assert np.max(np.linalg.norm(pos - wp, axis=1)) <= 1e-6 * (1 + np.ptp(wp))
+
+
+@pytest.mark.parametrize("name", ["cuboid", "eight"])
+def test_pmm_tracks_within_limits(name: str) -> None:
+    """The public pmm tracks at 15 m/s, 60° of tilt and 200 m/s³: every limit on dense samples, every
+    waypoint passed, no faster than the plan without limits (the smaller tracks; all under -m slow)."""
+    _pmm_track_within_limits(name)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["hypotrochoid", "race", "slalom"])
+def test_every_pmm_track_within_limits(name: str) -> None:
+    _pmm_track_within_limits(name)
