@@ -9,7 +9,7 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 
 $(VENV)/.deps: constraints.txt pyproject.toml
 	python3 -m venv $(VENV)
-	$(PY) -m pip install -q -c constraints.txt maturin numpy scipy casadi matplotlib pytest clarabel ruff shapely pymap3d minsnap-trajectories hypothesis pymavlink rosbags mavsdk rotorpy
+	$(PY) -m pip install -q -c constraints.txt maturin numpy scipy casadi matplotlib pytest clarabel ruff shapely pymap3d minsnap-trajectories hypothesis pymavlink rosbags mavsdk rotorpy dask distributed pyarrow
 	touch $@
 
 setup: $(VENV)/.deps

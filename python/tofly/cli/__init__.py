@@ -2,8 +2,9 @@
 
 Each subcommand is a module with ``add_parser(sub)`` and ``run(args)`` (:data:`COMMANDS`): ``demo``,
 ``plan``, ``survey``, ``report``, and for the ``trajectory.json`` that ``plan`` and ``survey`` write,
-``stream`` (MAVLink offboard), ``export`` (ROS 2 bags) and ``fly`` (rotorpy's simulator). Every failure of a
-command exits 2 with one line ``tofly: error: ...`` on stderr and writes nothing; Ctrl-C exits 130.
+``stream`` (MAVLink offboard), ``export`` (ROS 2 bags) and ``fly`` (rotorpy's simulator), and for
+tables of two-point problems ``batch`` (Dask). Every failure of a command exits 2 with one line
+``tofly: error: ...`` on stderr and writes nothing; Ctrl-C exits 130.
 """
 
 from __future__ import annotations
@@ -11,13 +12,13 @@ from __future__ import annotations
 import sys
 
 from ..errors import ToflyError
-from . import demo, export, fly, plan, report, stream, survey
+from . import batch, demo, export, fly, plan, report, stream, survey
 from ._common import _Parser
 
 __all__ = ["COMMANDS", "main"]
 
 #: The subcommands, in the order of ``tofly --help``.
-COMMANDS = (demo, plan, survey, report, stream, export, fly)
+COMMANDS = (demo, plan, survey, report, stream, export, fly, batch)
 
 
 def main(argv: list[str] | None = None) -> int:
