@@ -24,7 +24,15 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from .direct import PEAK_MARGIN, Certificate, Grid, LeastPeak, check_status, least_peak, ramp_trajectory
+from .direct import (
+    PEAK_MARGIN,
+    Certificate,
+    Grid,
+    LeastPeak,
+    check_status,
+    least_peak,
+    ramp_trajectory,
+)
 from .errors import SolverError
 from .limits import Limits
 from .nlp import _Progress, _SigintDuringSolve
@@ -73,9 +81,10 @@ def plan_direct(
     def solve(x: np.ndarray) -> LeastPeak:
         nonlocal count
         res = least_peak(grid(x), limits, gravity, unit)
-        check_status(res, "a plan's durations")
         count += 1
-        return res
+        # A numerical failure counts as "not feasible here": the stretches go on past it, and what is
+        # returned comes from a solved programme, verified.
+        return res if not math.isnan(res.peak) else dataclasses.replace(res, peak=math.inf)
 
     # The start: the plan without limits, stretched until the programme meets them. IPOPT shrinks
     # it again, so the first stretch that fits will do.
@@ -98,6 +107,7 @@ def plan_direct(
     if final_x is None or np.sum(final_x) > np.sum(start):
         final_x, status = start, f"{status}; kept the stretched start"
     final = solve(final_x)
+    check_status(final, "a plan's durations")
     assert final.thrust is not None
     converged = status == "Solve_Succeeded"
     stop = (
@@ -116,17 +126,16 @@ def plan_direct(
 
 
 def _restore(x: np.ndarray, feasible: Callable[[np.ndarray], bool]) -> np.ndarray | None:
-    """The smallest stretch ``s x`` (``s ≥ 1``, to 1e-9) that is feasible: IPOPT's answer may sit a
+    """The smallest stretch ``s x`` (``s ≥ 1``, to 1e-7) that is feasible: IPOPT's answer may sit a
     hair outside the programme's limits. None if no stretch up to 1 % helps."""
     if feasible(x):
         return x
-    hi = 1.0 + 1e-9
+    lo, hi = 1.0, 1.0 + 1e-7
     while not feasible(x * hi):
-        hi = 1.0 + 10 * (hi - 1.0)
+        lo, hi = hi, 1.0 + 10 * (hi - 1.0)
         if hi > 1.01:
             return None
-    lo = 1.0
-    while hi - lo > 1e-9:
+    while hi - lo > 1e-7:
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if feasible(x * mid) else (mid, hi)
     return x * hi
