@@ -70,6 +70,8 @@ ACCEL_COLUMN = "accel_max"
 ID_COLUMN = "id"
 #: The result columns, always present.
 OUTPUT_COLUMNS = ("duration", "status", "message")
+#: The dtype of ``message``: pandas' nullable string (missing, ``pd.NA``, where solved).
+MESSAGE_DTYPE = pd.StringDtype()
 #: The costate parameters (``costates=True``): the navigation vectors η (unit) and ξ.
 COSTATE_COLUMNS = ("eta_x", "eta_y", "eta_z", "xi_x", "xi_y", "xi_z")
 
@@ -109,7 +111,7 @@ def _meta(costates: bool, with_id: Any = None) -> pd.DataFrame:
         cols[ID_COLUMN] = pd.Series([], dtype=with_id)
     cols["duration"] = pd.Series([], dtype="float64")
     cols["status"] = pd.Series([], dtype="uint8")
-    cols["message"] = pd.Series([], dtype=object)
+    cols["message"] = pd.Series([], dtype=MESSAGE_DTYPE)
     if costates:
         for c in COSTATE_COLUMNS:
             cols[c] = pd.Series([], dtype="float64")
@@ -162,7 +164,7 @@ def solve_frame(
         out[ID_COLUMN] = frame[ID_COLUMN].to_numpy()
     out["duration"] = duration
     out["status"] = status
-    out["message"] = pd.Series(messages, dtype=object, index=frame.index)
+    out["message"] = pd.Series(messages, dtype=MESSAGE_DTYPE, index=frame.index)
     if nav is not None:
         for k, c in enumerate(COSTATE_COLUMNS):
             out[c] = nav[:, k]

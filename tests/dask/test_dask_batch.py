@@ -106,7 +106,7 @@ def test_steer_frame_is_bit_for_bit_with_costates(client):
     assert _same_bits(out["duration"].to_numpy(), ref.duration)
     assert _same_bits(out["status"].to_numpy(), ref.status)
     assert (out["id"].to_numpy() == np.arange(n) * 10).all()
-    assert out["message"][3] == ref.message(3) and out["message"][0] is None
+    assert out["message"][3] == ref.message(3) and pd.isna(out["message"][0])
     eta, xi = ref.segment(7).navigation_vectors
     assert _same_bits(out.loc[7, ["eta_x", "eta_y", "eta_z"]].to_numpy(np.float64), eta)
     assert _same_bits(out.loc[7, ["xi_x", "xi_y", "xi_z"]].to_numpy(np.float64), xi)
