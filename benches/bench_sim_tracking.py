@@ -21,14 +21,27 @@ starts at rest, skipped). With ``--limits`` it also plans with ``tofly.plan(...,
 ``tofly.steer(..., limits=...)`` (issue 15; method ``optimal``, ``hover_ends=True``) over every combination
 of ``--tilts``, ``--thrust-rates`` and ``--speeds`` (``--limits-only``: those alone).
 
-The tables of ``tofly.sim.recommended`` came from::
+The tables of ``tofly.sim.recommended`` came from these runs (each option list goes on one line)::
 
-    bench_sim_tracking.py --planners optimal minsnap --jobs 2                      # every case
-    bench_sim_tracking.py --planners pmp nlp --cases survey --margins 0.55 0.6 0.65 0.7
-    bench_sim_tracking.py --planners optimal --cases survey --margins 0.53 0.56 0.57 0.58 0.59
-    bench_sim_tracking.py --planners optimal minsnap --cases survey --no-aero
-    bench_sim_tracking.py --cases survey --limits --limits-only --margins 0.6 0.65 0.7 0.75 0.8 \
+    --planners optimal minsnap --jobs 2                                            (every case)
+    --planners pmp nlp --cases survey --margins 0.55 0.6 0.65 0.7
+    --planners optimal --cases survey --margins 0.53 0.56 0.57 0.58 0.59
+    --planners optimal minsnap --cases survey --no-aero
+    --cases survey --limits --limits-only --margins 0.6 0.65 0.7 0.75 0.8
         --tilts 0 35 --thrust-rates 5 10 20 --jobs 2
+    --cases survey climb flying --limits --limits-only --margins 0.7 0.8 0.9
+        --tilts 0 35 --thrust-rates 7.5 12.5 --jobs 2
+    --cases survey --limits --limits-only --margins 0.7 0.8 0.9 --tilts 0
+        --thrust-rates 10 20 --speeds 10 12 --jobs 2
+    --vehicle px4_sihsim_quadx --planners optimal minsnap --cases survey
+        --margins 0.55 0.6 0.65 0.7 0.75 0.8 --jobs 2
+    --vehicle px4_sihsim_quadx --cases survey --limits --limits-only --margins 0.8
+        --tilts 0 35 --thrust-rates 7.5 15 --jobs 2
+    --vehicle crazyfliebrushless --planners optimal minsnap --cases survey
+        --margins 0.3 0.35 0.4 0.45 0.5 0.6 --jobs 2
+
+A survey flight takes 10-30 s of computing (rotorpy integrates each 10 ms step with solve_ivp), so the
+first run, 50 flights, takes several minutes on two cores.
 """
 
 from __future__ import annotations

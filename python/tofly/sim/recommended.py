@@ -54,6 +54,14 @@ in 2.97 s (0.15 m; unlimited: 1.73 s at 0.60). With rotorpy's aerodynamics off m
 
 rotorpy stops a flight faster than 20 m/s on an axis (``OVER_SPEED``): the thrust-ball survey reaches that
 at margins of 0.75 and more.
+
+Other vehicles, the survey. PX4 SIH quad-X (1 kg, thrust to weight 2.04): no thrust-ball plan is trackable
+(0.55: 1.21 m, 18 % saturated); minimum snap is up to 0.75 (19.66 s, 0.355 m); the Crazyflie's limits at 0.8
+fly it in 22.74 s (0.255 m, no saturation), and without the tilt limit in 20.52 s (0.343 m, 3.9 %), with a
+thrust rate of 15 m/s³ not at all. Only that one margin was measured with limits; it is the recommendation.
+Crazyflie Brushless (at 300 Hz, see :data:`tofly.sim.track.MAX_KD_ATT_STEP`): nothing is trackable, not even
+minimum snap at 0.30 (32.8 s, 2.3 m): its rotor drag and translational lift (``k_d`` 5.1e-6, ``k_h`` 1.1e-3)
+are more than SE3, without integral action, rejects at survey speeds; it has no recommendation.
 """
 
 from __future__ import annotations
@@ -91,6 +99,14 @@ MEASURED: Mapping[str, Measurement] = MappingProxyType(
             hover_ends=True,
             note="benches/bench_sim_tracking.py: the survey in 22.74 s, max error 0.441 m, no saturation "
             "(trackable at margins 0.7, 0.8 and 0.9); SE3Control, aero on, 100 Hz",
+        ),
+        "px4_sihsim_quadx": Measurement(
+            margin=0.8,
+            max_tilt=35.0,
+            max_thrust_rate=7.5,
+            hover_ends=True,
+            note="benches/bench_sim_tracking.py: the survey in 22.74 s, max error 0.255 m, no saturation "
+            "(margin 0.8 only); SE3Control, aero on, 100 Hz",
         ),
     }
 )
