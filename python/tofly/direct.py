@@ -31,9 +31,10 @@ tests"); the thrust is the limit that binds there. Velocity limits scaled by ``t
 
 Scaling
 -------
-With a time unit ``τ`` (the flight time for two points) and the acceleration unit ``A``, the variables
-are ``W = u/A``, ``Ṽ = v/(A τ)`` and ``R̃ = (r − r_0)/(A τ²)``, so that every entry is O(1) at any
-physical size.
+With a time unit ``τ`` (the flight time for two points), the acceleration unit ``A`` and a velocity
+unit ``V_s`` (:func:`velocity_unit`), the variables are ``W = u/A``, ``Ṽ = v/V_s`` and
+``R̃ = (r − r_0)/(V_s τ)``; the thrust enters the scaled dynamics with the weight ``c = A τ / V_s``.
+Every entry is then O(1) at any physical size, on quick flights and on long slow cruises alike.
 """
 
 from __future__ import annotations
@@ -145,6 +146,17 @@ class _Programme:
     k: int
 
 
+def velocity_unit(grid: Grid, amax: float, unit: float) -> float:
+    """The velocity unit of the scaling: the largest of the boundary speeds and the mean speed over
+    the path (floored at 1e-3 accel_max · unit). Scaling velocities by ``accel_max · unit`` instead
+    leaves them tiny on a slow, long cruise, where the solver's absolute accuracy then is a relative
+    error of 1e-5 on the speed, more than the limits' slack."""
+    path = float(np.sum(np.linalg.norm(np.diff(grid.waypoints, axis=0), axis=1)))
+    total = float(np.sum(grid.piece_durations))
+    speeds = [float(np.linalg.norm(grid.start_velocity)), float(np.linalg.norm(grid.end_velocity))]
+    return max(*speeds, path / total if total > 0 else 0.0, 1e-3 * amax * unit)
+
+
 def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _Programme:
     """The least-peak programme on ``grid`` in clarabel's form."""
     amax = limits.accel_max
@@ -167,8 +179,9 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
     def rr(j: np.ndarray) -> np.ndarray:
         return 1 + 6 * n + 3 * np.asarray(j)[:, None] + j3
 
-    vscale = amax * unit
-    rscale = amax * unit * unit
+    vscale = velocity_unit(grid, amax, unit)
+    rscale = vscale * unit
+    c = amax * unit / vscale  # the thrust's weight in the scaled dynamics
     rows = _Rows()
     cones: list = []
     pk = np.arange(k)
@@ -179,28 +192,28 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
     eq_start = rows.n
     rows.add(3, [(j3, vv([0])[0], 1.0)], grid.start_velocity / vscale)
     rows.add(3, [(j3, rr([0])[0], 1.0)], 0.0)
-    # Velocity over each ramp: Ṽ_{k+1} − Ṽ_k − δ (W_k + W_{k+1})/2 = δ γ.
+    # Velocity over each ramp: Ṽ_{k+1} − Ṽ_k − c δ (W_k + W_{k+1})/2 = c δ γ.
     rows.add(
         3 * k,
         [
             (loc, vv(pk + 1), 1.0),
             (loc, vv(pk), -1.0),
-            (loc, w(pk), -d / 2),
-            (loc, w(pk + 1), -d / 2),
+            (loc, w(pk), -c * d / 2),
+            (loc, w(pk + 1), -c * d / 2),
         ],
-        (d * gam).ravel(),
+        (c * d * gam).ravel(),
     )
-    # Position: R̃_{k+1} − R̃_k − δ Ṽ_k − δ² (W_k/3 + W_{k+1}/6) = δ² γ / 2.
+    # Position: R̃_{k+1} − R̃_k − δ Ṽ_k − c δ² (W_k/3 + W_{k+1}/6) = c δ² γ / 2.
     rows.add(
         3 * k,
         [
             (loc, rr(pk + 1), 1.0),
             (loc, rr(pk), -1.0),
             (loc, vv(pk), -d),
-            (loc, w(pk), -(d**2) / 3),
-            (loc, w(pk + 1), -(d**2) / 6),
+            (loc, w(pk), -c * d**2 / 3),
+            (loc, w(pk + 1), -c * d**2 / 6),
         ],
-        (d**2 * gam / 2).ravel(),
+        (c * d**2 * gam / 2).ravel(),
     )
     nodes = np.asarray(grid.waypoint_nodes)
     m = len(nodes)
@@ -216,23 +229,29 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
     cones.append(clarabel.ZeroConeT(rows.n - eq_start))
 
     # Bézier control points of the velocity: the nodes, and one mid point per ramp,
-    # P_k = Ṽ_k + δ_k (W_k + γ)/2. Each: terms (cols, coefficient) and the constant.
+    # P_k = Ṽ_k + c δ_k (W_k + γ)/2. Each: terms (cols, coefficient) and the constant.
     velocity_points = [
         ([(vv(np.arange(n)), 1.0)], np.zeros((n, 3))),
-        ([(vv(pk), 1.0), (w(pk), d / 2)], d * gam / 2),
+        ([(vv(pk), 1.0), (w(pk), c * d / 2)], c * d * gam / 2),
     ]
+    # The hard velocity limits, tightened by PEAK_MARGIN (the polish's room, as the t-scaled limits
+    # have it) everywhere but at the two boundary nodes, whose velocities are data that may sit
+    # exactly on a limit (a drone cruising at its top speed).
+    shrink_nodes = np.full(n, 1.0 - PEAK_MARGIN)
+    shrink_nodes[[0, -1]] = 1.0
+    shrinks = [shrink_nodes, np.full(k, 1.0 - PEAK_MARGIN)]
 
     # --- Linear inequalities (nonnegative cone): climb, descent, a 90° tilt. ---
     lin_start = rows.n
     for bound, sign in ((limits.max_climb, 1.0), (limits.max_descent, -1.0)):
         if bound is None:
             continue
-        for terms, const in velocity_points:
+        for (terms, const), shrink in zip(velocity_points, shrinks, strict=True):
             cnt = const.shape[0]
             at = np.arange(cnt)[:, None]
             # s = bound/vscale − sign·e·P ≥ 0.
             ent = [(np.repeat(at, 3, 1), cols, sign * np.asarray(coef) * up) for cols, coef in terms]
-            rows.add(cnt, ent, bound / vscale - sign * const @ up)
+            rows.add(cnt, ent, shrink * bound / vscale - sign * const @ up)
     if limits.max_tilt is not None and limits.max_tilt >= 90.0:
         rows.add(n, [(np.repeat(np.arange(n)[:, None], 3, 1), w(np.arange(n)), -up)], 0.0)
     if rows.n > lin_start:
@@ -258,15 +277,16 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
         socs(n, [(w(allj), -up / cos_t)], [(w(allj), -1.0)], zero_b)  # ‖W‖ ≤ e·W / cos θ
     if limits.max_speed is not None:
         beta = limits.max_speed / vscale
-        for terms, const in velocity_points:
+        for (terms, const), shrink in zip(velocity_points, shrinks, strict=True):
             cnt = const.shape[0]
             body = [(cols, -np.asarray(coef)) for cols, coef in terms]
-            socs(cnt, [], body, const, beta)  # ‖P‖ ≤ β
+            socs(cnt, [], body, const, shrink * beta)  # ‖P‖ ≤ β
     finite = np.isfinite(grid.caps)
     if np.any(finite):
         cap_nodes = np.concatenate([[0], nodes])[finite]
         cnt = len(cap_nodes)
-        socs(cnt, [], [(vv(cap_nodes), -1.0)], np.zeros((cnt, 3)), grid.caps[finite] / vscale)
+        cap_shrink = np.where((cap_nodes == 0) | (cap_nodes == k), 1.0, 1.0 - PEAK_MARGIN)
+        socs(cnt, [], [(vv(cap_nodes), -1.0)], np.zeros((cnt, 3)), cap_shrink * grid.caps[finite] / vscale)
     if limits.max_thrust_rate is not None:
         rho = limits.max_thrust_rate * unit / amax * d
         socs(
@@ -289,7 +309,7 @@ def least_peak(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> 
     if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
         # The tilt cone and the hover ends are not scaled by t: the grid cannot meet them at all.
         return LeastPeak(math.inf, None, status)
-    if "Solved" not in status:
+    if not _accurate(sol):
         return LeastPeak(math.nan, None, status)
     x = np.asarray(sol.x)
     thrust = x[1 : 1 + 3 * (prog.k + 1)].reshape(prog.k + 1, 3) * limits.accel_max
@@ -557,7 +577,8 @@ def relaxed_peak(
     within ``t J δ`` (so ``‖m0⁺ − m0‖ ≤ t J δ²``), and hover ends keep the first and last means within
     ``t J δ/2`` of hover. The velocity limits are kept at the nodes only. Every one of these is a
     necessary condition, so the programme's ``m`` is at most the true least peak: ``m > 1`` proves
-    that no trajectory within the limits takes exactly ``T``. Returns ``inf`` when even the relaxation
+    that no trajectory within the limits takes exactly ``T``. (Scaled as the restriction, with the
+    thrust's weight ``c`` in the dynamics.) Returns ``inf`` when even the relaxation
     is infeasible (the tilt cone or the hover ends alone cannot be met).
     """
     amax = limits.accel_max
@@ -566,7 +587,14 @@ def relaxed_peak(
     gam = gravity / amax
     gnorm = float(np.linalg.norm(gravity))
     up = -gravity / gnorm if gnorm > 0 else np.zeros(3)
-    vscale, rscale = amax * T, amax * T * T
+    vscale = max(
+        float(np.linalg.norm(v0)),
+        float(np.linalg.norm(vf)),
+        float(np.linalg.norm(rf - r0)) / T,
+        1e-3 * amax * T,
+    )  # as velocity_unit
+    rscale = vscale * T
+    c = amax * T / vscale
     j3 = np.arange(3)
     # Columns: t, M0 (3k), M1 (3k), Ṽ (3n), R̃ (3n).
     n_cols = 1 + 6 * k + 6 * n
@@ -584,8 +612,8 @@ def relaxed_peak(
     # Scaled moments: μ0 = m0/δ and μ1 = 2 m1/δ², so that μ0, μ1 and 2 μ0 − μ1 lie in U_t.
     rows.add(
         3 * k,
-        [(loc, col(vc, pk + 1), 1.0), (loc, col(vc, pk), -1.0), (loc, col(m0c, pk), -delta)],
-        np.tile(delta * gam, k),
+        [(loc, col(vc, pk + 1), 1.0), (loc, col(vc, pk), -1.0), (loc, col(m0c, pk), -c * delta)],
+        np.tile(c * delta * gam, k),
     )
     rows.add(
         3 * k,
@@ -593,9 +621,9 @@ def relaxed_peak(
             (loc, col(rc, pk + 1), 1.0),
             (loc, col(rc, pk), -1.0),
             (loc, col(vc, pk), -delta),
-            (loc, col(m1c, pk), -(delta**2) / 2),
+            (loc, col(m1c, pk), -c * delta**2 / 2),
         ],
-        np.tile(delta**2 * gam / 2, k),
+        np.tile(c * delta**2 * gam / 2, k),
     )
     rows.add(3, [(j3, col(rc, [k])[0], 1.0)], (rf - r0) / rscale)
     rows.add(3, [(j3, col(vc, [k])[0], 1.0)], vf / vscale)
@@ -675,9 +703,26 @@ def relaxed_peak(
     status = str(sol.status)
     if status == "PrimalInfeasible":  # a certificate of infeasibility: a proof as good as m > 1
         return math.inf
-    if "Solved" not in status:
+    if not _accurate(sol):
         return math.nan
-    return float(sol.x[0])
+    # The dual objective: a lower bound on the programme's minimum (weak duality), so a proof that
+    # does not lean on the primal's side of the gap.
+    return float(sol.obj_val_dual)
+
+
+#: What an "AlmostSolved" answer must still reach to be used: ten times the tolerances asked for.
+#: clarabel's reduced tolerances (gaps ~1e-5) are far too loose for the polish's 1e-6 of room, but an
+#: AlmostSolved that stopped just short (residuals ~2e-9, seen on fine grids with every limit) is fine.
+_ALMOST_TOL = 10 * _SOLVER_TOL
+
+
+def _accurate(sol: clarabel.DefaultSolution) -> bool:
+    """Solved, or AlmostSolved with residuals and gap within :data:`_ALMOST_TOL`."""
+    status = str(sol.status)
+    if status == "Solved":
+        return True
+    gap = abs(sol.obj_val - sol.obj_val_dual)
+    return status == "AlmostSolved" and max(sol.r_prim, sol.r_dual, gap) <= _ALMOST_TOL
 
 
 def _solver(a: sp.csc_matrix, b: np.ndarray, cones: list, q: np.ndarray) -> clarabel.DefaultSolver:
@@ -801,6 +846,8 @@ def steer_direct(
     """
     T, res, frac = min_time(r0, v0, rf, vf, limits, gravity, lower_bound, pieces)
     proof = prove_too_short(r0, v0, rf, vf, T, limits, gravity, len(frac)) if certify else None
+    if proof is not None and proof <= lower_bound:
+        proof = None  # below the proven bound already: it adds nothing
     cert = Certificate(lower_bound=lower_bound, infeasible_at=proof, pieces=len(frac))
     assert res.thrust is not None  # min_time returns solved programmes only
     traj = ramp_trajectory(_two_point_grid(r0, v0, rf, vf, T, frac), res.thrust, limits, gravity, cert)

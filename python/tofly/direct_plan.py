@@ -103,19 +103,20 @@ def plan_direct(
     guess = ramp_trajectory(grid(start), best.thrust, limits, gravity, None)
 
     x_opt, status, iterations, inf_du = _ipopt(guess, start, unit, ns, limits, gravity, caps)
-    final_x = _restore(x_opt, lambda x: solve(x).peak <= target)
+    final_x, kept = _restore(x_opt, lambda x: solve(x).peak <= target), False
     if final_x is None or np.sum(final_x) > np.sum(start):
-        final_x, status = start, f"{status}; kept the stretched start"
+        final_x, kept = start, True  # IPOPT's answer could not be brought inside: the start stands
     final = solve(final_x)
     check_status(final, "a plan's durations")
     assert final.thrust is not None
-    converged = status == "Solve_Succeeded"
+    converged = status == "Solve_Succeeded" and not kept
     stop = (
         StopReason.CONVERGED
         if converged
         else (StopReason.MAX_ITERATIONS if status == "Maximum_Iterations_Exceeded" else StopReason.NO_DESCENT)
     )
-    report = OptimizerReport("stretched plan without limits", iterations, count, inf_du, stop, _IPOPT_TOL)
+    label = "stretched plan without limits" + (" (IPOPT's answer not kept)" if kept else "")
+    report = OptimizerReport(label, iterations, count, inf_du, stop, _IPOPT_TOL)
     cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
     traj = dataclasses.replace(
         ramp_trajectory(grid(final_x), final.thrust, limits, gravity, cert), optimizer=report
@@ -186,7 +187,9 @@ def _ipopt(
             cos2 = math.cos(math.radians(limits.max_tilt)) ** 2
             ineqs.append(cos2 * ca.sum1(w**2).T - ca.mtimes(up.T, w).T ** 2)
     mids = v0 + d * (w0 + g3) / 2
-    points = ca.horzcat(v, mids)
+    # The boundary nodes' velocities are fixed data (checked before), possibly on a limit: IPOPT's
+    # margin s there would make the problem infeasible. Interior nodes and every mid point only.
+    points = ca.horzcat(v[:, 1:-1], mids)
     if limits.max_speed is not None:
         beta = limits.max_speed / vscale
         ineqs.append(ca.sum1(points**2).T / beta**2 - s**2)
@@ -198,10 +201,12 @@ def _ipopt(
         rho = limits.max_thrust_rate * unit / amax
         ineqs.append(ca.sum1((w1 - w0) ** 2).T - (s * rho) ** 2 * delta.T**2)
     cap_nodes = np.concatenate([[0], ns * np.arange(1, m_seg + 1)])
-    finite = np.isfinite(caps)
-    if np.any(finite):
-        cap_v = v[:, cap_nodes[finite].tolist()]
-        ineqs.append(ca.sum1(cap_v**2).T / ca.DM((caps[finite] / vscale) ** 2) - s**2)
+    inner = np.isfinite(caps)
+    inner[[0, -1]] = False  # the boundary velocities are fixed
+    if np.any(inner):
+        cap_v = v[:, cap_nodes[inner].tolist()]
+        # ‖v‖² ≤ (s cap)²: a zero cap stays a finite constraint.
+        ineqs.append(ca.sum1(cap_v**2).T - ca.DM((s * caps[inner] / vscale) ** 2))
     g_eq = ca.vertcat(*eqs)
     g_in = ca.vertcat(*ineqs)
     z = ca.vertcat(x, ca.vec(w), ca.vec(v), ca.vec(r))

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 from . import _core
 from ._validate import finite_array, positive_float
 from .defaults import GRAVITY
-from .direct import PIECES, Certificate, kinematic_bound, steer_direct
+from .direct import PEAK_MARGIN, PIECES, Certificate, kinematic_bound, steer_direct
 from .errors import InfeasibleError, InvalidInputError
 from .limits import Limits
 from .trajectory import ExactTrajectory, RampThrustTrajectory
@@ -120,8 +120,8 @@ def steer(
         limits=lim,
         certificate=Certificate(lower_bound=seg.duration, infeasible_at=None, pieces=0),
     )
-    if limit_violation(exact, lim) is None:
-        return exact
+    if seg.duration == 0 or limit_violation(exact, lim) is None:
+        return exact  # no flight (start = goal) meets every limit; the boundary velocities were checked
     lower = max(seg.duration, kinematic_bound(rf - r0, lim, g))
     return steer_direct(r0, v0, rf, vf, lim, g, lower, pieces, certify)
 
@@ -175,8 +175,10 @@ def check_up(limits: Limits, gravity: np.ndarray) -> None:
     gnorm = math.hypot(*(float(x) for x in gravity))
     if gnorm == 0:
         raise InvalidInputError(f"{', '.join(needs_up)} need a direction up, but gravity is zero")
-    if limits.hover_ends and gnorm > limits.accel_max:
+    # Hover at the ends must fit inside the direct method's thrust margin (PEAK_MARGIN) with room to
+    # manoeuvre: ten times it.
+    if limits.hover_ends and gnorm >= limits.accel_max * (1 - 10 * PEAK_MARGIN):
         raise InvalidInputError(
-            f"hover_ends: the thrust bound {limits.accel_max:.6g} m/s² cannot hover against gravity "
-            f"{gnorm:.6g} m/s²"
+            f"hover_ends: the thrust bound {limits.accel_max:.6g} m/s² leaves no room to hover against "
+            f"gravity {gnorm:.6g} m/s² (it must exceed |g| by {10 * PEAK_MARGIN:g} of itself)"
         )

@@ -202,20 +202,27 @@ def _first_violation(pk: _Peaks, limits: Limits) -> tuple[str | None, bool]:
     only the between-samples margin breaks it)."""
     amax = limits.accel_max
     tol = 1.0 + LIMIT_RTOL
+
+    def over(value: float, bound: float) -> str:
+        return f"{value / bound - 1:+.2e} relative" if math.isfinite(value) else "unbounded: the thrust jumps"
+
     if pk.thrust > amax * tol:
-        return f"thrust {pk.thrust:.6g} m/s² exceeds accel_max {amax:.6g}", False
+        return f"thrust {pk.thrust:.6g} m/s² exceeds accel_max {amax:.6g} ({over(pk.thrust, amax)})", False
     for what, name, bound, top in (
         ("speed", "max_speed", limits.max_speed, pk.speed),
         ("climb rate", "max_climb", limits.max_climb, pk.climb),
         ("descent rate", "max_descent", limits.max_descent, pk.descent),
     ):
         if bound is not None and top + pk.margin > bound * tol:
-            return f"{what} reaches {top + pk.margin:.6g} m/s, above {name} {bound:.6g}", top <= bound * tol
+            value = top + pk.margin
+            text = f"{what} reaches {value:.6g} m/s, above {name} {bound:.6g} ({over(value, bound)})"
+            return text, top <= bound * tol
     if limits.max_tilt is not None and not pk.tilt_ok:
         return f"tilt reaches {pk.tilt:.6g}°, above max_tilt {limits.max_tilt:.6g}°", False
-    if limits.max_thrust_rate is not None and pk.rate > limits.max_thrust_rate * tol:
+    rate_bound = limits.max_thrust_rate
+    if rate_bound is not None and pk.rate > rate_bound * tol:
         return (
-            f"thrust rate reaches {pk.rate:.6g} m/s³, above max_thrust_rate {limits.max_thrust_rate:.6g}",
+            f"thrust rate reaches {pk.rate:.6g} m/s³, above max_thrust_rate {rate_bound:.6g} ({over(pk.rate, rate_bound)})",
             False,
         )
     if limits.hover_ends and pk.hover_miss > LIMIT_RTOL * amax:
@@ -229,17 +236,32 @@ def _up(gravity: np.ndarray) -> np.ndarray:
 
 
 def _exact_peaks(traj: ExactTrajectory, k: int, limits: Limits) -> _Peaks:
-    """From each segment's extremes (Rust, ``k`` samples). The thrust norm of an exact segment is
-    accel_max throughout, so its ends hover only if accel_max = ‖g‖. (Plain floats: this runs on
-    every limited solve that the exact path serves.)"""
-    ext = [seg.extremes(k) for seg in traj.segments]
+    """From each segment's extremes (Rust, ``k`` samples), and the thrust at the segments' ends: where
+    it jumps between two segments (a speed cap active at a waypoint), no thrust rate is finite.
+    (Plain floats where it can: this runs on every limited solve that the exact path serves.)"""
+    segs = [seg for seg in traj.segments if seg.duration > 0]
+    if not segs:  # no flight at all: every limit holds (the boundary velocities are checked apart)
+        return _Peaks(0.0, 0.0, -math.inf, -math.inf, 0.0, 0.0, True, 0.0, 0.0)
+    ext = [seg.extremes(k) for seg in segs]
     speed, climb, descent, margin = (max(e[i] for e in ext) for i in range(4))
     cos_min = min(e[4] for e in ext)
     tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_min))))
     # Slack LIMIT_RTOL relative and LIMIT_RTOL of accel_max absolute, as for the ramps (‖u‖ = A here).
     ok = limits.max_tilt is None or cos_min >= math.cos(math.radians(limits.max_tilt)) - 2 * LIMIT_RTOL
-    hover = abs(traj.accel_max - math.hypot(*(float(x) for x in traj.gravity)))
-    return _Peaks(traj.accel_max, speed, climb, descent, margin, tilt, ok, max(e[5] for e in ext), hover)
+    rate = max(e[5] for e in ext)
+    hover = 0.0
+    if (limits.max_thrust_rate is not None and len(segs) > 1) or limits.hover_ends:
+        n = len(segs)
+        idx = np.concatenate([np.arange(n), np.arange(n)]).astype(np.int64)
+        local = np.concatenate([np.zeros(n), [seg.duration for seg in segs]])
+        u = _core.sample_segments(segs, idx, local).thrust
+        starts, ends = u[:n], u[n:]
+        jump = float(np.max(_norms(starts[1:] - ends[:-1]), initial=0.0))
+        if jump > LIMIT_RTOL * traj.accel_max:
+            rate = math.inf
+        g = np.asarray(traj.gravity, float)
+        hover = float(max(np.linalg.norm(starts[0] + g), np.linalg.norm(ends[-1] + g)))
+    return _Peaks(traj.accel_max, speed, climb, descent, margin, tilt, ok, rate, hover)
 
 
 def _ramp_peaks(traj: RampThrustTrajectory, limits: Limits) -> _Peaks:

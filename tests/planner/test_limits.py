@@ -417,3 +417,35 @@ def test_pmm_tracks_within_limits(name: str) -> None:
 @pytest.mark.parametrize("name", ["hypotrochoid", "race", "slalom"])
 def test_every_pmm_track_within_limits(name: str) -> None:
     _pmm_track_within_limits(name)
+
+
+def test_review_regressions() -> None:
+    """Cases a review found (each failed before its fix): a speed-capped plan whose thrust jumps at
+    the waypoints is not within a thrust-rate limit; long slow cruises (the velocity limit binding for
+    100 s) meet it; a plan starting exactly at its top speed converges as fast as one just below; a
+    zero speed cap at a waypoint; no flight with hover ends; hover ends without room to hover."""
+    wp = [[0, 0, 0], [10, 0, 2], [10, 10, 0], [0, 10, 1]]
+    rate = tofly.Limits(accel_max=A, max_thrust_rate=1000.0)
+    capped = tofly.plan(wp, limits=rate, gravity=G, speed_cap=2.0)
+    assert capped.method == "direct"
+    assert np.max(np.linalg.norm(capped.piece_jerk, axis=1)) <= 1000.0 * (1 + 1e-7)
+    for lim, goal in (
+        (tofly.Limits(accel_max=A, max_speed=1.0), [100.0, 0.0, 0.0]),
+        (tofly.Limits(accel_max=A, max_climb=0.5), [0.0, 0.0, 50.0]),
+        (tofly.Limits(accel_max=A, max_descent=0.5), [0.0, 0.0, -50.0]),
+    ):
+        traj = tofly.steer(ORIGIN, ORIGIN, goal, ORIGIN, limits=lim, gravity=G)
+        check_dense(traj, lim, G)
+        assert traj.duration >= 100.0  # the distance over the rate
+    top = tofly.Limits(accel_max=A, max_speed=5.0)
+    path = [[0, 0, 0], [20, 0, 0], [20, 10, 0]]
+    at = tofly.plan(path, limits=top, gravity=G, start_velocity=[5.0, 0, 0])
+    below = tofly.plan(path, limits=top, gravity=G, start_velocity=[4.99999, 0, 0])
+    assert at.optimizer.converged and abs(at.duration - below.duration) <= 1e-4 * below.duration
+    zero_cap = tofly.plan(path, limits=top, gravity=G, speed_cap=[np.inf, 0.0, np.inf])
+    assert zero_cap.optimizer.converged and np.linalg.norm(zero_cap.waypoint_velocities[1]) <= 1e-6
+    hover = tofly.Limits(accel_max=A, max_thrust_rate=50.0, hover_ends=True)
+    assert tofly.steer(ORIGIN, ORIGIN, ORIGIN, ORIGIN, limits=hover, gravity=G).duration == 0.0
+    weak = tofly.Limits(accel_max=9.81 * (1 + 1e-6), max_thrust_rate=50.0, hover_ends=True)
+    with pytest.raises(InvalidInputError, match="no room to hover"):
+        tofly.steer(ORIGIN, ORIGIN, [5.0, 0, 0], ORIGIN, limits=weak, gravity=G)
