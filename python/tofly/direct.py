@@ -21,13 +21,14 @@ So its time is an upper bound on the true minimum, which it approaches as the gr
 
 Least peak
 ----------
-At a fixed time grid the programme minimises a scale ``t`` with ``‖u_j‖ ≤ t A`` and thrust rates
-``≤ t J``; the velocity limits (speed, climb, descent, waypoint caps), the tilt cone, the hover ends
-and the boundary states are hard. The limits can be met on that grid exactly when ``m = min t ≤ 1``;
-a grid that cannot meet the hard ones at all is reported infeasible (``m = inf``). A pure
-feasibility programme fails numerically near the boundary (math.md, "An independent reference for
-tests"); the thrust is the limit that binds there. Velocity limits scaled by ``t`` would pin ``m`` at
-1 whenever a boundary speed sits on its limit (a drone cruising at its top speed).
+At a fixed time grid the programme minimises a scale ``t`` with ``‖u_j‖ ≤ t A``, thrust rates
+``≤ t J`` and, inside the flight, speeds ``≤ t V``, climb ``≤ t c``, descent ``≤ t d`` and waypoint
+speeds ``≤ t`` cap. The tilt cone, the hover ends, the boundary states and the velocity limits at the
+two boundary nodes (and the first and last ramps' mid points) are hard: the boundary velocities are
+data that may sit exactly on a limit, where a scaled limit would pin ``m`` at 1. The limits can be
+met on that grid exactly when ``m = min t ≤ 1``; a grid that cannot meet the hard ones at all is
+reported infeasible (``m = inf``). A pure feasibility programme fails numerically near the boundary
+(math.md, "An independent reference for tests"), and so do hard limits where they are what binds.
 
 Scaling
 -------
@@ -234,24 +235,29 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
         ([(vv(np.arange(n)), 1.0)], np.zeros((n, 3))),
         ([(vv(pk), 1.0), (w(pk), c * d / 2)], c * d * gam / 2),
     ]
-    # The hard velocity limits, tightened by PEAK_MARGIN (the polish's room, as the t-scaled limits
-    # have it) everywhere but at the two boundary nodes, whose velocities are data that may sit
-    # exactly on a limit (a drone cruising at its top speed).
-    shrink_nodes = np.full(n, 1.0 - PEAK_MARGIN)
-    shrink_nodes[[0, -1]] = 1.0
-    shrinks = [shrink_nodes, np.full(k, 1.0 - PEAK_MARGIN)]
+    # The velocity limits scale with t in the interior, so that m crosses 1 smoothly where a velocity
+    # limit is what binds (hard limits there leave the search at a feasibility edge where the solver
+    # degrades). At the boundary nodes the velocities are data that may sit exactly on a limit (a
+    # drone cruising at its top speed), and scaled limits would pin m at 1: there, and at the first
+    # and last mid points (which equal them with hover ends), the limits are hard.
+    scaled_nodes = np.ones(n)
+    scaled_nodes[[0, -1]] = 0.0
+    scaled_mids = np.ones(k)
+    scaled_mids[[0, -1]] = 0.0
+    scaled = [scaled_nodes, scaled_mids]
 
     # --- Linear inequalities (nonnegative cone): climb, descent, a 90° tilt. ---
     lin_start = rows.n
     for bound, sign in ((limits.max_climb, 1.0), (limits.max_descent, -1.0)):
         if bound is None:
             continue
-        for (terms, const), shrink in zip(velocity_points, shrinks, strict=True):
+        for (terms, const), on in zip(velocity_points, scaled, strict=True):
             cnt = const.shape[0]
             at = np.arange(cnt)[:, None]
-            # s = bound/vscale − sign·e·P ≥ 0.
-            ent = [(np.repeat(at, 3, 1), cols, sign * np.asarray(coef) * up) for cols, coef in terms]
-            rows.add(cnt, ent, shrink * bound / vscale - sign * const @ up)
+            # s = bound/vscale (t where scaled, 1 where hard) − sign·e·P ≥ 0.
+            ent = [(at, np.zeros((cnt, 1), int), -(bound / vscale) * on[:, None])]
+            ent += [(np.repeat(at, 3, 1), cols, sign * np.asarray(coef) * up) for cols, coef in terms]
+            rows.add(cnt, ent, (1 - on) * bound / vscale - sign * const @ up)
     if limits.max_tilt is not None and limits.max_tilt >= 90.0:
         rows.add(n, [(np.repeat(np.arange(n)[:, None], 3, 1), w(np.arange(n)), -up)], 0.0)
     if rows.n > lin_start:
@@ -277,16 +283,24 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
         socs(n, [(w(allj), -up / cos_t)], [(w(allj), -1.0)], zero_b)  # ‖W‖ ≤ e·W / cos θ
     if limits.max_speed is not None:
         beta = limits.max_speed / vscale
-        for (terms, const), shrink in zip(velocity_points, shrinks, strict=True):
+        for (terms, const), on in zip(velocity_points, scaled, strict=True):
             cnt = const.shape[0]
             body = [(cols, -np.asarray(coef)) for cols, coef in terms]
-            socs(cnt, [], body, const, shrink * beta)  # ‖P‖ ≤ β
+            # ‖P‖ ≤ β t where scaled, ≤ β where hard.
+            socs(cnt, [(np.zeros((cnt, 1), int), -beta * on[:, None])], body, const, (1 - on) * beta)
     finite = np.isfinite(grid.caps)
     if np.any(finite):
         cap_nodes = np.concatenate([[0], nodes])[finite]
         cnt = len(cap_nodes)
-        cap_shrink = np.where((cap_nodes == 0) | (cap_nodes == k), 1.0, 1.0 - PEAK_MARGIN)
-        socs(cnt, [], [(vv(cap_nodes), -1.0)], np.zeros((cnt, 3)), cap_shrink * grid.caps[finite] / vscale)
+        on = np.where((cap_nodes == 0) | (cap_nodes == k), 0.0, 1.0)
+        cap = grid.caps[finite] / vscale
+        socs(
+            cnt,
+            [(np.zeros((cnt, 1), int), -(cap * on)[:, None])],
+            [(vv(cap_nodes), -1.0)],
+            np.zeros((cnt, 3)),
+            (1 - on) * cap,
+        )
     if limits.max_thrust_rate is not None:
         rho = limits.max_thrust_rate * unit / amax * d
         socs(
@@ -703,26 +717,33 @@ def relaxed_peak(
     status = str(sol.status)
     if status == "PrimalInfeasible":  # a certificate of infeasibility: a proof as good as m > 1
         return math.inf
-    if not _accurate(sol):
+    if not _accurate(sol, proof=True):
         return math.nan
     # The dual objective: a lower bound on the programme's minimum (weak duality), so a proof that
     # does not lean on the primal's side of the gap.
     return float(sol.obj_val_dual)
 
 
-#: What an "AlmostSolved" answer must still reach to be used: ten times the tolerances asked for.
-#: clarabel's reduced tolerances (gaps ~1e-5) are far too loose for the polish's 1e-6 of room, but an
-#: AlmostSolved that stopped just short (residuals ~2e-9, seen on fine grids with every limit) is fine.
-_ALMOST_TOL = 10 * _SOLVER_TOL
+#: What an "AlmostSolved" answer must still reach to be used. clarabel's reduced tolerances (gaps
+#: ~1e-5) are far too loose for the polish's 1e-6 of room, but an AlmostSolved that stopped just short
+#: is fine: for the restriction (a trajectory), a primal residual of 1e-8 (the polish corrects it) and
+#: a gap of 1e-7 (m to well inside its 1e-6 margin); for the relaxation (a proof from the dual
+#: objective), a dual residual and gap of 1e-8. Seen on fine grids with every limit: 2e-10 primal,
+#: 1.4e-8 dual, 9e-9 gap.
+_ALMOST_PRIMAL, _ALMOST_GAP, _ALMOST_DUAL = 1e-8, 1e-7, 1e-8
 
 
-def _accurate(sol: clarabel.DefaultSolution) -> bool:
-    """Solved, or AlmostSolved with residuals and gap within :data:`_ALMOST_TOL`."""
+def _accurate(sol: clarabel.DefaultSolution, proof: bool = False) -> bool:
+    """Solved, or AlmostSolved within the tolerances above (the dual's too for a ``proof``)."""
     status = str(sol.status)
     if status == "Solved":
         return True
+    if status != "AlmostSolved":
+        return False
     gap = abs(sol.obj_val - sol.obj_val_dual)
-    return status == "AlmostSolved" and max(sol.r_prim, sol.r_dual, gap) <= _ALMOST_TOL
+    if proof:
+        return sol.r_dual <= _ALMOST_DUAL and gap <= _ALMOST_DUAL
+    return sol.r_prim <= _ALMOST_PRIMAL and gap <= _ALMOST_GAP
 
 
 def _solver(a: sp.csc_matrix, b: np.ndarray, cones: list, q: np.ndarray) -> clarabel.DefaultSolver:
