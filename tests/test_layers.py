@@ -45,8 +45,8 @@ PACKAGE_DIR = Path(__file__).resolve().parent.parent / "python" / PACKAGE
 # --- The layer table -----------------------------------------------------------------------------
 #: Bottom layer: imports only bottom modules.
 BOTTOM = ("tofly.errors", "tofly.defaults", "tofly._validate", "tofly._core")
-#: Edges: files, plots, the report and the command line. Nothing below them imports them.
-EDGES = ("tofly.io", "tofly.plots", "tofly.report", "tofly.cli")
+#: Edges: files, plots, the report, the simulator and the command line. Nothing below them imports them.
+EDGES = ("tofly.io", "tofly.plots", "tofly.report", "tofly.cli", "tofly.sim")
 #: The command line: imported by no module outside itself.
 CLI = "tofly.cli"
 #: The package's root (``tofly/__init__.py``): the public face, which re-exports names from every
