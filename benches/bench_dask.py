@@ -17,6 +17,23 @@ worker). No assertion: a benchmark. Run::
     .venv/bin/python benches/bench_dask.py                 # 10^7 rows, 10^6 per partition
     .venv/bin/python benches/bench_dask.py --rows 2000000  # quicker
     .venv/bin/python benches/bench_dask.py --repeat 2      # best of two, interleaved (shared machines)
+
+Measured 2026-12-23 on the shared 2-core development machine (other sessions were running), 10^7 rows
+in 10 partitions of 10^6:
+
+=========================  =============  ==============  ============  =====================
+run                        wall, default  rows/s          --repeat 2    peak RSS per process
+=========================  =============  ==============  ============  =====================
+bare (1 process, 1 thread)  46.25 s       216,194         49.13 s       519 MB
+dask, 1 worker process      51.37 s       194,651         50.63 s       543-548 MB
+dask, 2 worker processes    26.78 s       373,465         46.74 s       538-553 MB
+=========================  =============  ==============  ============  =====================
+
+The first run: 2 workers 1.92x one worker (target 1.8x), Dask overhead +11.1 % over bare at 10^6
+rows per partition (target 10 %); the second (--repeat 2, while other jobs held a core): +3.0 %, and
+no speed-up, since the second core was busy. The peak memory of a worker is set by the partition
+(~550 MB at 10^6 rows, input, output and the solver's arrays), not by the run: 538 MB at 2x10^6 rows,
+548 MB at 10^7. Repeat on an idle machine before quoting the speed-up.
 """
 
 from __future__ import annotations
