@@ -271,3 +271,15 @@ def test_import_tofly_loads_neither_dask_nor_tofly_dask():
             "assert not bad, bad\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+def test_batch_bad_value_deep_in_a_csv_exits_2_with_one_line(client, tmp_path, capsys):
+    x = _problems(30_000, seed=6)
+    df = _frame(x).astype({"v0y": object})
+    df.loc[len(df) - 5, "v0y"] = "oops"  # past the rows Dask samples for the types
+    src = tmp_path / "p.csv"
+    df.to_csv(src, index=False)
+    code, _, err = _run(capsys, "batch", str(src), "--out", str(tmp_path / "r"), "--blocksize", "500KB",
+                        "--accel-max", "10.5", "--scheduler", client.scheduler.address, "--quiet")
+    assert code == 2 and err.count("\n") == 1 and err.startswith("tofly: error: partition "), err
+    assert "oops" in err

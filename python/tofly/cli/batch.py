@@ -155,7 +155,7 @@ def _client(args: argparse.Namespace) -> Any:
     # One Rust thread per core in all: each worker process solves its partition on cores // workers.
     env = {"RAYON_NUM_THREADS": str(max(1, cores // workers))}
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=":0", silence_logs=logging.ERROR, env=env) as cluster, \
+                      dashboard_address=":0", silence_logs=logging.CRITICAL, env=env) as cluster, \
             Client(cluster) as client:
         yield client
 
@@ -202,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
 
             task = dask.delayed(write_partition)(parts[i], i, str(out.resolve()), accel, list(args.gravity),
                                                  bool(args.costates))
-            future = client.compute(task, retries=2)
+            future = client.compute(task)  # a dead worker's tasks are rescheduled by the scheduler
             index_of[future] = i
             return future
 
