@@ -222,7 +222,8 @@ def _first_violation(pk: _Peaks, limits: Limits) -> tuple[str | None, bool]:
     rate_bound = limits.max_thrust_rate
     if rate_bound is not None and pk.rate > rate_bound * tol:
         return (
-            f"thrust rate reaches {pk.rate:.6g} m/s³, above max_thrust_rate {rate_bound:.6g} ({over(pk.rate, rate_bound)})",
+            f"thrust rate reaches {pk.rate:.6g} m/s³, above max_thrust_rate {rate_bound:.6g} "
+            f"({over(pk.rate, rate_bound)})",
             False,
         )
     if limits.hover_ends and pk.hover_miss > LIMIT_RTOL * amax:
