@@ -826,28 +826,10 @@ def ramp_trajectory(
         free[[0, -1]] = False
     step = np.zeros_like(thrust)
     step[free] = np.linalg.lstsq(s_map[:, free], residual, rcond=None)[0]
-    fixed = thrust + step
-    r, v = replace_thrust(draft, fixed).node_states()
-    velocities = v[nodes]
+    fixed = dataclasses.replace(draft, node_thrust=thrust + step)
+    velocities = fixed.node_states()[1][nodes]
     velocities[0], velocities[-1] = grid.start_velocity, grid.end_velocity
-    return RampThrustTrajectory(
-        method="direct",
-        waypoints=grid.waypoints,
-        segment_durations=np.diff(wp_times),
-        waypoint_velocities=velocities,
-        accel_max=limits.accel_max,
-        gravity=gravity,
-        piece_durations=h,
-        node_thrust=fixed,
-        waypoint_nodes=nodes,
-        limits=limits,
-        certificate=certificate,
-    )
-
-
-def replace_thrust(traj: RampThrustTrajectory, thrust: np.ndarray) -> RampThrustTrajectory:
-    """``traj`` with other node thrusts (the start state kept)."""
-    return dataclasses.replace(traj, node_thrust=thrust)
+    return dataclasses.replace(fixed, waypoint_velocities=velocities, certificate=certificate)
 
 
 def steer_direct(
