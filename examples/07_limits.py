@@ -78,6 +78,5 @@ print(f"vertical climb {climb.duration:.5f} s, textbook {textbook:.5f} s")
 wp = [(0, 0, 10), (10, 0, 10), (20, 0, 10), (20, 8, 10), (10, 8, 10), (0, 8, 10)]
 plan = tofly.plan(wp, limits=lim, gravity=G)
 check(plan)
-print(
-    f"through {len(wp)} waypoints within the limits {plan.duration:.3f} s ({plan.method}, {plan.optimizer.stop})"
-)
+stop = plan.optimizer.stop.value
+print(f"through {len(wp)} waypoints within the limits {plan.duration:.3f} s ({plan.method}, {stop})")
