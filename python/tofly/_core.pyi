@@ -106,7 +106,13 @@ class OptimizedPlan:
     @property
     def projected_gradient(self) -> float:
         """accel_max times the largest costate jump net of active caps; zero at a stationary
-        point."""
+        point where the total is differentiable."""
+    @property
+    def stationarity(self) -> float:
+        """The measure that decides "converged": projected_gradient, or where a segment flies at
+        full thrust (a kink of the total) and it is smaller, accel_max times the largest residual
+        of the generalised gradient plus the caps' normal cones. Never more than
+        projected_gradient."""
     @property
     def stop(self) -> str:
         """Why the optimiser stopped: one of STOP_REASONS."""

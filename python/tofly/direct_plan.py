@@ -116,7 +116,7 @@ def plan_direct(
         else (StopReason.MAX_ITERATIONS if status == "Maximum_Iterations_Exceeded" else StopReason.NO_DESCENT)
     )
     label = "stretched plan without limits" + (" (IPOPT's answer not kept)" if kept else "")
-    report = OptimizerReport(label, iterations, count, inf_du, stop, _IPOPT_TOL)
+    report = OptimizerReport(label, iterations, count, inf_du, stop, _IPOPT_TOL, inf_du)
     cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
     traj = dataclasses.replace(
         ramp_trajectory(grid(final_x), final.thrust, limits, gravity, cert), optimizer=report

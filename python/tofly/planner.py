@@ -264,7 +264,13 @@ def _optimise(
         tolerance=tol,
     )
     report = OptimizerReport(
-        label, plan.iterations, plan.evaluations, plan.projected_gradient, StopReason(plan.stop), tol
+        label,
+        plan.iterations,
+        plan.evaluations,
+        plan.projected_gradient,
+        StopReason(plan.stop),
+        tol,
+        plan.stationarity,
     )
     segs = plan.segments
     return ExactTrajectory(

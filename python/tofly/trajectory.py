@@ -144,9 +144,17 @@ class OptimizerReport:
     projected_gradient : float
         ``accel_max · max_i ‖P(v − ∇T) − v‖_i`` over the interior waypoints, with ``P`` the projection
         onto the caps: the largest normalised costate jump net of active caps. Zero at a stationary
-        point.
+        point where the total time is differentiable.
     stop : StopReason
     tolerance : float
+    stationarity : float
+        The optimality measure that decides :attr:`converged`, never more than ``projected_gradient``.
+        Where a segment flies at full thrust in one direction (the first and last legs of a row of
+        collinear waypoints) the total time has a kink: a whole family of costates gives that
+        segment's trajectory, and the jump of the one its solve returned need not vanish at the
+        optimum. The measure is then ``accel_max`` times the largest residual of the costate jumps
+        over that family and the caps' normal cones (one element of the generalised gradient, so an
+        upper bound on its distance from zero). For ``"direct"``, IPOPT's dual infeasibility.
     """
 
     init: str
@@ -155,10 +163,11 @@ class OptimizerReport:
     projected_gradient: float
     stop: StopReason
     tolerance: float
+    stationarity: float
 
     @property
     def converged(self) -> bool:
-        """Whether the costate jumps reached the tolerance."""
+        """Whether the optimality measure reached the tolerance."""
         return self.stop is StopReason.CONVERGED
 
 

@@ -77,7 +77,10 @@ fn interruptible<R: Send>(
 /// Read-only: `velocities` ((N, 3) m/s, a new array at each access), `segments` (the N − 1
 /// exact segments), `iterations` (Newton iterations), `evaluations` (of the total time,
 /// each solving every segment), `projected_gradient` (`accel_max` times the largest costate
-/// jump net of active caps; zero at a stationary point) and `stop`, one of `STOP_REASONS`.
+/// jump net of active caps; zero at a stationary point where the total is differentiable),
+/// `stationarity` (the measure that decides convergence: also net of the freedom of segments
+/// flown at full thrust, never more than `projected_gradient`) and `stop`, one of
+/// `STOP_REASONS`.
 #[pyclass(frozen, module = "tofly._core")]
 pub struct OptimizedPlan {
     inner: tofly_core::OptimizedPlan,
@@ -119,6 +122,14 @@ impl OptimizedPlan {
         self.inner.projected_gradient
     }
 
+    /// The optimality measure that decides "converged": `projected_gradient`, or where a
+    /// segment flies at full thrust (a kink of the total) and it is smaller, `accel_max` times
+    /// the largest residual of the generalised gradient plus the caps' normal cones.
+    #[getter]
+    fn stationarity(&self) -> f64 {
+        self.inner.stationarity
+    }
+
     /// Why the optimiser stopped: "converged", "no_descent" or "max_iterations".
     #[getter]
     fn stop(&self) -> &'static str {
@@ -129,12 +140,13 @@ impl OptimizedPlan {
         let p = &self.inner;
         format!(
             "OptimizedPlan(waypoints={}, duration={:.6} s, iterations={}, evaluations={}, \
-             projected_gradient={:.3e}, stop='{}')",
+             projected_gradient={:.3e}, stationarity={:.3e}, stop='{}')",
             p.velocities.len(),
             p.segments.iter().map(|s| s.duration()).sum::<f64>(),
             p.iterations,
             p.evaluations,
             p.projected_gradient,
+            p.stationarity,
             p.stop.code()
         )
     }

@@ -121,8 +121,8 @@ def run(args: argparse.Namespace) -> int:
     if traj.optimizer is not None:
         o = traj.optimizer
         what = ("IPOPT iterations, dual infeasibility" if traj.method == "direct"
-                else "Newton iterations, largest costate jump")
-        print(f"  optimiser     {o.stop} after {o.iterations} {what} {o.projected_gradient:.1e}")
+                else "Newton iterations, optimality measure")
+        print(f"  optimiser     {o.stop} after {o.iterations} {what} {o.stationarity:.1e}")
     if args.csv:
         print(f"  trajectory    {args.csv}")
     if args.trajectory:

@@ -25,6 +25,7 @@
 
 mod newton;
 mod starts;
+mod stationarity;
 #[cfg(test)]
 mod tests;
 
@@ -87,8 +88,8 @@ pub struct WaypointProblem {
 pub struct OptimizerSettings {
     /// Largest number of Newton iterations (default 200, at most [`MAX_ITERATIONS`]).
     pub max_iterations: usize,
-    /// Stop when `accel_max · ‖projected gradient‖∞` is below this (default 1e-8): the
-    /// normalised costate jump of math.md at every free waypoint.
+    /// Stop when the optimality measure [`OptimizedPlan::stationarity`] is below this
+    /// (default 1e-8): the normalised costate jump of math.md at every free waypoint.
     pub tolerance: f64,
 }
 
@@ -107,11 +108,12 @@ impl Default for OptimizerSettings {
 /// so that Python mirrors this enum member for member.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StopReason {
-    /// The projected gradient (the largest normalised costate jump, net of active caps)
+    /// The optimality measure ([`OptimizedPlan::stationarity`]: the largest normalised
+    /// costate jump, net of active caps and of the freedom of segments at full thrust)
     /// reached the tolerance.
     Converged,
     /// No step along the Newton or gradient path decreases the total time any more. This
-    /// happens at a nonsmooth optimum: a segment whose end velocity is the fastest it can
+    /// happens near a nonsmooth optimum: a segment whose end velocity is the fastest it can
     /// reach has a one-sided, unbounded gradient there (its own extremal is abnormal), so the
     /// jump cannot go to zero although the plan is stationary.
     NoDescent,
@@ -149,8 +151,15 @@ pub struct OptimizedPlan {
     pub iterations: usize,
     /// Evaluations of the total time (each solves every segment).
     pub evaluations: usize,
-    /// `accel_max · max_i ‖P(v − ∇T) − v‖_i`: zero at a stationary point.
+    /// `accel_max · max_i ‖P(v − ∇T) − v‖_i`: zero at a stationary point where `Σ T` is
+    /// differentiable.
     pub projected_gradient: f64,
+    /// The optimality measure that decides [`StopReason::Converged`]: the projected gradient,
+    /// or where a segment flies at full thrust in a fixed direction (a kink of `Σ T`) and it
+    /// is smaller, `accel_max` times the largest residual of the generalised gradient plus
+    /// the normal cones of the caps (`stationarity.rs`). Never more than
+    /// `projected_gradient`.
+    pub stationarity: f64,
     /// Why the iteration stopped.
     pub stop: StopReason,
 }

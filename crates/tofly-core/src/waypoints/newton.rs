@@ -10,7 +10,7 @@
 //! ([`Newton::line_search`]) and adapts the shift ([`Newton::accept`]).
 
 use super::{cancelled, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
-use super::{CAP_ROUNDING, MAX_TRIALS};
+use super::{stationarity::stationarity, CAP_ROUNDING, MAX_TRIALS};
 use crate::linalg::{solve_block_tridiagonal, ShiftSchedule, ARMIJO_FRACTION};
 use crate::parallel::MIN_PER_TASK;
 use crate::{steer, steer_with_hint, Error, Problem, Segment, Vec3, VelocityHessian};
@@ -81,6 +81,12 @@ impl WaypointProblem {
             .map(|i| (trial[i] - v[i]).norm())
             .fold(0.0, f64::max)
             * self.accel_max
+    }
+
+    /// The optimality measure at `v`: the projected gradient `pg`, or the measure at
+    /// nonsmooth points where some segment flies at full thrust and that is smaller.
+    fn measure(&self, v: &[Vec3], segs: &[Segment], pg: f64) -> f64 {
+        stationarity(self, v, segs).map_or(pg, |s| s.min(pg))
     }
 
     /// Clips the interior velocities to their caps (the end velocities are the user's).
@@ -214,6 +220,9 @@ pub(super) struct Newton {
     segments: Vec<Segment>,
     model: Model,
     projected_gradient: f64,
+    /// The optimality measure: the smaller of the projected gradient and the measure at
+    /// nonsmooth points (`stationarity.rs`).
+    stationarity: f64,
     /// The Levenberg–Marquardt shift, in units of [`Reduced::scale`].
     shift: f64,
     /// The first trial step of the next line search: twice the last accepted one, capped at
@@ -241,12 +250,14 @@ impl Newton {
         let (f, segs) = p.evaluate(&v, None, cancel)?;
         let m = Model::gradient(&segs);
         let pg = p.projected_gradient(&v, &m.grad);
+        let measure = p.measure(&v, &segs, pg);
         Ok(Self {
             velocities: v,
             total_time: f,
             segments: segs,
             model: m,
             projected_gradient: pg,
+            stationarity: measure,
             shift: 0.0,
             first_step: 1.0,
             iterations: 0,
@@ -277,7 +288,7 @@ impl Newton {
         cancel: &AtomicBool,
     ) {
         let n = p.waypoints.len();
-        if self.projected_gradient <= settings.tolerance || n <= 2 {
+        if self.stationarity <= settings.tolerance || n <= 2 {
             self.stop = Some(StopReason::Converged);
             return;
         }
@@ -435,6 +446,7 @@ impl Newton {
         self.segments = trial.segments;
         self.model = Model::gradient(&self.segments);
         self.projected_gradient = p.projected_gradient(&self.velocities, &self.model.grad);
+        self.stationarity = p.measure(&self.velocities, &self.segments, self.projected_gradient);
     }
 
     /// The plan at the current iterate.
@@ -445,6 +457,7 @@ impl Newton {
             iterations: self.iterations,
             evaluations: self.evaluations,
             projected_gradient: self.projected_gradient,
+            stationarity: self.stationarity,
             stop: self.stop.unwrap_or(StopReason::MaxIterations),
         }
     }

@@ -234,3 +234,100 @@ fn stop_reasons_are_listed_once_with_their_codes() {
     let codes: Vec<_> = StopReason::ALL.iter().map(|s| s.code()).collect();
     assert_eq!(codes, ["converged", "no_descent", "max_iterations"]);
 }
+
+/// Five collinear waypoints 10 m apart across gravity, rest to rest: the optimum accelerates
+/// at full thrust to the middle and brakes at full thrust from there, so every segment is
+/// saturated and `Σ T` has a kink at the optimum.
+fn row() -> WaypointProblem {
+    let w: Vec<Vec3> = (0..5)
+        .map(|i| Vec3::new(10.0 * i as f64, 0.0, 20.0))
+        .collect();
+    let n = w.len();
+    WaypointProblem {
+        waypoints: w,
+        start_velocity: Vec3::zeros(),
+        end_velocity: Vec3::zeros(),
+        accel_max: 34.32,
+        gravity: Vec3::new(0.0, 0.0, -9.8066),
+        speed_caps: vec![f64::INFINITY; n],
+    }
+}
+
+/// The largest one-sided decrease rate `−(F(v + h d) − F(v)) / h` of the total time over
+/// unit directions `d` (each waypoint's part random) at the interior waypoints.
+fn steepest_one_sided_decrease(p: &WaypointProblem, v: &[Vec3], h: f64) -> f64 {
+    let (f0, _) = p.evaluate(v, None, &never()).unwrap();
+    let mut seed = 12345u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut worst = f64::NEG_INFINITY;
+    for _ in 0..200 {
+        let mut d: Vec<Vec3> = v
+            .iter()
+            .map(|_| Vec3::new(next(), next(), next()))
+            .collect();
+        let (first, last) = (0, d.len() - 1);
+        d[first] = Vec3::zeros();
+        d[last] = Vec3::zeros();
+        let norm = d.iter().map(|x| x.norm_squared()).sum::<f64>().sqrt();
+        let trial: Vec<Vec3> = v.iter().zip(&d).map(|(x, e)| x + e * (h / norm)).collect();
+        let (f1, _) = p.evaluate(&trial, None, &never()).unwrap();
+        worst = worst.max(-(f1 - f0) / h);
+    }
+    worst
+}
+
+#[test]
+fn a_row_at_full_thrust_converges_at_the_kink_of_the_total_time() {
+    let p = row();
+    let plan = optimize_velocities_from_cheap_starts(&p, &OptimizerSettings::default()).unwrap();
+    assert_eq!(plan.stop, StopReason::Converged);
+    assert!(plan.stationarity <= 1e-8, "{}", plan.stationarity);
+    // The costate jumps of the solves' own costates do not vanish at this optimum: the old
+    // measure stopped such plans at `no_descent`.
+    assert!(plan.projected_gradient > 0.1, "{}", plan.projected_gradient);
+    // The closed form: full thrust a = √(A² − g²) along the row, half the way accelerating
+    // from rest and half braking to rest, T = 2 √(L / a) for the length L = 40 m.
+    let a = (34.32f64.powi(2) - 9.8066f64.powi(2)).sqrt();
+    let total: f64 = plan.segments.iter().map(|s| s.duration()).sum();
+    let closed = 2.0 * (40.0 / a).sqrt();
+    // Each segment certified to a gauge of 1e-13; 1e-11 s leaves room for four of them.
+    assert!((total - closed).abs() <= 1e-11, "{total} vs {closed}");
+    // One-sided finite differences find no direction of first-order descent. Off the kink the
+    // total grows like √δ in some directions and like δ / ln(1/δ) in others, so the
+    // difference quotient at h = 1e-6 is non-negative up to rounding: each evaluation is
+    // certified to ~1e-13 s relative, 2.2 s × 1e-13 / 1e-6 ≈ 2e-7.
+    let rate = steepest_one_sided_decrease(&p, &plan.velocities, 1e-6);
+    assert!(rate <= 1e-6, "a descent direction at rate {rate}");
+    // The same at a smaller step, where rounding weighs ten times more (2e-6).
+    let rate = steepest_one_sided_decrease(&p, &plan.velocities, 1e-7);
+    assert!(rate <= 1e-5, "a descent direction at rate {rate}");
+}
+
+#[test]
+fn the_measure_at_the_kink_is_not_fooled_by_a_point_off_it() {
+    // Negative control: slowing the middle waypoint of the row by 1 m/s leaves every
+    // segment at its own (not full-thrust) optimum, and both the measure and one-sided
+    // finite differences see the descent.
+    let p = row();
+    let plan = optimize_velocities_from_cheap_starts(&p, &OptimizerSettings::default()).unwrap();
+    let mut v = plan.velocities.clone();
+    v[2].x -= 1.0;
+    let run = Newton::start(&p, &v, &never()).unwrap();
+    let measure = run.finish().stationarity;
+    assert!(measure > 1e-3, "measure {measure}");
+    // Speeding the middle waypoint back up descends at first order (in the measure's units,
+    // accel_max times the rate).
+    let h = 1e-6;
+    let mut faster = v.clone();
+    faster[2].x += h;
+    let rate = (p.evaluate(&v, None, &never()).unwrap().0
+        - p.evaluate(&faster, None, &never()).unwrap().0)
+        / h
+        * p.accel_max;
+    assert!(rate > 1e-3, "descent rate {rate}");
+}

@@ -1,0 +1,373 @@
+//! The optimality measure of [`super::optimize_velocities`] at nonsmooth points.
+//!
+//! `Σ T_i` is not differentiable where a segment flies at full thrust in one fixed direction
+//! `d` (a *saturated* segment: the first legs of a row of collinear waypoints, accelerating
+//! as hard as it can, and the last ones, braking). Its trajectory is then the same for a
+//! whole line of costates: with the thrust direction `w(t)/‖w(t)‖ = d` the costate line is
+//! `w(t) = ρ(t) d` for any linear `ρ ≥ 0` on `[0, T]`. Normalised by `H = 0`, the limiting
+//! gradients of `T` with respect to `(v_0, v_f)` are `(−α d, β d)` with
+//!
+//! ```text
+//! α (d·v_f) − β (d·v_0) = T,    α ≥ 0,  β ≥ 0
+//! ```
+//!
+//! (from `H(0) = 1 + p·v_0 + q(0)·(A d + g) = 0` with `q(0) = −α d`, `p = (β − α) d / T`, and
+//! `d·v_f = d·v_0 + T (A + d·g)`). A solver returns one member of this family, whichever its
+//! iteration met; the costate jump computed from it can be large at a plan that is optimal
+//! (a row of collinear waypoints, rest to rest, has jumps of `0.32` there).
+//!
+//! The measure is `accel_max · max_j ‖r_j‖` for the residuals `r_j` at the interior waypoints
+//! that minimise `Σ ‖r_j‖²` over the members of every saturated segment's family and the
+//! normal cones of the active speed caps (`r_j = ∇_j + μ_j v̂_j`, `μ_j ≥ 0`): the norm of one
+//! element of the generalised gradient plus normal cone, so an upper bound on the distance
+//! from zero to that set. It is a bound-constrained linear least-squares problem in one
+//! parameter per saturated segment and one per capped waypoint, banded along the path, and is
+//! solved exactly by a primal active-set method on block-tridiagonal normal equations.
+//!
+//! Which segments count as saturated: the mean acceleration `(v_f − v_0)/T − g` has norm
+//! `accel_max (1 − δ)` with `δ ≤` [`SATURATION`]. The mean of thrusts within the ball has
+//! norm `accel_max` only if the thrust is that constant vector almost everywhere (the ball is
+//! strictly convex), so `δ` measures how far the segment is from flying one constant thrust.
+
+use super::{WaypointProblem, CAP_ROUNDING};
+use crate::linalg::solve_block_tridiagonal;
+use crate::{Segment, Vec3};
+use nalgebra::Matrix3;
+
+/// Largest deficit `δ = 1 − ‖(v_f − v_0)/T − g‖ / accel_max` of a saturated segment: 100
+/// times the gauge tolerance (1e-13) to which every segment time is certified, so that
+/// segments at full thrust count whatever the rounding of their solve, and segments whose
+/// thrust turns measurably (a deficit of 1e-7 is a thrust direction turning by ~1e-4 rad)
+/// do not.
+pub(crate) const SATURATION: f64 = 1e-11;
+
+/// Active-set passes at most, per variable: each pass fixes or frees one variable.
+const PASSES_PER_VARIABLE: usize = 3;
+
+/// Tikhonov weight of the normal equations, relative to their largest diagonal entry: far
+/// below the rounding of the residuals, enough to keep a variable without influence (a
+/// family parallel to a fixed velocity) from making them singular.
+const REGULARISATION: f64 = 1e-14;
+
+/// A bounded scalar variable of the least-squares problem.
+#[derive(Clone, Copy)]
+struct Var {
+    lo: f64,
+    hi: f64,
+}
+
+/// One saturated segment's family: gradient at its start `c_start + s·b`, at its end
+/// `c_end + s·a`, for `s ∈ [lo, hi]`.
+struct Family {
+    c_start: Vec3,
+    b: Vec3,
+    c_end: Vec3,
+    a: Vec3,
+    var: Var,
+}
+
+/// The family of a segment at full thrust, or `None` if it is not saturated (or its family
+/// is degenerate, when its velocities are both perpendicular to the thrust).
+fn family(p: &WaypointProblem, v0: &Vec3, v1: &Vec3, seg: &Segment) -> Option<Family> {
+    let t = seg.duration();
+    let mean = (v1 - v0) / t - p.gravity;
+    let norm = mean.norm();
+    let saturated = t > 0.0 && (1.0 - norm / p.accel_max).is_finite();
+    if !saturated || 1.0 - norm / p.accel_max > SATURATION {
+        return None;
+    }
+    let d = mean / norm;
+    let (e0, e1) = (d.dot(v0), d.dot(v1));
+    let n2 = e0 * e0 + e1 * e1;
+    if !(n2 > 0.0 && n2.is_finite()) {
+        return None;
+    }
+    let n = n2.sqrt();
+    // (α, β) = P0 + s (e0, e1)/n, with P0 = T (e1, −e0)/n² on the line α e1 − β e0 = T.
+    let (pa, pb) = (t * e1 / n2, -t * e0 / n2);
+    let (da, db) = (e0 / n, e1 / n);
+    let mut var = Var {
+        lo: f64::NEG_INFINITY,
+        hi: f64::INFINITY,
+    };
+    for (p0, dp) in [(pa, da), (pb, db)] {
+        // p0 + s dp ≥ 0
+        if dp > 0.0 {
+            var.lo = var.lo.max(-p0 / dp);
+        } else if dp < 0.0 {
+            var.hi = var.hi.min(-p0 / dp);
+        } else if p0 < 0.0 {
+            return None;
+        }
+    }
+    (var.lo <= var.hi).then(|| Family {
+        c_start: -d * pa,
+        b: -d * da,
+        c_end: d * pb,
+        a: d * db,
+        var,
+    })
+}
+
+/// The measure at velocities `v` with segments `segs`, or `None` if no segment is
+/// saturated (the costate jumps are then the gradient, and the projected gradient measures
+/// it).
+pub(super) fn stationarity(p: &WaypointProblem, v: &[Vec3], segs: &[Segment]) -> Option<f64> {
+    let n = p.waypoints.len();
+    if n <= 2 {
+        return None;
+    }
+    let fams: Vec<Option<Family>> = segs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| family(p, &v[i], &v[i + 1], s))
+        .collect();
+    if fams.iter().all(Option::is_none) {
+        return None;
+    }
+    // Residual at waypoint j (1 ≤ j ≤ n − 2): c_j + a_j s_{j−1} + m_j μ_j + b_j s_j, with
+    // zero coefficients for the variables that do not exist.
+    let mut c = vec![Vec3::zeros(); n];
+    let mut a = vec![Vec3::zeros(); n];
+    let mut b = vec![Vec3::zeros(); n];
+    let mut m = vec![Vec3::zeros(); n];
+    // Variables: per segment k, block k = (s_k, μ_{k+1}, unused).
+    let mut vars = vec![[None::<Var>; 2]; n - 1];
+    for (k, (seg, fam)) in segs.iter().zip(&fams).enumerate() {
+        match fam {
+            Some(f) => {
+                c[k] += f.c_start;
+                b[k] = f.b;
+                c[k + 1] += f.c_end;
+                a[k + 1] = f.a;
+                vars[k][0] = Some(f.var);
+            }
+            None => {
+                let sens = seg.sensitivities();
+                c[k] += sens.start_velocity;
+                c[k + 1] += sens.end_velocity;
+            }
+        }
+    }
+    let mut fixed_zero = vec![false; n];
+    for j in 1..n - 1 {
+        let (cap, s) = (p.speed_caps[j], v[j].norm());
+        if cap == 0.0 {
+            // The velocity is fixed at zero: nothing to balance there.
+            fixed_zero[j] = true;
+        } else if s >= cap * (1.0 - CAP_ROUNDING) && s > 0.0 {
+            m[j] = v[j] / s;
+            vars[j - 1][1] = Some(Var {
+                lo: 0.0,
+                hi: f64::INFINITY,
+            });
+        }
+    }
+    let x = solve_bounded(&c, &a, &b, &m, &fixed_zero, &vars);
+    let worst = (1..n - 1)
+        .filter(|&j| !fixed_zero[j])
+        .map(|j| residual(j, &c, &a, &b, &m, &x).norm())
+        .fold(0.0, f64::max);
+    Some(worst * p.accel_max)
+}
+
+/// The residual at waypoint `j` for the variable values `x` (`x[k] = [s_k, μ_{k+1}]`).
+fn residual(j: usize, c: &[Vec3], a: &[Vec3], b: &[Vec3], m: &[Vec3], x: &[[f64; 2]]) -> Vec3 {
+    let mut r = c[j] + a[j] * x[j - 1][0] + m[j] * x[j - 1][1];
+    if j < x.len() {
+        r += b[j] * x[j][0];
+    }
+    r
+}
+
+/// Minimises `Σ_j ‖r_j‖²` over the variables within their bounds by a primal active-set
+/// method: from a feasible point, solve for the free variables with the others at their
+/// bounds, step towards that solution until a bound is met (then fix it), and when the
+/// solution is feasible free the fixed variable whose bound the gradient pulls away from.
+fn solve_bounded(
+    c: &[Vec3],
+    a: &[Vec3],
+    b: &[Vec3],
+    m: &[Vec3],
+    skip: &[bool],
+    vars: &[[Option<Var>; 2]],
+) -> Vec<[f64; 2]> {
+    let blocks = vars.len();
+    let exists = |k: usize, i: usize| vars[k][i].is_some();
+    // Feasible start: every variable at the point of its range closest to zero.
+    let mut x: Vec<[f64; 2]> = vars
+        .iter()
+        .map(|vs| vs.map(|v| v.map_or(0.0, |v| 0.0f64.clamp(v.lo, v.hi))))
+        .collect();
+    let mut free: Vec<[bool; 2]> = vars
+        .iter()
+        .map(|vs| vs.map(|v| v.is_some_and(|v| v.lo < v.hi)))
+        .collect();
+    let count = vars.iter().flatten().filter(|v| v.is_some()).count();
+    for _ in 0..PASSES_PER_VARIABLE * count + 2 {
+        let Some(target) = free_solution(c, a, b, m, skip, &x, &free) else {
+            break;
+        };
+        // Step from x towards target until the first bound.
+        let mut step = 1.0f64;
+        let mut blocking = None;
+        for k in 0..blocks {
+            for i in 0..2 {
+                let (Some(v), true) = (vars[k][i], free[k][i]) else {
+                    continue;
+                };
+                let (from, to) = (x[k][i], target[k][i]);
+                let bound = if to < v.lo {
+                    v.lo
+                } else if to > v.hi {
+                    v.hi
+                } else {
+                    continue;
+                };
+                let t = ((bound - from) / (to - from)).clamp(0.0, 1.0);
+                if t < step {
+                    step = t;
+                    blocking = Some((k, i, bound));
+                }
+            }
+        }
+        for k in 0..blocks {
+            for i in 0..2 {
+                if free[k][i] {
+                    x[k][i] += step * (target[k][i] - x[k][i]);
+                }
+            }
+        }
+        if let Some((k, i, bound)) = blocking {
+            x[k][i] = bound;
+            free[k][i] = false;
+            continue;
+        }
+        // Feasible: free the fixed variable whose bound the gradient pulls away from most.
+        let mut release = None;
+        let mut best = 0.0;
+        for k in 0..blocks {
+            for i in 0..2 {
+                let Some(v) = vars[k][i] else { continue };
+                if free[k][i] || !exists(k, i) {
+                    continue;
+                }
+                let g = gradient(k, i, c, a, b, m, skip, &x);
+                let pull = if x[k][i] <= v.lo && g < 0.0 {
+                    -g
+                } else if x[k][i] >= v.hi && g > 0.0 {
+                    g
+                } else {
+                    0.0
+                };
+                if v.lo < v.hi && pull > best {
+                    best = pull;
+                    release = Some((k, i));
+                }
+            }
+        }
+        match release {
+            Some((k, i)) => free[k][i] = true,
+            None => break,
+        }
+    }
+    x
+}
+
+/// The derivative of `½ Σ ‖r_j‖²` with respect to variable `i` of block `k`.
+#[allow(clippy::too_many_arguments)]
+fn gradient(
+    k: usize,
+    i: usize,
+    c: &[Vec3],
+    a: &[Vec3],
+    b: &[Vec3],
+    m: &[Vec3],
+    skip: &[bool],
+    x: &[[f64; 2]],
+) -> f64 {
+    let n = c.len();
+    let at = |j: usize, coef: &Vec3| {
+        if j >= 1 && j + 1 < n && !skip[j] {
+            coef.dot(&residual(j, c, a, b, m, x))
+        } else {
+            0.0
+        }
+    };
+    if i == 0 {
+        // s_k enters r_k through b_k and r_{k+1} through a_{k+1}.
+        at(k, &b[k]) + at(k + 1, &a[k + 1])
+    } else {
+        at(k + 1, &m[k + 1])
+    }
+}
+
+/// The least-squares solution for the free variables with the others held at `x`.
+fn free_solution(
+    c: &[Vec3],
+    a: &[Vec3],
+    b: &[Vec3],
+    m: &[Vec3],
+    skip: &[bool],
+    x: &[[f64; 2]],
+    free: &[[bool; 2]],
+) -> Option<Vec<[f64; 2]>> {
+    let n = c.len();
+    let blocks = x.len();
+    let mut diag = vec![Matrix3::<f64>::zeros(); blocks];
+    let mut upper = vec![Matrix3::<f64>::zeros(); blocks.saturating_sub(1)];
+    let mut rhs = vec![Vec3::zeros(); blocks];
+    let zero = Vec3::zeros();
+    for j in 1..n - 1 {
+        if skip[j] {
+            continue;
+        }
+        // Entries: (block j−1, 0) = s_{j−1}, (block j−1, 1) = μ_j, (block j, 0) = s_j.
+        let mut entries: [(usize, usize, &Vec3); 3] =
+            [(j - 1, 0, &a[j]), (j - 1, 1, &m[j]), (j, 0, &zero)];
+        if j < blocks {
+            entries[2] = (j, 0, &b[j]);
+        }
+        let mut r0 = c[j];
+        for &(k, i, coef) in &entries {
+            if k < blocks && !free[k][i] {
+                r0 += coef * x[k][i];
+            }
+        }
+        for &(k1, i1, c1) in &entries {
+            if k1 >= blocks || !free[k1][i1] {
+                continue;
+            }
+            rhs[k1][i1] -= c1.dot(&r0);
+            for &(k2, i2, c2) in &entries {
+                if k2 >= blocks || !free[k2][i2] {
+                    continue;
+                }
+                let h = c1.dot(c2);
+                if k1 == k2 {
+                    diag[k1][(i1, i2)] += h;
+                } else if k2 == k1 + 1 {
+                    upper[k1][(i1, i2)] += h;
+                }
+            }
+        }
+    }
+    let scale = diag
+        .iter()
+        .map(|d| d.diagonal().max())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    for (k, d) in diag.iter_mut().enumerate() {
+        for i in 0..3 {
+            if i == 2 || !free[k][i] {
+                d[(i, i)] = scale; // not a variable: a unit row with zero right-hand side
+            }
+        }
+    }
+    let sol = solve_block_tridiagonal(&diag, &upper, REGULARISATION * scale, &rhs)?;
+    Some(
+        (0..blocks)
+            .map(|k| [0, 1].map(|i| if free[k][i] { sol[k][i] } else { x[k][i] }))
+            .collect(),
+    )
+}
