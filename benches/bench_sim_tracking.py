@@ -1,12 +1,14 @@
 """Which thrust margin keeps a plan trackable in rotorpy: the measurement of ``tofly.sim.recommended_limits``.
 
     .venv/bin/python benches/bench_sim_tracking.py [--vehicle crazyflie] [--margins 0.55 0.6 ...]
-        [--planners optimal pmp nlp minsnap] [--cases survey climb flying] [--jobs 2] [--json out.json]
+        [--planners optimal pmp nlp minsnap] [--cases survey climb flying] [--yaw 0|velocity]
+        [--jobs 2] [--json out.json]
 
 For every case, planner and margin it plans with ``accel_max = margin × max_thrust / mass`` of the vehicle
 (gravity (0, 0, −9.81), rotorpy's) and flies the plan with :func:`tofly.sim.track`: rotorpy 3.0.0's
 ``Multirotor`` model of the vehicle and its stock ``SE3Control`` at track's default rate (100 Hz; 300 Hz
-for the Crazyflie Brushless), aerodynamics on (``--no-aero`` for off), a fixed yaw of 0, one second of
+for the Crazyflie Brushless), aerodynamics on (``--no-aero`` for off), a fixed yaw of 0 (``--yaw velocity``:
+along the velocity, :class:`tofly.flat.YawPolicy`), one second of
 hover after the end. It prints one markdown row per flight (flight time, largest and rms tracking error,
 fraction of steps with a rotor commanded beyond its range, largest body rate) and, per case and planner,
 the largest margin up to which every flight was trackable (max error ≤ 0.5 m, saturation ≤ 5 %) with its
@@ -40,8 +42,35 @@ The tables of ``tofly.sim.recommended`` came from these runs (each option list g
     --vehicle crazyfliebrushless --planners optimal minsnap --cases survey
         --margins 0.3 0.35 0.4 0.45 0.5 0.6 --jobs 2
 
-A survey flight takes 10-30 s of computing (rotorpy integrates each 10 ms step with solve_ivp), so the
-first run, 50 flights, takes several minutes on two cores.
+The finer sweep of 2026-12-24 behind today's recommendations (each flight ~2.5 s of computing)::
+
+    --planners minsnap --cases survey --margins 0.75 0.76 0.77 0.78 0.79 --jobs 2
+    --cases survey --limits --limits-only --margins 0.8 0.9 1.0 --tilts 0
+        --thrust-rates 10 15 20 --speeds 10 12 13 14 15 --jobs 2
+    --cases survey --limits --limits-only --margins 0.65 0.7 0.72 0.74 0.75 0.8 0.85 0.9 1.0
+        --tilts 0 --thrust-rates 6 7 7.5 8 8.5 9 10 11 12 --jobs 2
+    --cases survey --limits --limits-only --margins 0.8 0.9 1.0 --tilts 40 42.5 45 47.5 50 55
+        --thrust-rates 7 8 8.5 9 10 12 15 --jobs 2
+    --cases survey --limits --limits-only --margins 0.9 --tilts 0 45 50
+        --thrust-rates 9.5 10 11 --speeds 15 16 --jobs 2
+    --cases survey --limits --limits-only --margins 0.9 --tilts 45 47.5 50
+        --thrust-rates 11 12 13 15 --speeds 16 16.5 17 --jobs 2
+    --cases survey climb flying --limits --limits-only --margins 0.8 0.85 0.9 1.0
+        --tilts 47.5 --thrust-rates 11 --speeds 16 --jobs 2                    (the recommendation)
+    --cases survey --limits --limits-only --margins 0.85 --tilts 47.5 --thrust-rates 11 --speeds 16 --no-aero
+    --cases survey --limits --limits-only --margins 0.9 --tilts 45 --thrust-rates 8 --yaw velocity
+    --cases climb flying --planners optimal minsnap --margins 0.6 0.7 0.8 0.85 0.9 0.95 1.0 --jobs 2
+    --vehicle px4_sihsim_quadx --planners minsnap --cases survey climb --margins 0.7 0.72 0.74 0.8 --jobs 2
+    --vehicle px4_sihsim_quadx --cases survey --limits --limits-only --margins 0.8
+        --tilts 40 42.5 45 47.5 --thrust-rates 8 9 10 11 12 --speeds 0 16 --jobs 2
+    --vehicle px4_sihsim_quadx --cases survey climb flying --limits --limits-only --margins 0.75 0.8 0.85 0.9
+        --tilts 35 45 47.5 --thrust-rates 5 7.5 8 9 10 11 --speeds 0 16 --jobs 2
+
+(The sweep was flown as subsets of these grids, with the same planning and flight; the rows of the tables are
+reproduced by the lines above.)
+
+A survey flight takes 2-5 s of computing on an idle core (rotorpy integrates each 10 ms step with
+solve_ivp), so the first run, 50 flights, takes a few minutes on two cores.
 """
 
 from __future__ import annotations
@@ -90,12 +119,12 @@ def make_plan(case: str, planner: str, accel_max: float, limits: dict[str, float
     return tofly.steer(start, v0, end, (0, 0, 0), **kw)
 
 
-#: (vehicle, case, planner, margin, limits or None, aerodynamics on)
-Job = tuple[str, str, str, float, "dict[str, Any] | None", bool]
+#: (vehicle, case, planner, margin, limits or None, aerodynamics on, yaw policy)
+Job = tuple[str, str, str, float, "dict[str, Any] | None", bool, Any]
 
 
 def run_one(job: Job) -> dict[str, Any] | None:
-    vehicle, case, planner, margin, limits, aero = job
+    vehicle, case, planner, margin, limits, aero, yaw = job
     v = Vehicle.preset(vehicle)
     t0 = time.perf_counter()
     try:
@@ -106,7 +135,7 @@ def run_one(job: Job) -> dict[str, Any] | None:
     if traj is None:
         return None
     t1 = time.perf_counter()
-    r = track(traj, v, aero=aero)
+    r = track(traj, v, aero=aero, yaw=yaw)
     return {"aero": aero, "vehicle": vehicle, "case": case,
             "planner": planner + (" limited" if limits else ""),
             "limits": limits, "margin": margin, "accel_max": v.accel_max(margin), "flight_time": r.duration,
@@ -142,12 +171,15 @@ def main() -> None:
     ap.add_argument("--limits-only", action="store_true", help="only the limited plans")
     ap.add_argument("--no-aero", action="store_true",
                     help="rotorpy's aerodynamic forces off (rotor and frame drag; on by default)")
+    ap.add_argument("--yaw", default="0", help="a fixed yaw, rad, or 'velocity' (default 0)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", help="also write the rows to this JSON file")
     args = ap.parse_args()
     aero = not args.no_aero
+    yaw: Any = args.yaw if args.yaw == "velocity" else float(args.yaw)
     jobs: list[Job] = [] if args.limits_only else [
-        (args.vehicle, c, p, m, None, aero) for c in args.cases for p in args.planners for m in args.margins]
+        (args.vehicle, c, p, m, None, aero, yaw) for c in args.cases for p in args.planners
+        for m in args.margins]
     if args.limits:
         if "limits" not in inspect.signature(tofly.plan).parameters:
             raise SystemExit("tofly.plan has no limits= yet (issue 15)")
@@ -159,11 +191,11 @@ def main() -> None:
                             for speed in args.speeds:
                                 lim = {"max_tilt": tilt or None, "max_thrust_rate": rate, "hover_ends": True,
                                        "max_speed": speed or None}
-                                jobs.append((args.vehicle, c, p, m, lim, aero))
+                                jobs.append((args.vehicle, c, p, m, lim, aero, yaw))
     v = Vehicle.preset(args.vehicle)
     rate = default_rate(load_params(v))
     print(f"{v.describe()}; margins above {v.hover_margin:.3f} can climb; rotorpy SE3Control, {rate:g} Hz, "
-          f"aerodynamics {'on' if aero else 'off'}\n")
+          f"aerodynamics {'on' if aero else 'off'}, yaw {args.yaw}\n")
     print("| case | planner | limits | margin | accel_max (m/s²) | flight time (s) | max error (m) "
           "| rms error (m) | saturation | max body rate (rad/s) | trackable |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|")

@@ -130,10 +130,11 @@ def test_more_thrust_than_the_rotors_have_is_saturated_and_untrackable():
 
 def test_recommended_limits_fly_a_climb_trackably():
     """The measured recommendation (tofly.sim.recommended) on a case of its sweep: the climb, 4 m east and
-    3 m up from rest to rest, measured at 0.151 m (2.77 s); the bound is the criterion itself."""
+    3 m up from rest to rest, measured at 0.209 m (2.44 s); the bound, half the criterion, leaves 0.04 m
+    for a change of the planner's answer."""
     lim = recommended_limits("crazyflie")
-    assert lim.accel_max == pytest.approx(0.8 * CF.full_thrust_accel, rel=1e-15)
-    assert (lim.max_tilt, lim.max_thrust_rate, lim.hover_ends) == (35.0, 7.5, True)
+    assert lim.accel_max == pytest.approx(0.85 * CF.full_thrust_accel, rel=1e-15)
+    assert (lim.max_tilt, lim.max_thrust_rate, lim.max_speed, lim.hover_ends) == (47.5, 11.0, 16.0, True)
     climb = tofly.steer((0, 0, 0), (0, 0, 0), (4, 0, 3), (0, 0, 0), limits=lim, gravity=G)
     r = track(climb, CF)
     assert r.trackable() and r.max_error < TRACKABLE_ERROR / 2
@@ -143,11 +144,12 @@ def test_recommended_limits_fly_a_climb_trackably():
 
 @pytest.mark.slow
 def test_recommended_limits_fly_the_survey_trackably():
-    """The survey of the measurement (about 25 s of simulation): trackable, faster than the fastest
-    trackable plan without limits (24.62 s at a margin of 0.58)."""
+    """The survey of the measurement (a few seconds of simulation): trackable, and faster than the fastest
+    trackable minimum-snap plan (20.43 s at a margin of 0.75, benches/bench_sim_tracking.py) and the fastest
+    trackable plan without limits (24.62 s at 0.58). Measured 19.22 s and 0.487 m."""
     traj = tofly.plan(zigzag(), limits=recommended_limits("crazyflie"), gravity=G)
     r = track(traj, CF)
-    assert r.trackable() and traj.duration < 24.62
+    assert r.trackable() and traj.duration < 20.43
 
 
 def test_a_custom_controller_is_called():
