@@ -1,0 +1,96 @@
+"""Collinear runs of waypoints: the optimum sits on a kink of the total time (issue 17).
+
+Rest to rest along a row across gravity, the fastest flight accelerates at full thrust to the
+middle and brakes at full thrust from there. Every segment then flies one constant thrust, and a
+whole family of costates gives it (``crates/tofly-core/src/waypoints/stationarity.rs``), so the
+costate jumps of the solves' own costates stay at ~0.32 at the optimum. The optimiser's measure
+takes the family into account; these tests check it against things it does not compute: the
+closed form of the 1D flight, one-sided finite differences of the total over random directions,
+the NLP with five switching points and the PMP extension.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import tofly
+from tofly import _core
+
+PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}  # pmm_uav_planner's drone
+ZERO_G = {"accel_max": 5.0, "gravity": (0.0, 0.0, 0.0)}
+
+
+def row(points: int, spacing: float = 10.0) -> np.ndarray:
+    """``points`` waypoints ``spacing`` m apart along x, at 20 m altitude."""
+    return np.array([[spacing * i, 0.0, 20.0] for i in range(points)])
+
+
+def total(wp: np.ndarray, v: np.ndarray, accel_max: float, gravity) -> float:
+    """Σ T of the exact segments at waypoint velocities ``v`` (each solved afresh)."""
+    return sum(
+        _core.steer(wp[i], v[i], wp[i + 1], v[i + 1], accel_max=accel_max, gravity=gravity).duration
+        for i in range(len(wp) - 1)
+    )
+
+
+# Odd numbers of waypoints: the switch from accelerating to braking falls on the middle one.
+@pytest.mark.parametrize("points", [3, 5, 11, 21])
+@pytest.mark.parametrize("drone", ["pmm", "zero g"])
+def test_a_row_rest_to_rest_converges_to_the_closed_form(points, drone):
+    kw = PMM if drone == "pmm" else ZERO_G
+    wp = row(points)
+    traj = tofly.plan(wp, **kw)
+    o = traj.optimizer
+    assert o is not None and o.converged and o.init == "heuristic", o
+    assert o.stationarity <= 1e-8
+    # Full thrust a = √(A² − |g|²) along the row: T = 2 √(L / a) over the length L.
+    a = np.sqrt(kw["accel_max"] ** 2 - np.dot(kw["gravity"], kw["gravity"]))
+    length = 10.0 * (points - 1)
+    # Each segment is certified to a gauge of 1e-13; 1e-12 relative covers the sum of 20.
+    assert traj.duration == pytest.approx(2.0 * np.sqrt(length / a), rel=1e-12)
+
+
+@pytest.mark.parametrize("points", [5, 11])
+def test_no_direction_descends_at_the_certified_row(points):
+    wp = row(points)
+    traj = tofly.plan(wp, **PMM)
+    assert traj.optimizer is not None and traj.optimizer.converged
+    v = traj.waypoint_velocities
+    f0 = total(wp, v, **PMM)
+    rng = np.random.default_rng(points)
+    h = 1e-6
+    worst = -np.inf
+    for _ in range(100):
+        d = rng.normal(size=v.shape)
+        d[0] = d[-1] = 0.0
+        d /= np.linalg.norm(d)
+        worst = max(worst, -(total(wp, v + h * d, **PMM) - f0) / h)
+    # One-sided difference quotients: the total grows like √δ or δ / ln(1/δ) off the kink, so they
+    # are non-negative up to rounding (segment times certified to ~1e-13 relative: 3.5 s × 1e-13 / h
+    # ≈ 4e-7). In the measure's units (accel_max × rate) that is 1.2e-5.
+    assert worst * PMM["accel_max"] <= 2e-5, worst
+
+
+def test_the_row_is_no_slower_than_the_fine_nlp_and_the_pmp_extension():
+    wp = row(11)
+    optimal = tofly.plan(wp, **PMM)
+    nlp = tofly.plan(wp, method="nlp", switching_points=5, **PMM)
+    pmp = tofly.plan(wp, method="pmp", **PMM)
+    # The NLP flies 1e-6 below the thrust bound (NLP_MARGIN), which only lengthens its flight; 1e-12
+    # relative is the rounding of the certified sum.
+    assert optimal.duration <= nlp.duration * (1 + 1e-12)
+    assert optimal.duration <= pmp.duration * (1 + 1e-12)
+
+
+def test_a_corner_that_is_not_the_optimum_is_not_certified():
+    # With the paper's weak drone (10.5 m/s² against 9.8) Newton from the cheap start stalls on four
+    # collinear waypoints at 5.6292 s with its segments at full thrust; the optimum (from the NLP's
+    # start) dips between the waypoints and takes 5.6219 s. The measure must not call the corner
+    # converged.
+    wp = np.array([[0.0, 0, 5], [10.0, 0, 5], [20.0, 0, 5], [30.0, 0, 5]])
+    kw = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
+    corner = _core.optimize_velocities(wp, (0, 0, 0), (0, 0, 0), speed_caps=np.full(4, np.inf), **kw)
+    best = tofly.plan(wp, **kw)
+    assert best.optimizer is not None and best.optimizer.converged
+    assert sum(s.duration for s in corner.segments) > best.duration + 1e-3
+    assert corner.stop != "converged" and corner.stationarity > 1e-2
