@@ -9,13 +9,17 @@ over the user's own waypoints, it plans with
 - the PMP extension (``tofly.plan(method="pmp")``: exact segments with the NLP's waypoint velocities),
 - tofly's optimal method (``tofly.plan(method="optimal")``),
 
-and writes ``report.md``, ``summary.json`` and eight PNG figures into one directory. Everything is
+and tofly's limited plan (``tofly.plan(..., limits=...)``); it flies minimum snap against tofly's limited
+plan in rotorpy on a Crazyflie, with plans of their own made for that vehicle (section "Flown in
+simulation", :mod:`tofly.report.simulation`; a one-line note instead without the extra ``tofly[sim]``), and
+writes ``report.md``, ``summary.json`` and eight PNG figures into one directory. Everything is
 built in a staging directory next to the output and moved into place only when complete
 (:func:`tofly.io.files.atomic_dir`), so a failure never leaves a partial report.
 
-Use :func:`build_report`, or :func:`plan_methods` and :func:`write_report`. The pieces:
-:mod:`tofly.report.plans` (the plans), :mod:`tofly.report.figures` (the figures) and
-:mod:`tofly.report.markdown` (``summary.json`` and ``report.md``).
+Use :func:`build_report`, or :func:`plan_methods`, :func:`fly_plans` and :func:`write_report`. The pieces:
+:mod:`tofly.report.plans` (the plans), :mod:`tofly.report.simulation` (the flights),
+:mod:`tofly.report.figures` (the figures) and :mod:`tofly.report.markdown` (``summary.json`` and
+``report.md``).
 """
 
 from __future__ import annotations
@@ -33,19 +37,31 @@ from ..plots import require_matplotlib
 from .figures import FIGURES, draw_figures
 from .markdown import markdown, summary
 from .plans import ReportPlans, plan_methods
+from .simulation import Flown, fly_plans
 
-__all__ = ["FIGURES", "PlotUnavailableError", "ReportPlans", "build_report", "plan_methods", "write_report"]
+__all__ = [
+    "FIGURES",
+    "Flown",
+    "PlotUnavailableError",
+    "ReportPlans",
+    "build_report",
+    "fly_plans",
+    "plan_methods",
+    "write_report",
+]
 
 
-def write_report(plans: ReportPlans, out: str | os.PathLike[str] = "report", *, default: bool = False
-                 ) -> dict[str, Any]:
+def write_report(plans: ReportPlans, out: str | os.PathLike[str] = "report", *, default: bool = False,
+                 flown: Flown | None = None) -> dict[str, Any]:
     """Write ``report.md``, ``summary.json`` and the figures of ``plans`` into ``out``; return the summary.
 
-    ``default`` says that the waypoints are the built-in survey (for the report's wording). Nothing is
-    written to ``out`` unless every file has been made; then the report's files replace their
-    namesakes in ``out`` and other files are left alone (:func:`tofly.io.files.atomic_dir`).
+    ``default`` says that the waypoints are the built-in survey (for the report's wording). ``flown`` is the
+    section "Flown in simulation" (:func:`tofly.report.simulation.fly_plans`); without it the section says
+    that nothing was flown. Nothing is written to ``out`` unless every file has been made; then the
+    report's files replace their namesakes in ``out`` and other files are left alone
+    (:func:`tofly.io.files.atomic_dir`).
     """
-    numbers = summary(plans)
+    numbers = summary(plans, flown)
     with atomic_dir(out) as tmp:
         draw_figures(plans, tmp)
         (tmp / "report.md").write_text(markdown(plans, numbers, default), encoding="utf-8")
@@ -60,8 +76,10 @@ def build_report(
     gravity: ArrayLike = PAPER_DRONE.gravity,
     speed_cap: float | None = None,
     out: str | os.PathLike[str] = "report",
+    simulate: bool = True,
 ) -> dict[str, Any]:
-    """Plan with the four methods and write the report into ``out``; return the summary (as summary.json).
+    """Plan with the four methods, fly the section "Flown in simulation" and write the report into ``out``;
+    return the summary (as summary.json).
 
     Parameters
     ----------
@@ -75,6 +93,9 @@ def build_report(
         Speed cap at every waypoint, m/s, for tofly's methods.
     out : path
         Output directory (default ``report``).
+    simulate : bool
+        Fly minimum snap and tofly's limited plan in rotorpy for the section "Flown in simulation"
+        (:func:`tofly.report.simulation.fly_plans`; a one-line note instead when rotorpy is not installed).
 
     Raises
     ------
@@ -87,4 +108,5 @@ def build_report(
     """
     require_matplotlib()  # fail before planning if matplotlib is missing
     plans = plan_methods(waypoints, accel_max=accel_max, gravity=gravity, speed_cap=speed_cap)
-    return write_report(plans, out, default=waypoints is None)
+    flown = fly_plans(plans.waypoints, plans.gravity) if simulate else None
+    return write_report(plans, out, default=waypoints is None, flown=flown)

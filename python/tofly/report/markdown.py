@@ -11,6 +11,8 @@ import numpy as np
 from ..defaults import PAPER_DRONE
 from .figures import FIGURES
 from .plans import ReportPlans, costate_jumps, sample
+from .simulation import Flown, flown_summary
+from .simulation import section as flown_section
 
 __all__ = ["PAPER_PENALTY", "markdown", "summary"]
 
@@ -24,8 +26,9 @@ def _num(x: float) -> float | None:
     return x if np.isfinite(x) else None
 
 
-def summary(p: ReportPlans) -> dict[str, Any]:
-    """Every number of the report, as ``summary.json`` holds it (JSON-safe: no NaN or inf)."""
+def summary(p: ReportPlans, flown: Flown | None = None) -> dict[str, Any]:
+    """Every number of the report, as ``summary.json`` holds it (JSON-safe: no NaN or inf); ``flown``: the
+    flights of the section "Flown in simulation" (:func:`tofly.report.simulation.fly_plans`), if any."""
     t_ms, t_nlp, t_pmp, t_opt = p.minsnap.duration, p.nlp[1].duration, p.pmp[1].duration, p.optimal.duration
     ms_thrust = np.linalg.norm(sample(p.minsnap).thrust, axis=1)
     o = p.optimal.optimizer
@@ -78,6 +81,7 @@ def summary(p: ReportPlans) -> dict[str, Any]:
             "pmp_le_nlp": bool(t_pmp <= t_nlp),
             "minsnap_penalty_at_least_paper": bool((t_ms / t_opt - 1.0) * 100.0 >= PAPER_PENALTY),
         },
+        "flown_in_simulation": flown_summary(flown),
         "figures": list(FIGURES),
     }
 
@@ -195,6 +199,7 @@ def markdown(p: ReportPlans, s: dict[str, Any], default: bool) -> str:
     """``report.md``: the plans ``p`` and their :func:`summary` ``s``; ``default`` says that the
     waypoints are the built-in survey (for the wording of the setup)."""
     lines = ["# tofly report: minimum-time survey flight against minimum snap", ""]
-    for section in (_setup(p, default), _total_times(p, s), _convergence(s), _checks(p, s), _figures()):
+    for section in (_setup(p, default), _total_times(p, s), _convergence(s), _checks(p, s),
+                    flown_section(s["flown_in_simulation"], default), _figures()):
         lines += section
     return "\n".join(lines)
