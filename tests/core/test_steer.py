@@ -379,3 +379,34 @@ def test_steer_many_refuses_complex_and_boolean_rows():
         for amax in (True, np.array([10.5, 11.0], dtype=complex)):
             with pytest.raises(tofly.InvalidInputError, match="accel_max must be a real number"):
                 tofly.steer_many(ok, ok, ok + 1, ok, accel_max=amax)
+
+
+@pytest.mark.parametrize("direction", [(0.0, 1.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.6, 0.8), (0.1, 1.0, 0.0)])
+def test_goals_beside_the_full_thrust_tip_are_solved(direction):
+    # From rest to 10 m along x across gravity, the fastest flight is one constant full thrust,
+    # reaching F = √(2 a L) x̂ with a = √(A² − g²): the tip of the reachable set, where a whole
+    # family of normals maximises the gauge. Goals a hair beside F used to fail ("the certified
+    # iteration did not converge": the gauge's Newton solve hit its step limit on the degenerate
+    # maximiser) for 112 of 600 offsets between 2e-7 and 1e-4 m/s.
+    A, G = 34.32, 9.8066
+    g = np.array([0.0, 0.0, -G])
+    a = np.sqrt(A * A - G * G)
+    tip = np.array([np.sqrt(2 * a * 10.0), 0.0, 0.0])
+    # Reaching x = 10 m from rest takes at least √(2L/a) whatever the end velocity (the fastest
+    # flight to a point is that constant full thrust): an independent lower bound.
+    t_point = np.sqrt(2 * 10.0 / a)
+    e = np.asarray(direction) / np.linalg.norm(direction)
+    for delta in np.geomspace(1e-8, 1e-4, 25):
+        goal = tip + delta * e
+        seg = tofly.steer((0, 0, 0), (0, 0, 0), (10, 0, 0), goal, accel_max=A, gravity=g)
+        # The solver stops at a gauge within 1e-13 of one: T within ~1e-13 of the bound's scale.
+        assert seg.duration >= t_point * (1 - 1e-12)
+
+        def thrust(t: float, seg: tofly.Segment = seg) -> np.ndarray:
+            return seg.sample(t).thrust[0]
+
+        r, v = integrate_thrust(thrust, (0, 0, 0), (0, 0, 0), g, seg.duration, breakpoints=())
+        # The solver's own end-state tolerance is 1e-9 of the problem's scales (10 m, ~45 m/s);
+        # DOP853 at rtol 1e-12 adds far less.
+        np.testing.assert_allclose(r, (10, 0, 0), atol=1e-8)
+        np.testing.assert_allclose(v, goal, atol=5e-8)

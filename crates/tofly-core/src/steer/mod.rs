@@ -250,7 +250,12 @@ impl Iteration {
         let (a, b) = plane.embed(&gg.normal);
         self.normal = Some((a, b));
         if gg.m <= 1.0 + GAUGE_TOL {
-            return Ok(Some(gg.stop.converged()));
+            // T_k is a proven lower bound and the goal is reachable at it. Where the segment
+            // flies one constant thrust (or nearly), a whole family of normals maximises the
+            // gauge and its Newton solve may stop at its step limit without settling on one
+            // member: any of them gives the trajectory, and [`verify`] checks that it reaches
+            // the goal, so the time is certified either way.
+            return Ok(Some(true));
         }
         // φ_λ(T_k) = λ·Δ − h(λ): h is the gauge solve's (the embedding of the plane
         // preserves ‖a τ + b‖), λ·Δ is taken in 3D, where Δ need not lie in the plane.
