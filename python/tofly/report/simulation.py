@@ -49,7 +49,17 @@ from ..sim import (
 from ..sim._rotorpy import require_rotorpy
 from ..sim.adapter import GRAVITY_RTOL
 
-__all__ = ["MAX_FLIGHT", "SIM_VEHICLE", "TARGET_PERCENT", "Flown", "FlownPlan", "fly_plans", "flown_summary"]
+__all__ = [
+    "MAX_FLIGHT",
+    "NOT_ASKED",
+    "SIM_VEHICLE",
+    "TARGET_PERCENT",
+    "Flown",
+    "FlownPlan",
+    "flown_summary",
+    "fly_plans",
+    "section",
+]
 
 #: The rotorpy vehicle the section flies (a key of :data:`tofly.sim.MEASURED`).
 SIM_VEHICLE = "crazyflie"
