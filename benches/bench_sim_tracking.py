@@ -87,7 +87,7 @@ import tofly
 from tofly.minsnap import min_snap_plan
 from tofly.sim import Vehicle, track
 from tofly.sim._rotorpy import load_params
-from tofly.sim.track import default_rate
+from tofly.sim.track import DEFAULT_DRAG_FEEDFORWARD, default_rate
 from tofly.survey import zigzag
 
 GRAVITY = (0.0, 0.0, -9.81)
@@ -119,12 +119,12 @@ def make_plan(case: str, planner: str, accel_max: float, limits: dict[str, float
     return tofly.steer(start, v0, end, (0, 0, 0), **kw)
 
 
-#: (vehicle, case, planner, margin, limits or None, aerodynamics on, yaw policy)
-Job = tuple[str, str, str, float, "dict[str, Any] | None", bool, Any]
+#: (vehicle, case, planner, margin, limits or None, aerodynamics on, yaw policy, drag feedforward)
+Job = tuple[str, str, str, float, "dict[str, Any] | None", bool, Any, bool]
 
 
 def run_one(job: Job) -> dict[str, Any] | None:
-    vehicle, case, planner, margin, limits, aero, yaw = job
+    vehicle, case, planner, margin, limits, aero, yaw, drag_ff = job
     v = Vehicle.preset(vehicle)
     t0 = time.perf_counter()
     try:
@@ -135,8 +135,9 @@ def run_one(job: Job) -> dict[str, Any] | None:
     if traj is None:
         return None
     t1 = time.perf_counter()
-    r = track(traj, v, aero=aero, yaw=yaw)
-    return {"aero": aero, "vehicle": vehicle, "case": case,
+    r = track(traj, v, aero=aero, yaw=yaw, drag_feedforward=drag_ff)
+    return {"aero": aero, "drag_feedforward": r.drag_feedforward,
+            "feedforward_thrust_fraction": r.feedforward_thrust_fraction, "vehicle": vehicle, "case": case,
             "planner": planner + (" limited" if limits else ""),
             "limits": limits, "margin": margin, "accel_max": v.accel_max(margin), "flight_time": r.duration,
             "max_error": r.max_error, "rms_error": r.rms_error, "saturation": r.saturation,
@@ -171,14 +172,19 @@ def main() -> None:
     ap.add_argument("--limits-only", action="store_true", help="only the limited plans")
     ap.add_argument("--no-aero", action="store_true",
                     help="rotorpy's aerodynamic forces off (rotor and frame drag; on by default)")
+    ap.add_argument("--drag-feedforward", choices=("on", "off"),
+                    default="on" if DEFAULT_DRAG_FEEDFORWARD else "off",
+                    help="the reference acceleration with the feedforward that cancels rotorpy's drag "
+                         "(tofly.sim.track's drag_feedforward; default: track's)")
     ap.add_argument("--yaw", default="0", help="a fixed yaw, rad, or 'velocity' (default 0)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", help="also write the rows to this JSON file")
     args = ap.parse_args()
     aero = not args.no_aero
     yaw: Any = args.yaw if args.yaw == "velocity" else float(args.yaw)
+    drag_ff = args.drag_feedforward == "on"
     jobs: list[Job] = [] if args.limits_only else [
-        (args.vehicle, c, p, m, None, aero, yaw) for c in args.cases for p in args.planners
+        (args.vehicle, c, p, m, None, aero, yaw, drag_ff) for c in args.cases for p in args.planners
         for m in args.margins]
     if args.limits:
         if "limits" not in inspect.signature(tofly.plan).parameters:
@@ -191,14 +197,15 @@ def main() -> None:
                             for speed in args.speeds:
                                 lim = {"max_tilt": tilt or None, "max_thrust_rate": rate, "hover_ends": True,
                                        "max_speed": speed or None}
-                                jobs.append((args.vehicle, c, p, m, lim, aero, yaw))
+                                jobs.append((args.vehicle, c, p, m, lim, aero, yaw, drag_ff))
     v = Vehicle.preset(args.vehicle)
     rate = default_rate(load_params(v))
     print(f"{v.describe()}; margins above {v.hover_margin:.3f} can climb; rotorpy SE3Control, {rate:g} Hz, "
-          f"aerodynamics {'on' if aero else 'off'}, yaw {args.yaw}\n")
+          f"aerodynamics {'on' if aero else 'off'}, drag feedforward {args.drag_feedforward}, "
+          f"yaw {args.yaw}\n")
     print("| case | planner | limits | margin | accel_max (m/s²) | flight time (s) | max error (m) "
-          "| rms error (m) | saturation | max body rate (rad/s) | trackable |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|")
+          "| rms error (m) | saturation | max body rate (rad/s) | peak thrust (ff) | trackable |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     rows = []
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for r in pool.map(run_one, jobs):
@@ -209,6 +216,7 @@ def main() -> None:
             print(f"| {r['case']} | {r['planner']} | {lim} | {r['margin']:.2f} | {r['accel_max']:.2f} | "
                   f"{r['flight_time']:.2f} | {r['max_error']:.3f} | {r['rms_error']:.3f} | "
                   f"{100 * r['saturation']:.1f} % | {r['max_body_rate']:.1f} | "
+                  f"{100 * r['feedforward_thrust_fraction']:.0f} % | "
                   f"{'yes' if r['trackable'] else 'no'}{_exit_text(r['exit'])} |",
                   flush=True)
     print("\nLargest margin up to which every flight was trackable:\n")

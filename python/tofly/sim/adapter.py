@@ -41,6 +41,7 @@ snap and yaw rate zero, the final yaw. ``update(inf)`` returns the final state i
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -53,7 +54,15 @@ from ..flat import YawPolicy, flat_outputs
 from ..minsnap import MinSnapTrajectory
 from ..trajectory import ExactTrajectory, PiecewiseThrustTrajectory, RampThrustTrajectory
 
-__all__ = ["FD_STEP", "GRAVITY_RTOL", "GRID_TOL", "ROTORPY_GRAVITY", "RotorpyTrajectory"]
+__all__ = [
+    "DRAG_ITERATIONS",
+    "FD_STEP",
+    "GRAVITY_RTOL",
+    "GRID_TOL",
+    "ROTORPY_GRAVITY",
+    "RotorDrag",
+    "RotorpyTrajectory",
+]
 
 #: rotorpy's gravity, m/s² (``Multirotor.g`` and ``SE3Control.g`` are 9.81, along −z).
 ROTORPY_GRAVITY = 9.81
@@ -107,6 +116,103 @@ def check_gravity(g: ArrayLike) -> np.ndarray:
     return g
 
 
+#: Fixed-point iterations of :meth:`RotorDrag.feedforward`: each shrinks the residual by the drag's share of
+#: the thrust (below 0.4 on the Crazyflie at 20 m/s), so 30 leave less than 1e-12 of it.
+DRAG_ITERATIONS = 30
+
+
+def _attitude(b3: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) body-to-world rotations with body z along ``b3`` (unit) and the heading ``yaw``, built as
+    rotorpy's ``SE3Control`` builds its desired attitude (``b2 = b3 × c1``, ``b1 = b2 × b3``)."""
+    c1 = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=-1)
+    b2 = np.cross(b3, c1)
+    b2 /= np.linalg.norm(b2, axis=-1, keepdims=True)
+    b1 = np.cross(b2, b3)
+    return np.stack([b1, b2, b3], axis=-1)
+
+
+@dataclass(frozen=True)
+class RotorDrag:
+    """rotorpy 3.0.0's aerodynamic force on a multirotor (``Multirotor.compute_body_wrench``, ``aero=True``)
+    flying at an airspeed without rotating, and the feedforward that cancels it.
+
+    rotorpy's model, in the body frame ``b`` (airspeed ``v_b = Rᵀ (v − wind)``; no wind here), for rotors at
+    speeds ``ω_i`` at ``r_i``:
+
+    - rotor drag ("H force") at each hub: ``H_i = −ω_i diag(k_d, k_d, k_z) (v_b + w × r_i)``;
+    - parasitic drag at the centre of mass: ``D = −‖v_b‖ diag(c_Dx, c_Dy, c_Dz) v_b``;
+    - translational lift, added to each rotor's thrust: ``k_h ((v_b + w × r_i)_x² + (v_b + w × r_i)_y²)``;
+
+    the force ``R (Σ (T_i + H_i) + D)`` in the world frame. Here the body rates ``w`` are 0 (at equal
+    rotor speeds the ``w × r_i`` terms cancel anyway when ``Σ r_i = 0``, as on every preset), the rotors turn
+    at equal speeds (no moment) clipped to ``[rotor_speed_min, rotor_speed_max]`` as rotorpy clips them, and
+    the attitude ``R`` is the one ``SE3Control`` commands for the thrust direction and yaw.
+
+    On the Crazyflie ``c_D* = 0`` and ``k_h = 0``: only the rotor drag acts, ``k_d = 1.025e-6`` along the body
+    x and y axes and ``k_z = 7.55e-7`` along body z, N per (rad/s · m/s), proportional to the sum of the rotor
+    speeds (about 7 200 rad/s at hover: 7.4 mN per m/s, 0.25 m/s² per m/s of airspeed).
+    """
+
+    mass: float
+    num_rotors: int
+    k_eta: float
+    k_d: float
+    k_z: float
+    k_h: float
+    c_d: tuple[float, float, float]
+    rotor_speed_range: tuple[float, float]
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any]) -> RotorDrag:
+        """From rotorpy ``quad_params`` (rotorpy's defaults, 0, for the drag coefficients it lacks)."""
+        return cls(
+            mass=float(params["mass"]),
+            num_rotors=int(params["num_rotors"]),
+            k_eta=float(params["k_eta"]),
+            k_d=float(params.get("k_d", 0.0)),
+            k_z=float(params.get("k_z", 0.0)),
+            k_h=float(params.get("k_h", 0.0)),
+            c_d=tuple(float(params.get(k, 0.0)) for k in ("c_Dx", "c_Dy", "c_Dz")),  # type: ignore[arg-type]
+            rotor_speed_range=(float(params["rotor_speed_min"]), float(params["rotor_speed_max"])),
+        )
+
+    def force(self, velocity: ArrayLike, thrust: ArrayLike, yaw: ArrayLike) -> np.ndarray:
+        """The aerodynamic force (N, world frame) when the rotors' collective thrust (without translational
+        lift) is ``thrust`` (N, world vector: its direction the body z axis) at heading ``yaw`` (rad) and
+        airspeed ``velocity`` (m/s), each row of (N, 3) / (N,) arrays: drag plus translational lift."""
+        v = np.atleast_2d(np.asarray(velocity, float))
+        f = np.atleast_2d(np.asarray(thrust, float))
+        psi = np.broadcast_to(np.asarray(yaw, float), (v.shape[0],))
+        mag = np.linalg.norm(f, axis=1)
+        b3 = f / np.where(mag > 0, mag, 1.0)[:, None]
+        b3[mag == 0] = (0.0, 0.0, 1.0)
+        R = _attitude(b3, psi)
+        vb = np.einsum("nji,nj->ni", R, v)  # Rᵀ v
+        lo, hi = self.rotor_speed_range
+        omega = np.clip(np.sqrt(mag / (self.num_rotors * self.k_eta)), lo, hi)
+        n = self.num_rotors
+        body = -(n * omega)[:, None] * np.array([self.k_d, self.k_d, self.k_z]) * vb
+        body -= np.linalg.norm(vb, axis=1)[:, None] * np.asarray(self.c_d) * vb
+        body[:, 2] += n * self.k_h * (vb[:, 0] ** 2 + vb[:, 1] ** 2)
+        return np.einsum("nij,nj->ni", R, body)
+
+    def feedforward(
+        self, velocity: ArrayLike, acceleration: ArrayLike, yaw: ArrayLike, gravity: ArrayLike
+    ) -> np.ndarray:
+        """The acceleration (N, 3), m/s², to hand SE3 as ``x_ddot`` so that its commanded thrust
+        ``m (x_ddot − g)`` plus the aerodynamic force at that thrust, the yaw and the reference velocity is
+        ``m (acceleration − g)``: ``acceleration − F_aero / m``, the fixed point of the force at the thrust it
+        implies (:data:`DRAG_ITERATIONS`)."""
+        v = np.atleast_2d(np.asarray(velocity, float))
+        a = np.atleast_2d(np.asarray(acceleration, float))
+        g = np.asarray(gravity, float).reshape(3)
+        want = self.mass * (a - g)
+        f = want.copy()
+        for _ in range(DRAG_ITERATIONS):
+            f = want - self.force(v, f, yaw)
+        return f / self.mass + g
+
+
 class RotorpyTrajectory:
     """A tofly trajectory in rotorpy's trajectory protocol (``update(t) -> dict``); see the module.
 
@@ -118,6 +224,11 @@ class RotorpyTrajectory:
         only.
     rate_hz : float
         The grid of the yaw series and of the cache, Hz: the simulator's rate (rotorpy's default 100).
+    drag : RotorDrag, optional
+        A drag feedforward: ``x_ddot`` becomes :meth:`RotorDrag.feedforward` of the trajectory's velocity,
+        acceleration and yaw at every time (before, during and after the flight), the acceleration whose
+        thrust cancels the modelled aerodynamic force; ``x`` to ``x_dot`` and the jerk and snap stay the
+        trajectory's (SE3 reads no jerk or snap). :attr:`planned_acceleration` gives the plan's own.
 
     Raises
     ------
@@ -126,7 +237,9 @@ class RotorpyTrajectory:
         gravity that is not rotorpy's (:func:`check_gravity`).
     """
 
-    def __init__(self, traj: Any, *, yaw: Any = 0.0, rate_hz: float = 100.0) -> None:
+    def __init__(
+        self, traj: Any, *, yaw: Any = 0.0, rate_hz: float = 100.0, drag: RotorDrag | None = None
+    ) -> None:
         if not hasattr(traj, "sample") or not hasattr(traj, "duration"):
             raise InvalidInputError(
                 f"a trajectory to fly must be a tofly.Segment, a plan, a MinSnapTrajectory or a Flight, got "
@@ -140,6 +253,9 @@ class RotorpyTrajectory:
                 "plan (the flat outputs)"
             )
         self.yaw_policy = yaw
+        if drag is not None and not isinstance(drag, RotorDrag):
+            raise InvalidInputError(f"drag must be a RotorDrag or None, got {type(drag).__name__}")
+        self.drag = drag
         self.rate_hz = positive_float("rate_hz", rate_hz)
         self.duration = float(traj.duration)
         if not (math.isfinite(self.duration) and self.duration >= 0):
@@ -158,6 +274,8 @@ class RotorpyTrajectory:
         self._yaw_dot = rows["yaw_dot"]
         self._yaw_ddot = np.gradient(self._yaw_dot, self.grid) if self.grid.size > 1 else np.zeros(1)
         rows["yaw_ddot"] = self._yaw_ddot
+        self._grid_planned_acc = rows["x_ddot"].copy()
+        rows["x_ddot"] = self._compensated(rows["x_dot"], rows["x_ddot"], rows["yaw"])
         self._end = {k: rows[k][-1].copy() for k in ("x", "x_dot")}
         self._end_yaw = float(self._yaw[-1])
 
@@ -218,9 +336,24 @@ class RotorpyTrajectory:
             out.update(yaw=np.full(t.size, float(self.yaw_policy)), yaw_dot=np.zeros(t.size))
         return out
 
+    def _compensated(self, v: np.ndarray, a: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        if self.drag is None:
+            return a
+        return self.drag.feedforward(v, a, yaw, self.gravity)
+
+    def planned_acceleration(self, times: ArrayLike) -> np.ndarray:
+        """The trajectory's own acceleration (N, 3) at ``times``, before any drag feedforward (the hold's
+        outside ``[0, duration]``)."""
+        return self._flat(times)["x_ddot"]
+
     def flat(self, times: ArrayLike) -> dict[str, np.ndarray]:
         """The flat outputs at any real ``times`` (vectorised ``update``): (N, 3) ``x`` to ``x_ddddot``, (N,)
-        ``yaw``, ``yaw_dot``, ``yaw_ddot``."""
+        ``yaw``, ``yaw_dot``, ``yaw_ddot``; ``x_ddot`` with the drag feedforward, if any."""
+        out = self._flat(times)
+        out["x_ddot"] = self._compensated(out["x_dot"], out["x_ddot"], out["yaw"])
+        return out
+
+    def _flat(self, times: ArrayLike) -> dict[str, np.ndarray]:
         t = np.atleast_1d(np.asarray(times, dtype=float)).ravel()
         if np.any(np.isnan(t)):
             raise InvalidInputError("times must not be NaN")
@@ -243,6 +376,7 @@ class RotorpyTrajectory:
         if np.any(before):
             for k in _KEYS:
                 out[k][before] = self._grid_rows[k][0]
+            out["x_ddot"][before] = self._grid_planned_acc[0]
             out["yaw"][before] = self._yaw[0]
         after = t > T
         if np.any(after):

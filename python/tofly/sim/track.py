@@ -38,7 +38,7 @@ import numpy as np
 from .._validate import is_integer, non_negative_float, positive_float, show
 from ..errors import InvalidInputError
 from ._rotorpy import load_params, require_rotorpy
-from .adapter import ROTORPY_GRAVITY, RotorpyTrajectory
+from .adapter import ROTORPY_GRAVITY, RotorDrag, RotorpyTrajectory
 from .vehicle import Vehicle, as_vehicle
 
 __all__ = [
@@ -66,6 +66,8 @@ MAX_KD_ATT_STEP = 1.25
 #: Default time flown after the end, s: several times the closed loop's settling time (the SE3 gains
 #: kp = 6.5, kd = 4 per s² and s give a time constant of about 0.6 s horizontally).
 DEFAULT_SETTLE = 1.0
+#: Default of :func:`track`'s ``drag_feedforward``.
+DEFAULT_DRAG_FEEDFORWARD = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,6 +104,13 @@ class TrackResult:
     thrust_fraction : float
         ``reference_peak_thrust`` over the vehicle's ``max_thrust / mass``: above 1 the plan asks for more
         thrust than the rotors have.
+    drag_feedforward : bool
+        The reference carried the drag feedforward (:func:`track`'s ``drag_feedforward`` with ``aero``).
+    feedforward_peak_thrust : float
+        The largest ``‖x_ddot − g‖`` handed to the controller, m/s²: with the drag feedforward, the thrust
+        the plan needs against rotorpy's drag as well; without, ``reference_peak_thrust``.
+    feedforward_thrust_fraction : float
+        ``feedforward_peak_thrust`` over ``max_thrust / mass``.
     exit_status : str
         rotorpy's ``ExitStatus`` name (``TIMEOUT`` when the flight ran to its end).
     completed : bool
@@ -133,6 +142,9 @@ class TrackResult:
     thrust_fraction: float
     exit_status: str
     completed: bool
+    drag_feedforward: bool
+    feedforward_peak_thrust: float
+    feedforward_thrust_fraction: float
 
     def trackable(self, max_error: float = TRACKABLE_ERROR, saturation: float = TRACKABLE_SATURATION) -> bool:
         """Completed, with ``max_error`` (m) and ``saturation`` (fraction) at most the given bounds."""
@@ -154,6 +166,9 @@ class TrackResult:
             "max_body_rate_rad_s": self.max_body_rate,
             "reference_peak_thrust_m_s2": self.reference_peak_thrust,
             "thrust_fraction": self.thrust_fraction,
+            "drag_feedforward": self.drag_feedforward,
+            "feedforward_peak_thrust_m_s2": self.feedforward_peak_thrust,
+            "feedforward_thrust_fraction": self.feedforward_thrust_fraction,
             "final_error_m": float(self.error[-1]),
             "exit_status": self.exit_status,
             "completed": self.completed,
@@ -199,6 +214,7 @@ def track(
     settle: float = DEFAULT_SETTLE,
     seed: int = 0,
     aero: bool = True,
+    drag_feedforward: bool = DEFAULT_DRAG_FEEDFORWARD,
 ) -> TrackResult:
     """Fly ``traj`` in rotorpy on ``vehicle`` with ``controller`` and measure the tracking (see the module).
 
@@ -223,6 +239,11 @@ def track(
         Seed of numpy's global generator during the flight (restored afterwards).
     aero : bool
         rotorpy's aerodynamic forces (rotor drag, parasitic drag) on, as its default.
+    drag_feedforward : bool
+        With ``aero``, hand the controller the reference acceleration plus the feedforward that cancels
+        rotorpy's modelled aerodynamic force at the reference velocity, yaw and thrust
+        (:class:`~tofly.sim.adapter.RotorDrag`, the vehicle's own coefficients); the controller is unchanged.
+        Without ``aero`` there is no drag and nothing to cancel: no feedforward.
 
     Raises
     ------
@@ -239,11 +260,14 @@ def track(
         raise InvalidInputError(f"seed must be a non-negative integer, got {show(seed)}")
     if not isinstance(aero, bool):
         raise InvalidInputError(f"aero must be True or False, got {show(aero)}")
+    if not isinstance(drag_feedforward, bool):
+        raise InvalidInputError(f"drag_feedforward must be True or False, got {show(drag_feedforward)}")
     require_rotorpy()
     params = load_params(v)
     ctrl, ctrl_name = _controller(controller, params)
     rate = _rate(rate_hz, params, ctrl_name == "se3")
-    ref = RotorpyTrajectory(traj, yaw=yaw, rate_hz=rate)
+    drag = RotorDrag.from_params(params) if (aero and drag_feedforward) else None
+    ref = RotorpyTrajectory(traj, yaw=yaw, rate_hz=rate, drag=drag)
 
     from rotorpy.estimators.nullestimator import NullEstimator
     from rotorpy.sensors.external_mocap import MotionCapture
@@ -342,7 +366,9 @@ def _result(
     clipped = np.any((cmd >= hi) | (cmd <= lo) | ~np.isfinite(cmd), axis=1)
     w = np.asarray(state["w"], float)
     g = np.asarray(ref.gravity, float)
-    peak = float(np.max(np.linalg.norm(np.asarray(flat["x_ddot"], float) - g, axis=1)))
+    ff_peak = float(np.max(np.linalg.norm(np.asarray(flat["x_ddot"], float) - g, axis=1)))
+    planned = ref.planned_acceleration(np.asarray(time, float)) if ref.drag is not None else flat["x_ddot"]
+    peak = float(np.max(np.linalg.norm(np.asarray(planned, float) - g, axis=1)))
     name = getattr(exit_status, "name", str(exit_status))
     return TrackResult(
         vehicle=v.name,
@@ -370,4 +396,7 @@ def _result(
         thrust_fraction=peak / v.full_thrust_accel,
         exit_status=name,
         completed=name == "TIMEOUT",
+        drag_feedforward=ref.drag is not None,
+        feedforward_peak_thrust=ff_peak,
+        feedforward_thrust_fraction=ff_peak / v.full_thrust_accel,
     )
