@@ -66,6 +66,24 @@ The finer sweep of 2026-12-24 behind today's recommendations (each flight ~2.5 s
     --vehicle px4_sihsim_quadx --cases survey climb flying --limits --limits-only --margins 0.75 0.8 0.85 0.9
         --tilts 35 45 47.5 --thrust-rates 5 7.5 8 9 10 11 --speeds 0 16 --jobs 2
 
+With the drag feedforward (``--drag-feedforward on``: :func:`tofly.sim.track`'s ``drag_feedforward``, the
+reference acceleration minus rotorpy's modelled drag over the mass; off by default), 2026-12-25, the table
+in docs/benchmarks.md, "Flown in simulation"::
+
+    --planners minsnap --cases survey --margins 0.75 0.8 0.85 0.86 0.87 0.88 0.89 0.9 0.95 1.0
+        --drag-feedforward on --jobs 2
+    --planners optimal --cases survey --margins 0.6 0.65 0.7 --drag-feedforward on --jobs 2
+    --cases survey --limits --limits-only --margins 0.8 0.9 --tilts 50 55 60 --thrust-rates 15 20 30
+        --speeds 0 17 19 --drag-feedforward on --jobs 2
+    --cases survey --limits --limits-only --margins 0.82 0.84 0.86 --tilts 55 --thrust-rates 12.5 15 17.5
+        --speeds 0 18 --drag-feedforward on --jobs 2
+    --cases survey --limits --limits-only --margins 0.9 0.95 1.0 --tilts 55 --thrust-rates 12.5 15 20
+        --speeds 14 16 --drag-feedforward on --jobs 2
+    --cases survey --limits --limits-only --margins 0.82 0.84 --tilts 45 50 --thrust-rates 15 17.5
+        --drag-feedforward on --jobs 2
+    --cases survey --limits --limits-only --margins 0.85 --tilts 47.5 --thrust-rates 11 --speeds 16
+        --drag-feedforward on                                          (the recommendation, 0.338 m)
+
 (The sweep was flown as subsets of these grids, with the same planning and flight; the rows of the tables are
 reproduced by the lines above.)
 

@@ -86,6 +86,15 @@ it is 5.6 % saturated) and the flying start in 2.54 s (0.210 m; unlimited: 1.73 
 margins 0.8 to 1.0. With rotorpy's aerodynamics off minimum snap tracks up to 0.85 (19.29 s at 0.80, issue
 16's figure) and the thrust-ball plans only up to 0.55.
 
+With a drag feedforward (``tofly.sim.track(..., drag_feedforward=True)``: the reference acceleration handed
+to SE3 minus rotorpy's modelled rotor drag over the mass, for every planner alike; off by default) every plan
+tracks better, minimum snap most: its fastest trackable margin rises to 0.87 (18.03 s, 0.497 m), the
+recommendation errs by 0.338 m instead of 0.487 m, and the fastest trackable tofly plan found, tilt 55°,
+rate 15 m/s³, hover ends at 0.84, flies 17.28 s (0.453 m, 3.9 % saturated; trackable at 0.80 to 0.84):
+4.2 % faster than minimum snap, less than the 5.9 % without it. Beyond, the rotors saturate: the drag's share
+of the thrust (about 4 m/s² at 17 m/s) comes on top of plans that hold ``accel_max``. These limits are
+measured without the feedforward (docs/benchmarks.md, "Flown in simulation", has the table).
+
 rotorpy stops a flight faster than 20 m/s on an axis (``OVER_SPEED``): the thrust-ball survey reaches that
 at margins of 0.75 and more.
 

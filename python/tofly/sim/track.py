@@ -10,6 +10,11 @@ rotating, its rotors at hover speed ``sqrt(m g / (n k_eta))``. The reference is
 :class:`~tofly.sim.adapter.RotorpyTrajectory`; the flight lasts the trajectory's duration plus ``settle``
 seconds of the held final state, so an overshoot at the end counts.
 
+With ``drag_feedforward=True`` (and ``aero``) the reference's acceleration is handed to the controller with
+the feedforward that cancels rotorpy's modelled aerodynamic force at the reference velocity
+(:class:`~tofly.sim.adapter.RotorDrag`); the controller is unchanged. Off by default: measured on the survey
+it helps every planner, minimum snap most (``tofly.sim.recommended``).
+
 What is measured, over every simulator step of the whole flight:
 
 - ``error``: ``‖x − x_ref‖``, m; ``max_error`` and ``rms_error``;
