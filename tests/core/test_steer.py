@@ -410,3 +410,37 @@ def test_goals_beside_the_full_thrust_tip_are_solved(direction):
         # DOP853 at rtol 1e-12 adds far less.
         np.testing.assert_allclose(r, (10, 0, 0), atol=1e-8)
         np.testing.assert_allclose(v, goal, atol=5e-8)
+
+
+@pytest.mark.parametrize("gravity", [0.0, 9.81])
+def test_a_goal_that_one_constant_full_thrust_reaches_is_never_solved_slower(gravity):
+    # Such a goal is on the tip of the reachable set: reached only tangentially, so a rounding of
+    # the data (positions far from the origin, velocities computed in float64) could leave the gauge
+    # a hair above one there, or refuse the 1D relaxation's single phase, and the certified iteration
+    # then went on to a far slower extremal: 239 of 20,000 such goals came out up to 170 times slower
+    # (a verified trajectory, but not the minimum). The constant thrust itself is a trajectory of
+    # that duration, so the minimum can only be shorter.
+    rng = np.random.default_rng(20261224)
+    g = np.array([0.0, 0.0, -gravity])
+    for k in range(400):
+        a = rng.uniform(max(1.0, 1.2 * gravity), 40.0)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        v0 = rng.normal(size=3) * rng.uniform(0.0, 30.0)
+        t = rng.uniform(0.05, 3.0)
+        r0 = rng.uniform(-500.0, 500.0, 3)
+        acc = a * d + g
+        r1, v1 = r0 + v0 * t + 0.5 * acc * t * t, v0 + acc * t
+        seg = tofly.steer(r0, v0, r1, v1, accel_max=a, gravity=g)
+        # 1e-9: the solver's end-state tolerance; a slower extremal is longer by factors.
+        assert seg.duration <= t * (1 + 1e-9), (k, seg.duration, t)
+        if k % 20 == 0:
+
+            def thrust(s: float, seg: tofly.Segment = seg) -> np.ndarray:
+                return seg.sample(s).thrust[0]
+
+            r, v = integrate_thrust(thrust, r0, v0, g, seg.duration)
+            scale = np.linalg.norm(r1 - r0) + np.linalg.norm(v0) * t
+            # The solver verifies to 1e-9 of the problem's scales; DOP853 adds far less.
+            assert np.linalg.norm(r - r1) <= 1e-8 * max(scale, 1.0)
+            assert np.linalg.norm(v - v1) <= 1e-8 * max(np.linalg.norm(v1) + a * t, 1.0)

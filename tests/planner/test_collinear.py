@@ -33,8 +33,10 @@ def total(wp: np.ndarray, v: np.ndarray, accel_max: float, gravity) -> float:
     )
 
 
-# Odd numbers of waypoints: the switch from accelerating to braking falls on the middle one.
-@pytest.mark.parametrize("points", [3, 5, 11, 21])
+# Odd numbers of waypoints: the switch from accelerating to braking falls on the middle one. At 31
+# and 51 waypoints without gravity, segments at the exact bang-bang speeds used to be solved on a far
+# slower extremal (the goal is on the tip of the reachable set; tests/core/test_steer.py).
+@pytest.mark.parametrize("points", [3, 5, 11, 21, 31, 51])
 @pytest.mark.parametrize("drone", ["pmm", "zero g"])
 def test_a_row_rest_to_rest_converges_to_the_closed_form(points, drone):
     kw = PMM if drone == "pmm" else ZERO_G

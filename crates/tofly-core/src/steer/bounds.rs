@@ -33,11 +33,20 @@ impl Scaled {
         // The exact minimum times of 1D relaxations along gravity, the displacement and the
         // velocity change, shrunk by `RELAXATION_SHRINK`.
         let mut tightest: Option<Relaxation> = None;
+        // The data's own rounding: a displacement is a difference of positions, each rounded
+        // to a unit of its size, and the velocities are rounded likewise. A goal that one
+        // constant full thrust reaches sits on the edge of each 1D relaxation's reach, where a
+        // rounding of the data decides between its single phase and a far slower profile.
+        let eps = f64::EPSILON;
+        let rounding = Rounding {
+            x: 4.0 * eps * (self.r0.amax() + self.rf.amax()),
+            u: 4.0 * eps * (self.v0.amax() + self.vf.amax()),
+        };
         for e in [self.g, dr, dv] {
             let n = e.norm();
             if n > 0.0 {
                 let e = e / n;
-                if let Some(bb) = bang_bang_1d(&e, &dr, &self.v0, &self.vf, &self.g) {
+                if let Some(bb) = bang_bang_1d(&e, &dr, &self.v0, &self.vf, &self.g, rounding) {
                     t = t.max(bb.time * (1.0 - RELAXATION_SHRINK));
                     if tightest.is_none_or(|(_, best)| bb.time > best.time) {
                         tightest = Some((e, bb));
@@ -110,6 +119,14 @@ impl BangBang {
     }
 }
 
+/// Absolute rounding of the data of a 1D relaxation: of the displacement `x` and of the
+/// boundary speeds (scaled units).
+#[derive(Debug, Clone, Copy, Default)]
+struct Rounding {
+    x: f64,
+    u: f64,
+}
+
 /// Minimum time of the 1D relaxation along the unit vector `e` (`accel_max = 1`):
 /// `ẍ = u + g·e` with `|u| ≤ 1`, from `(0, v₀·e)` to `(Δr₀·e, v_f·e)`.
 ///
@@ -117,7 +134,14 @@ impl BangBang {
 /// proven lower bound on `T*`. The 1D optimum is bang-bang with at most one switch, so
 /// it is the least time over the (closed-form) candidates of both switching orders.
 /// `None` if `|g·e| ≥ 1` (one side cannot be driven) or no candidate is valid.
-fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<BangBang> {
+fn bang_bang_1d(
+    e: &Vec3,
+    dr: &Vec3,
+    v0: &Vec3,
+    vf: &Vec3,
+    g: &Vec3,
+    rounding: Rounding,
+) -> Option<BangBang> {
     let ge = g.dot(e);
     let (x, u0, uf) = (dr.dot(e), v0.dot(e), vf.dot(e));
     // Largest acceleration along +e and largest deceleration (along −e).
@@ -147,25 +171,43 @@ fn bang_bang_1d(e: &Vec3, dr: &Vec3, v0: &Vec3, vf: &Vec3, g: &Vec3) -> Option<B
     // Accelerate to vm, then brake: vm ≥ max(u0, uf), x = (vm² − u0²)/2up + (vm² − uf²)/2dn.
     // vm² = s is computed with absolute error below `err`; the time of each order grows
     // with vm (resp. falls), so the end of the error interval that shortens it is used.
+    // The data's rounding widens the interval further: vm² moves by 2 up dn/(up + dn) per
+    // unit of x and by 2 dn |u0| (resp. 2 up |uf|)/(up + dn) per unit of u0 (uf). The wider
+    // interval only decides whether a root is admitted at all (on the edge below); the time
+    // comes from the arithmetic interval whenever that admits the root, as before.
+    let data = (2.0 * up * dn * rounding.x + 2.0 * (dn * u0.abs() + up * uf.abs()) * rounding.u)
+        / (up + dn);
     let err =
         4.0 * f64::EPSILON * (2.0 * (x * up * dn).abs() + dn * u0 * u0 + up * uf * uf) / (up + dn);
+    // The two roots ±√s of vm², each as the interval [vlo, vhi] that the error `e` on s
+    // allows.
+    let roots = |s: f64, e: f64| -> [Option<(f64, f64)>; 2] {
+        if s + e < 0.0 {
+            return [None, None];
+        }
+        let (lo, hi) = ((s - e).max(0.0).sqrt(), (s + e).sqrt());
+        [Some((lo, hi)), Some((-hi, -lo))]
+    };
+    // Accelerate to vm, then brake: vm ≥ m = max(u0, uf), x = (vm² − u0²)/2up + (vm² − uf²)/2dn.
+    // The time grows with vm: the smallest admissible vm of the interval is taken, never above
+    // the true one, so that a goal on the edge (a single phase, vm = m: a goal that one
+    // constant full thrust reaches) is never refused for rounding and the bound stays safe.
     let s1 = (2.0 * x * up * dn + dn * u0 * u0 + up * uf * uf) / (up + dn);
-    if s1 + err >= 0.0 {
-        let (lo, hi) = ((s1 - err).max(0.0).sqrt(), (s1 + err).sqrt());
-        for vm in [lo, -hi] {
-            if vm >= u0.max(uf) - tol {
-                consider(1.0, ((vm - u0) / up).max(0.0), ((vm - uf) / dn).max(0.0));
-            }
+    let m1 = u0.max(uf);
+    let rising = |(vlo, vhi): (f64, f64)| (vhi >= m1 - tol).then(|| vlo.max(m1.min(vhi)));
+    for (narrow, wide) in roots(s1, err).into_iter().zip(roots(s1, err + data)) {
+        if let Some(vm) = narrow.and_then(rising).or_else(|| wide.and_then(rising)) {
+            consider(1.0, ((vm - u0) / up).max(0.0), ((vm - uf) / dn).max(0.0));
         }
     }
-    // Brake to vm, then accelerate: vm ≤ min(u0, uf), x = (u0² − vm²)/2dn + (uf² − vm²)/2up.
+    // Brake to vm, then accelerate: vm ≤ m = min(u0, uf), x = (u0² − vm²)/2dn + (uf² − vm²)/2up.
+    // Here the time falls with vm: the largest admissible vm.
     let s2 = (up * u0 * u0 + dn * uf * uf - 2.0 * x * up * dn) / (up + dn);
-    if s2 + err >= 0.0 {
-        let (lo, hi) = ((s2 - err).max(0.0).sqrt(), (s2 + err).sqrt());
-        for vm in [hi, -lo] {
-            if vm <= u0.min(uf) + tol {
-                consider(-1.0, ((u0 - vm) / dn).max(0.0), ((uf - vm) / up).max(0.0));
-            }
+    let m2 = u0.min(uf);
+    let falling = |(vlo, vhi): (f64, f64)| (vlo <= m2 + tol).then(|| vhi.min(m2.max(vlo)));
+    for (narrow, wide) in roots(s2, err).into_iter().zip(roots(s2, err + data)) {
+        if let Some(vm) = narrow.and_then(falling).or_else(|| wide.and_then(falling)) {
+            consider(-1.0, ((u0 - vm) / dn).max(0.0), ((uf - vm) / up).max(0.0));
         }
     }
     best.time.is_finite().then_some(best)
@@ -202,7 +244,14 @@ mod tests {
     /// [`bang_bang_1d`] along `x`: from `(0, u0)` to `(x, uf)` with gravity `ge` along it.
     fn along_x(x: f64, u0: f64, uf: f64, ge: f64) -> Option<BangBang> {
         let on_x = |s: f64| Vec3::new(s, 0.0, 0.0);
-        bang_bang_1d(&Vec3::x(), &on_x(x), &on_x(u0), &on_x(uf), &on_x(ge))
+        bang_bang_1d(
+            &Vec3::x(),
+            &on_x(x),
+            &on_x(u0),
+            &on_x(uf),
+            &on_x(ge),
+            Rounding::default(),
+        )
     }
 
     #[test]
@@ -250,7 +299,15 @@ mod tests {
         let e = Vec3::x();
         let z = Vec3::zeros();
         // Rest to rest without gravity: T = 2√x exactly.
-        let bb = bang_bang_1d(&e, &Vec3::new(4.0, 0.0, 0.0), &z, &z, &z).unwrap();
+        let bb = bang_bang_1d(
+            &e,
+            &Vec3::new(4.0, 0.0, 0.0),
+            &z,
+            &z,
+            &z,
+            Rounding::default(),
+        )
+        .unwrap();
         assert!((bb.time - 4.0).abs() <= 1e-14, "{bb:?}");
         // Accelerate for half the time, then brake.
         assert!(bb.first > 0.0 && (bb.switch - 2.0).abs() <= 1e-14, "{bb:?}");

@@ -42,6 +42,11 @@ const GAUGE_TOL: f64 = 1e-13;
 /// When the certificate cannot move `T` any further, the iteration has converged if the
 /// gauge is within this of one (it is then one to within rounding).
 const STALL_GAUGE_TOL: f64 = 1e-9;
+/// A gauge within this of one at a time the iteration then leaves far behind is a goal on
+/// the tip of the reachable set, reached only tangentially (see [`Iteration::tangent`]).
+const TANGENT_GAUGE_TOL: f64 = 1e-11;
+/// "Far behind": the iteration ended beyond the tangent candidate by this fraction of it.
+const TANGENT_JUMP: f64 = 1e-6;
 /// Outer iterations before giving up.
 const MAX_OUTER: usize = 400;
 /// Newton steps of each gauge solve while far from `T*`: any normal certifies, so a couple
@@ -161,6 +166,7 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, ts: f64) -> Result<Segm
         previous: None,
         iterations: 0,
         cold: hint.is_none(),
+        tangent: None,
     };
     let converged = loop {
         if run.iterations >= MAX_OUTER {
@@ -170,7 +176,55 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, ts: f64) -> Result<Segm
             break converged;
         }
     };
-    run.finish(p, &s, converged)
+    let tangent = run.tangent.take();
+    let result = run.finish(p, &s, converged);
+    match (tangent, &result) {
+        (Some(c), Ok(seg)) if seg.duration > c.t * s.ts * (1.0 + TANGENT_JUMP) => {
+            tangent_segment(p, &s, &c).map_or(result, Ok)
+        }
+        (Some(c), Err(Error::Solver(_))) => tangent_segment(p, &s, &c).map_or(result, Ok),
+        _ => result,
+    }
+}
+
+/// A tangent candidate of the outer iteration ([`Iteration::tangent`]).
+struct Tangent {
+    /// The iterate (scaled time), a proven lower bound on `T*`.
+    t: f64,
+    /// The gauge normal there.
+    normal: (Vec3, Vec3),
+    /// Outer iterations up to it.
+    iterations: usize,
+}
+
+/// The segment at the tangent candidate `c`, if one reaches the goal ([`verify`]): with the
+/// gauge normal there, or else with one constant full thrust, `A (Δv / T − g) / ‖Δv / T − g‖`
+/// (the tip's own trajectory, which the whole family of maximising normals describes; the
+/// gauge's Newton solve need not settle on one of them closely enough).
+///
+/// `c.t` is a proven lower bound on `T*` (every outer iterate is), so a trajectory that
+/// reaches the goal at `c.t` makes it the minimum time.
+fn tangent_segment(p: &Problem, s: &Scaled, c: &Tangent) -> Option<Segment> {
+    let (ts, (a, b)) = (s.ts, c.normal);
+    let duration = c.t * ts;
+    let segment = |a: Vec3, b: Vec3| Segment {
+        problem: *p,
+        duration,
+        a,
+        b,
+        iterations: c.iterations,
+    };
+    let gauge = segment(a / ts, b);
+    if verify(&gauge).is_ok() {
+        return Some(gauge);
+    }
+    let thrust = (p.end_velocity - p.start_velocity) / duration - p.gravity;
+    let norm = thrust.norm();
+    if !(norm.is_finite() && norm > 0.0) {
+        return None;
+    }
+    let constant = segment(Vec3::zeros(), thrust / norm);
+    verify(&constant).ok().map(|()| constant)
 }
 
 /// The scaled problem and its proven lower bound on `T*`, with the tightest 1D relaxation.
@@ -236,6 +290,13 @@ struct Iteration {
     iterations: usize,
     /// Whether the solve started without a hint.
     cold: bool,
+    /// The first iterate whose gauge was within [`TANGENT_GAUGE_TOL`] of one (but not within
+    /// `GAUGE_TOL`), with its gauge normal. On a goal at the tip of the reachable set (one
+    /// constant full thrust reaches it, as at the optimum of collinear waypoints) the gauge
+    /// touches one at `T*` without crossing it, and a rounding of the data can leave it a hair
+    /// above the tolerance there; the iteration then certifies its way to a far slower
+    /// extremal. If it does, the candidate is tried: it is returned if it reaches the goal.
+    tangent: Option<Tangent>,
 }
 
 impl Iteration {
@@ -249,6 +310,13 @@ impl Iteration {
         let gg = self.gauge(s, &plane)?;
         let (a, b) = plane.embed(&gg.normal);
         self.normal = Some((a, b));
+        if gg.m > 1.0 + GAUGE_TOL && gg.m <= 1.0 + TANGENT_GAUGE_TOL && self.tangent.is_none() {
+            self.tangent = Some(Tangent {
+                t,
+                normal: (a, b),
+                iterations: self.iterations,
+            });
+        }
         if gg.m <= 1.0 + GAUGE_TOL {
             // T_k is a proven lower bound and the goal is reachable at it. Where the segment
             // flies one constant thrust (or nearly), a whole family of normals maximises the
