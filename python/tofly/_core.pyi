@@ -159,6 +159,22 @@ def steer_many(
 def sample_segments(segments: list[Segment], index: npt.NDArray[np.int64], local: F64) -> Sample:
     """Segment ``index[j]`` sampled at its own time ``local[j]`` (clipped to the segment); ``time``
     of the result is ``local``. Used by ``Trajectory.sample``."""
+def check_segments(
+    segments: list[Segment],
+    waypoints: npt.ArrayLike,
+    velocities: npt.ArrayLike,
+    *,
+    accel_max: float,
+    samples: int,
+    thrust_tol: float,
+    position_tol: F64,
+    velocity_rtol: float,
+    velocity_floor: float,
+) -> tuple[str, Any]:
+    """Check exact segments as flown (the thrust norm at ``samples`` instants of each, ends included,
+    against ``accel_max (1 + thrust_tol)``; both end states of each against its waypoints): ``("ok",
+    speeds)`` with the (N,) waypoint speeds as flown, ``("thrust", excess)`` or ``("missed", (segment,
+    waypoint, position_miss, velocity_miss))``, the first miss in flight order."""
 def optimize_velocities(
     waypoints: npt.ArrayLike,
     start_velocity: Vec3Like,

@@ -84,7 +84,8 @@ class Limits:
     @property
     def is_ball(self) -> bool:
         """True when only ``accel_max`` is set: the paper's model, solved exactly."""
-        return self == Limits(accel_max=self.accel_max)
+        extra = (self.max_speed, self.max_climb, self.max_descent, self.max_tilt, self.max_thrust_rate)
+        return not self.hover_ends and all(x is None for x in extra)
 
     @property
     def state_limited(self) -> bool:

@@ -67,33 +67,29 @@ def _check_thrust(thrust: np.ndarray, accel_max: float) -> None:
 
 
 def _verify_segments(traj: ExactTrajectory, tol: np.ndarray) -> np.ndarray:
-    """Exact segments: samples of each, from the segment itself, ends included; the waypoint speeds."""
-    n = len(traj.segments)
-    k = _SAMPLES_PER_SEGMENT
-    seg_idx = np.repeat(np.arange(n, dtype=np.int64), k)
-    local = (np.linspace(0.0, 1.0, k)[None, :] * traj.segment_durations[:, None]).ravel()
-    s = _core.sample_segments(list(traj.segments), seg_idx, local)
-    _check_thrust(s.thrust, traj.accel_max)
-    # Both ends of every segment against its waypoints, position and velocity.
-    first, last = np.arange(n) * k, np.arange(n) * k + k - 1
-    ends = np.column_stack([first, last]).ravel()
-    seg = np.repeat(np.arange(n), 2)
-    side = seg + np.tile([0, 1], n)
-    miss = _norms(s.position[ends] - traj.waypoints[side])
-    dv = _norms(s.velocity[ends] - traj.waypoint_velocities[side])
-    vs = _norms(traj.waypoint_velocities[side]) + traj.accel_max * traj.segment_durations[seg]
-    bad = (miss > tol[seg]) | (dv > np.maximum(_VELOCITY_RTOL * vs, _VELOCITY_FLOOR))
-    if np.any(bad):
-        j = int(np.argmax(bad))
+    """Exact segments, sampled from themselves in Rust (:func:`tofly._core.check_segments`): the thrust at
+    :data:`_SAMPLES_PER_SEGMENT` instants of each, ends included, then both end states of each against
+    its waypoints; the waypoint speeds as flown."""
+    kind, found = _core.check_segments(
+        list(traj.segments),
+        traj.waypoints,
+        traj.waypoint_velocities,
+        accel_max=traj.accel_max,
+        samples=_SAMPLES_PER_SEGMENT,
+        thrust_tol=THRUST_TOL,
+        position_tol=tol,
+        velocity_rtol=_VELOCITY_RTOL,
+        velocity_floor=_VELOCITY_FLOOR,
+    )
+    if kind == "thrust":
+        raise SolverError(f"verification failed: thrust exceeds accel_max by {found:.3e} (relative)")
+    if kind == "missed":
+        seg, side, miss, dv = found
         raise SolverError(
-            f"verification failed: segment {seg[j]} misses waypoint {side[j]} by {miss[j]:.3e} m "
-            f"and its velocity by {dv[j]:.3e} m/s"
+            f"verification failed: segment {seg} misses waypoint {side} by {miss:.3e} m "
+            f"and its velocity by {dv:.3e} m/s"
         )
-    # Speed at each waypoint as flown: the larger of the two segment ends that meet there.
-    speeds = np.zeros(n + 1)
-    speeds[:-1] = _norms(s.velocity[first])
-    speeds[1:] = np.maximum(speeds[1:], _norms(s.velocity[last]))
-    return speeds
+    return found
 
 
 def _verify_pieces(traj: PiecewiseThrustTrajectory, tol: np.ndarray) -> np.ndarray:

@@ -306,3 +306,6 @@ def test_verification_catches_a_wrong_trajectory(plans):
     caps[7] = 0.9 * speeds[7]
     with pytest.raises(tofly.SolverError, match="waypoint 7 exceeds its cap"):
         _verify(traj, caps)
+    # A bound 1 % below the thrust flown (the segments fly at accel_max throughout).
+    with pytest.raises(tofly.SolverError, match=r"thrust exceeds accel_max by 1\.01"):
+        _verify(dataclasses.replace(traj, accel_max=traj.accel_max * 0.99), free)

@@ -4,8 +4,47 @@
 //! the time within it; mapping a global time onto that pair is the caller's (the Python
 //! package's `ExactTrajectory.sample`).
 
-use crate::{Error, Sample, Segment};
+use crate::{Error, Sample, Segment, Vec3};
 use std::fmt::Display;
+
+/// The tolerances of [`Trajectory::check_through`], each as the Python package's verifier
+/// (`tofly.verify`) sets it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tolerances {
+    /// Samples of each segment, its two ends included (at least two).
+    pub samples: usize,
+    /// Largest relative excess of a sampled thrust norm over `accel_max`.
+    pub thrust: f64,
+    /// Largest miss of each segment's end positions from its waypoints (m), one per segment.
+    pub position: Vec<f64>,
+    /// Largest miss of an end velocity, relative to the segment's speed scale
+    /// `‖v_waypoint‖ + accel_max T`, ...
+    pub velocity_relative: f64,
+    /// ... or this (m/s), if larger.
+    pub velocity_floor: f64,
+}
+
+/// What [`Trajectory::check_through`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Flown {
+    /// Every check passed: the speed at each waypoint as flown, the larger of the two segment
+    /// ends that meet there.
+    Speeds(Vec<f64>),
+    /// A sampled thrust exceeds `accel_max` by this fraction.
+    ThrustAbove(f64),
+    /// Segment `segment` misses waypoint `waypoint` by `position` (m) and its velocity by
+    /// `velocity` (m/s): the first miss, in flight order.
+    Missed {
+        /// The segment.
+        segment: usize,
+        /// The waypoint (the segment's own index, or the next).
+        waypoint: usize,
+        /// The position miss (m).
+        position: f64,
+        /// The velocity miss (m/s).
+        velocity: f64,
+    },
+}
 
 /// Consecutive segments of one flight, the end state of each the start of the next.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,6 +101,73 @@ impl Trajectory {
             })
             .collect()
     }
+
+    /// Checks the flight against `waypoints` and `velocities` (one per segment end) as it is
+    /// flown, each segment sampled from itself: the thrust norm at `tol.samples` equally spaced
+    /// instants of every segment (ends included) against `accel_max`, then both end states of
+    /// every segment against its two waypoints.
+    ///
+    /// Errors ([`Error::InvalidInput`]): fewer than two samples, or `waypoints`,
+    /// `velocities` or `tol.position` not of one more (one) entry than there are segments.
+    pub fn check_through(
+        &self,
+        waypoints: &[Vec3],
+        velocities: &[Vec3],
+        accel_max: f64,
+        tol: &Tolerances,
+    ) -> Result<Flown, Error> {
+        let n = self.segments.len();
+        if waypoints.len() != n + 1 || velocities.len() != n + 1 || tol.position.len() != n {
+            return Err(Error::InvalidInput(format!(
+                "{n} segments need {} waypoints and velocities and {n} position tolerances, got \
+                 {}, {} and {}",
+                n + 1,
+                waypoints.len(),
+                velocities.len(),
+                tol.position.len()
+            )));
+        }
+        if tol.samples < 2 {
+            return Err(Error::InvalidInput(format!(
+                "at least 2 samples per segment, got {}",
+                tol.samples
+            )));
+        }
+        let last = (tol.samples - 1) as f64;
+        let mut worst = f64::NEG_INFINITY;
+        for seg in &self.segments {
+            for j in 0..tol.samples {
+                let t = seg.duration() * (j as f64 / last);
+                worst = worst.max(seg.sample(t).thrust.norm() / accel_max - 1.0);
+            }
+        }
+        if worst > tol.thrust {
+            return Ok(Flown::ThrustAbove(worst));
+        }
+        let mut speeds = vec![0.0f64; n + 1];
+        for (i, seg) in self.segments.iter().enumerate() {
+            let scale = accel_max * seg.duration();
+            for (side, t) in [(0, 0.0), (1, seg.duration())] {
+                let k = i + side;
+                let s = seg.sample(t);
+                let position = (s.position - waypoints[k]).norm();
+                let velocity = (s.velocity - velocities[k]).norm();
+                let allowed = (tol.velocity_relative * (velocities[k].norm() + scale))
+                    .max(tol.velocity_floor);
+                // NaN fails both comparisons, so a non-finite state is a miss too.
+                if !(position <= tol.position[i] && velocity <= allowed) {
+                    return Ok(Flown::Missed {
+                        segment: i,
+                        waypoint: k,
+                        position,
+                        velocity,
+                    });
+                }
+                speeds[k] = speeds[k].max(s.velocity.norm());
+            }
+        }
+        Ok(Flown::Speeds(speeds))
+    }
 }
 
 #[cfg(test)]
@@ -104,6 +210,55 @@ mod tests {
         assert_eq!(out[3], first.sample(0.0));
         let total = traj.duration();
         assert!((total - (t1 + second.duration())).abs() <= 1e-15 * total);
+    }
+
+    fn tolerances(n: usize) -> Tolerances {
+        Tolerances {
+            samples: 21,
+            thrust: 1e-9,
+            position: vec![1e-9; n],
+            velocity_relative: 1e-9,
+            velocity_floor: 1e-12,
+        }
+    }
+
+    #[test]
+    fn the_check_passes_a_flight_through_its_own_ends_and_names_a_miss() {
+        let traj = two_legs();
+        let ends = |f: fn(&Sample) -> Vec3| {
+            let s = &traj.segments;
+            vec![
+                f(&s[0].sample(0.0)),
+                f(&s[1].sample(0.0)),
+                f(&s[1].sample(s[1].duration())),
+            ]
+        };
+        let (wp, wv) = (ends(|s| s.position), ends(|s| s.velocity));
+        let tol = tolerances(2);
+        let Ok(Flown::Speeds(speeds)) = traj.check_through(&wp, &wv, 10.5, &tol) else {
+            panic!("a flight through its own ends must pass");
+        };
+        // Rest to rest through a stop: every waypoint speed as flown is zero to rounding.
+        assert!(speeds.iter().all(|&v| v <= 1e-9), "{speeds:?}");
+        let mut moved = wp.clone();
+        moved[1].x += 1e-6;
+        assert!(matches!(
+            traj.check_through(&moved, &wv, 10.5, &tol),
+            Ok(Flown::Missed {
+                segment: 0,
+                waypoint: 1,
+                ..
+            })
+        ));
+        // A bound below the thrust flown: its excess is reported.
+        let Ok(Flown::ThrustAbove(excess)) = traj.check_through(&wp, &wv, 10.0, &tol) else {
+            panic!("the thrust is 10.5 against a bound of 10");
+        };
+        assert!((excess - 0.05).abs() <= 1e-12, "{excess}");
+        assert!(matches!(
+            traj.check_through(&wp[..2], &wv, 10.5, &tol),
+            Err(Error::InvalidInput(_))
+        ));
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //! | file | holds |
 //! |---|---|
 //! | `convert.rs` | argument conversion, the default gravity, error mapping |
-//! | `segment.rs` | `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments` |
+//! | `segment.rs` | `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments`, `check_segments` |
 //! | `batch.rs` | `steer_many` and `BatchResult` |
 //! | `waypoints.rs` | `optimize_velocities` and `OptimizedPlan` |
 //! | `status.rs` | `BATCH_STATUS` and `STOP_REASONS`, the core's enums variant for variant |
@@ -30,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::steer_many, m)?)?;
     m.add_function(wrap_pyfunction!(waypoints::optimize_velocities, m)?)?;
     m.add_function(wrap_pyfunction!(segment::sample_segments, m)?)?;
+    m.add_function(wrap_pyfunction!(segment::check_segments, m)?)?;
     m.add_class::<segment::Segment>()?;
     m.add_class::<segment::Sample>()?;
     m.add_class::<segment::Sensitivities>()?;

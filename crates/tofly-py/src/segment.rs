@@ -1,9 +1,11 @@
-//! `steer`, `Segment`, `Sample`, `Sensitivities` and `sample_segments`.
+//! `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments` and `check_segments`.
 
-use crate::convert::{array3, real, repr, rows, times, to_py_err, vec3, InvalidInputError};
+use crate::convert::{
+    array3, real, repr, rows, times, to_py_err, vec3, vec3_rows, InvalidInputError,
+};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use tofly_core::{Problem, Trajectory};
+use tofly_core::{Flown, Problem, Tolerances, Trajectory};
 
 /// A (3,) array and an (N, 3) or (3,) array.
 type Pair<'py, B> = (Bound<'py, PyArray1<f64>>, Bound<'py, B>);
@@ -320,4 +322,59 @@ pub fn sample_segments(
         .detach(|| trajectory.sample_segments(&index, &local))
         .map_err(to_py_err)?;
     Ok(Sample::of(py, &local, &samples))
+}
+
+/// What `check_segments` found: `("ok", speeds)` with the speed at each waypoint as flown,
+/// `("thrust", excess)`, or `("missed", (segment, waypoint, position_miss, velocity_miss))`.
+type Checked<'py> = (&'static str, Bound<'py, PyAny>);
+
+/// Checks exact segments as flown against their waypoints and velocities, with the GIL
+/// released ([`Trajectory::check_through`]): the thrust norm at `samples` equally spaced
+/// instants of each segment against `accel_max (1 + thrust_tol)`, then both end states of each
+/// segment against its waypoints (`position_tol` per segment; velocity within
+/// `max(velocity_rtol (‖v‖ + accel_max T), velocity_floor)`).
+#[pyfunction]
+#[pyo3(signature = (segments, waypoints, velocities, *, accel_max, samples, thrust_tol,
+                    position_tol, velocity_rtol, velocity_floor))]
+#[allow(clippy::too_many_arguments)]
+pub fn check_segments<'py>(
+    py: Python<'py>,
+    segments: Vec<PyRef<'_, Segment>>,
+    waypoints: &Bound<'py, PyAny>,
+    velocities: &Bound<'py, PyAny>,
+    accel_max: f64,
+    samples: usize,
+    thrust_tol: f64,
+    position_tol: numpy::PyReadonlyArray1<'_, f64>,
+    velocity_rtol: f64,
+    velocity_floor: f64,
+) -> PyResult<Checked<'py>> {
+    let waypoints = vec3_rows(waypoints, "waypoints")?;
+    let velocities = vec3_rows(velocities, "velocities")?;
+    let tol = Tolerances {
+        samples,
+        thrust: thrust_tol,
+        position: position_tol.as_array().iter().copied().collect(),
+        velocity_relative: velocity_rtol,
+        velocity_floor,
+    };
+    let trajectory = Trajectory::new(segments.iter().map(|s| s.inner).collect());
+    let flown = py
+        .detach(|| trajectory.check_through(&waypoints, &velocities, accel_max, &tol))
+        .map_err(to_py_err)?;
+    Ok(match flown {
+        Flown::Speeds(v) => ("ok", numpy::PyArray1::from_vec(py, v).into_any()),
+        Flown::ThrustAbove(x) => ("thrust", x.into_pyobject(py)?.into_any()),
+        Flown::Missed {
+            segment,
+            waypoint,
+            position,
+            velocity,
+        } => (
+            "missed",
+            (segment, waypoint, position, velocity)
+                .into_pyobject(py)?
+                .into_any(),
+        ),
+    })
 }
