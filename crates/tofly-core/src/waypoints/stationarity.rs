@@ -163,211 +163,208 @@ pub(super) fn stationarity(p: &WaypointProblem, v: &[Vec3], segs: &[Segment]) ->
             });
         }
     }
-    let x = solve_bounded(&c, &a, &b, &m, &fixed_zero, &vars);
+    let res = Residuals {
+        c,
+        a,
+        b,
+        m,
+        skip: fixed_zero,
+    };
+    let x = res.solve_bounded(&vars);
     let worst = (1..n - 1)
-        .filter(|&j| !fixed_zero[j])
-        .map(|j| residual(j, &c, &a, &b, &m, &x).norm())
+        .filter(|&j| !res.skip[j])
+        .map(|j| res.at(j, &x).norm())
         .fold(0.0, f64::max);
     Some(worst * p.accel_max)
 }
 
-/// The residual at waypoint `j` for the variable values `x` (`x[k] = [s_k, μ_{k+1}]`).
-fn residual(j: usize, c: &[Vec3], a: &[Vec3], b: &[Vec3], m: &[Vec3], x: &[[f64; 2]]) -> Vec3 {
-    let mut r = c[j] + a[j] * x[j - 1][0] + m[j] * x[j - 1][1];
-    if j < x.len() {
-        r += b[j] * x[j][0];
-    }
-    r
+/// The residuals at the interior waypoints as affine functions of the variables: at waypoint
+/// `j`, `c_j + a_j s_{j−1} + m_j μ_j + b_j s_j` (`s_k` the family parameter of segment `k`,
+/// `μ_j` the cap multiplier of waypoint `j`), with zero coefficients for the variables that do
+/// not exist. Variable values are `x[k] = [s_k, μ_{k+1}]`, one block per segment.
+struct Residuals {
+    c: Vec<Vec3>,
+    a: Vec<Vec3>,
+    b: Vec<Vec3>,
+    m: Vec<Vec3>,
+    /// Waypoints without a residual (a velocity fixed at zero by its cap).
+    skip: Vec<bool>,
 }
 
-/// Minimises `Σ_j ‖r_j‖²` over the variables within their bounds by a primal active-set
-/// method: from a feasible point, solve for the free variables with the others at their
-/// bounds, step towards that solution until a bound is met (then fix it), and when the
-/// solution is feasible free the fixed variable whose bound the gradient pulls away from.
-fn solve_bounded(
-    c: &[Vec3],
-    a: &[Vec3],
-    b: &[Vec3],
-    m: &[Vec3],
-    skip: &[bool],
-    vars: &[[Option<Var>; 2]],
-) -> Vec<[f64; 2]> {
-    let blocks = vars.len();
-    let exists = |k: usize, i: usize| vars[k][i].is_some();
-    // Feasible start: every variable at the point of its range closest to zero.
-    let mut x: Vec<[f64; 2]> = vars
-        .iter()
-        .map(|vs| vs.map(|v| v.map_or(0.0, |v| 0.0f64.clamp(v.lo, v.hi))))
-        .collect();
-    let mut free: Vec<[bool; 2]> = vars
-        .iter()
-        .map(|vs| vs.map(|v| v.is_some_and(|v| v.lo < v.hi)))
-        .collect();
-    let count = vars.iter().flatten().filter(|v| v.is_some()).count();
-    for _ in 0..PASSES_PER_VARIABLE * count + 2 {
-        let Some(target) = free_solution(c, a, b, m, skip, &x, &free) else {
-            break;
-        };
-        // Step from x towards target until the first bound.
-        let mut step = 1.0f64;
-        let mut blocking = None;
-        for k in 0..blocks {
-            for i in 0..2 {
-                let (Some(v), true) = (vars[k][i], free[k][i]) else {
-                    continue;
-                };
-                let (from, to) = (x[k][i], target[k][i]);
-                let bound = if to < v.lo {
-                    v.lo
-                } else if to > v.hi {
-                    v.hi
-                } else {
-                    continue;
-                };
-                let t = ((bound - from) / (to - from)).clamp(0.0, 1.0);
-                if t < step {
-                    step = t;
-                    blocking = Some((k, i, bound));
-                }
-            }
+impl Residuals {
+    /// The residual at waypoint `j` for the variable values `x`.
+    fn at(&self, j: usize, x: &[[f64; 2]]) -> Vec3 {
+        let mut r = self.c[j] + self.a[j] * x[j - 1][0] + self.m[j] * x[j - 1][1];
+        if j < x.len() {
+            r += self.b[j] * x[j][0];
         }
-        for k in 0..blocks {
-            for i in 0..2 {
-                if free[k][i] {
-                    x[k][i] += step * (target[k][i] - x[k][i]);
-                }
-            }
-        }
-        if let Some((k, i, bound)) = blocking {
-            x[k][i] = bound;
-            free[k][i] = false;
-            continue;
-        }
-        // Feasible: free the fixed variable whose bound the gradient pulls away from most.
-        let mut release = None;
-        let mut best = 0.0;
-        for k in 0..blocks {
-            for i in 0..2 {
-                let Some(v) = vars[k][i] else { continue };
-                if free[k][i] || !exists(k, i) {
-                    continue;
-                }
-                let g = gradient(k, i, c, a, b, m, skip, &x);
-                let pull = if x[k][i] <= v.lo && g < 0.0 {
-                    -g
-                } else if x[k][i] >= v.hi && g > 0.0 {
-                    g
-                } else {
-                    0.0
-                };
-                if v.lo < v.hi && pull > best {
-                    best = pull;
-                    release = Some((k, i));
-                }
-            }
-        }
-        match release {
-            Some((k, i)) => free[k][i] = true,
-            None => break,
-        }
+        r
     }
-    x
-}
 
-/// The derivative of `½ Σ ‖r_j‖²` with respect to variable `i` of block `k`.
-#[allow(clippy::too_many_arguments)]
-fn gradient(
-    k: usize,
-    i: usize,
-    c: &[Vec3],
-    a: &[Vec3],
-    b: &[Vec3],
-    m: &[Vec3],
-    skip: &[bool],
-    x: &[[f64; 2]],
-) -> f64 {
-    let n = c.len();
-    let at = |j: usize, coef: &Vec3| {
-        if j >= 1 && j + 1 < n && !skip[j] {
-            coef.dot(&residual(j, c, a, b, m, x))
-        } else {
-            0.0
-        }
-    };
-    if i == 0 {
-        // s_k enters r_k through b_k and r_{k+1} through a_{k+1}.
-        at(k, &b[k]) + at(k + 1, &a[k + 1])
-    } else {
-        at(k + 1, &m[k + 1])
-    }
-}
-
-/// The least-squares solution for the free variables with the others held at `x`.
-fn free_solution(
-    c: &[Vec3],
-    a: &[Vec3],
-    b: &[Vec3],
-    m: &[Vec3],
-    skip: &[bool],
-    x: &[[f64; 2]],
-    free: &[[bool; 2]],
-) -> Option<Vec<[f64; 2]>> {
-    let n = c.len();
-    let blocks = x.len();
-    let mut diag = vec![Matrix3::<f64>::zeros(); blocks];
-    let mut upper = vec![Matrix3::<f64>::zeros(); blocks.saturating_sub(1)];
-    let mut rhs = vec![Vec3::zeros(); blocks];
-    let zero = Vec3::zeros();
-    for j in 1..n - 1 {
-        if skip[j] {
-            continue;
-        }
-        // Entries: (block j−1, 0) = s_{j−1}, (block j−1, 1) = μ_j, (block j, 0) = s_j.
-        let mut entries: [(usize, usize, &Vec3); 3] =
-            [(j - 1, 0, &a[j]), (j - 1, 1, &m[j]), (j, 0, &zero)];
-        if j < blocks {
-            entries[2] = (j, 0, &b[j]);
-        }
-        let mut r0 = c[j];
-        for &(k, i, coef) in &entries {
-            if k < blocks && !free[k][i] {
-                r0 += coef * x[k][i];
+    /// Minimises `Σ_j ‖r_j‖²` over the variables within their bounds by a primal active-set
+    /// method: from a feasible point, solve for the free variables with the others at their
+    /// bounds, step towards that solution until a bound is met (then fix it), and when the
+    /// solution is feasible free the fixed variable whose bound the gradient pulls away from.
+    fn solve_bounded(&self, vars: &[[Option<Var>; 2]]) -> Vec<[f64; 2]> {
+        let blocks = vars.len();
+        // Feasible start: every variable at the point of its range closest to zero.
+        let mut x: Vec<[f64; 2]> = vars
+            .iter()
+            .map(|vs| vs.map(|v| v.map_or(0.0, |v| 0.0f64.clamp(v.lo, v.hi))))
+            .collect();
+        let mut free: Vec<[bool; 2]> = vars
+            .iter()
+            .map(|vs| vs.map(|v| v.is_some_and(|v| v.lo < v.hi)))
+            .collect();
+        let count = vars.iter().flatten().filter(|v| v.is_some()).count();
+        for _ in 0..PASSES_PER_VARIABLE * count + 2 {
+            let Some(target) = self.free_solution(&x, &free) else {
+                break;
+            };
+            // Step from x towards target until the first bound.
+            let mut step = 1.0f64;
+            let mut blocking = None;
+            for k in 0..blocks {
+                for i in 0..2 {
+                    let (Some(v), true) = (vars[k][i], free[k][i]) else {
+                        continue;
+                    };
+                    let (from, to) = (x[k][i], target[k][i]);
+                    let bound = if to < v.lo {
+                        v.lo
+                    } else if to > v.hi {
+                        v.hi
+                    } else {
+                        continue;
+                    };
+                    let t = ((bound - from) / (to - from)).clamp(0.0, 1.0);
+                    if t < step {
+                        step = t;
+                        blocking = Some((k, i, bound));
+                    }
+                }
             }
-        }
-        for &(k1, i1, c1) in &entries {
-            if k1 >= blocks || !free[k1][i1] {
+            for k in 0..blocks {
+                for i in 0..2 {
+                    if free[k][i] {
+                        x[k][i] += step * (target[k][i] - x[k][i]);
+                    }
+                }
+            }
+            if let Some((k, i, bound)) = blocking {
+                x[k][i] = bound;
+                free[k][i] = false;
                 continue;
             }
-            rhs[k1][i1] -= c1.dot(&r0);
-            for &(k2, i2, c2) in &entries {
-                if k2 >= blocks || !free[k2][i2] {
+            // Feasible: free the fixed variable whose bound the gradient pulls away from most.
+            let mut release = None;
+            let mut best = 0.0;
+            for k in 0..blocks {
+                for i in 0..2 {
+                    let Some(v) = vars[k][i] else { continue };
+                    if free[k][i] {
+                        continue;
+                    }
+                    let g = self.gradient(k, i, &x);
+                    let pull = if x[k][i] <= v.lo && g < 0.0 {
+                        -g
+                    } else if x[k][i] >= v.hi && g > 0.0 {
+                        g
+                    } else {
+                        0.0
+                    };
+                    if v.lo < v.hi && pull > best {
+                        best = pull;
+                        release = Some((k, i));
+                    }
+                }
+            }
+            match release {
+                Some((k, i)) => free[k][i] = true,
+                None => break,
+            }
+        }
+        x
+    }
+
+    /// The derivative of `½ Σ ‖r_j‖²` with respect to variable `i` of block `k`.
+    fn gradient(&self, k: usize, i: usize, x: &[[f64; 2]]) -> f64 {
+        let n = self.c.len();
+        let along = |j: usize, coef: &Vec3| {
+            if j >= 1 && j + 1 < n && !self.skip[j] {
+                coef.dot(&self.at(j, x))
+            } else {
+                0.0
+            }
+        };
+        if i == 0 {
+            // s_k enters r_k through b_k and r_{k+1} through a_{k+1}.
+            along(k, &self.b[k]) + along(k + 1, &self.a[k + 1])
+        } else {
+            along(k + 1, &self.m[k + 1])
+        }
+    }
+
+    /// The least-squares solution for the free variables with the others held at `x`.
+    fn free_solution(&self, x: &[[f64; 2]], free: &[[bool; 2]]) -> Option<Vec<[f64; 2]>> {
+        let (c, a, b, m, skip) = (&self.c, &self.a, &self.b, &self.m, &self.skip);
+        let n = c.len();
+        let blocks = x.len();
+        let mut diag = vec![Matrix3::<f64>::zeros(); blocks];
+        let mut upper = vec![Matrix3::<f64>::zeros(); blocks.saturating_sub(1)];
+        let mut rhs = vec![Vec3::zeros(); blocks];
+        let zero = Vec3::zeros();
+        for j in 1..n - 1 {
+            if skip[j] {
+                continue;
+            }
+            // Entries: (block j−1, 0) = s_{j−1}, (block j−1, 1) = μ_j, (block j, 0) = s_j.
+            let mut entries: [(usize, usize, &Vec3); 3] =
+                [(j - 1, 0, &a[j]), (j - 1, 1, &m[j]), (j, 0, &zero)];
+            if j < blocks {
+                entries[2] = (j, 0, &b[j]);
+            }
+            let mut r0 = c[j];
+            for &(k, i, coef) in &entries {
+                if k < blocks && !free[k][i] {
+                    r0 += coef * x[k][i];
+                }
+            }
+            for &(k1, i1, c1) in &entries {
+                if k1 >= blocks || !free[k1][i1] {
                     continue;
                 }
-                let h = c1.dot(c2);
-                if k1 == k2 {
-                    diag[k1][(i1, i2)] += h;
-                } else if k2 == k1 + 1 {
-                    upper[k1][(i1, i2)] += h;
+                rhs[k1][i1] -= c1.dot(&r0);
+                for &(k2, i2, c2) in &entries {
+                    if k2 >= blocks || !free[k2][i2] {
+                        continue;
+                    }
+                    let h = c1.dot(c2);
+                    if k1 == k2 {
+                        diag[k1][(i1, i2)] += h;
+                    } else if k2 == k1 + 1 {
+                        upper[k1][(i1, i2)] += h;
+                    }
                 }
             }
         }
-    }
-    let scale = diag
-        .iter()
-        .map(|d| d.diagonal().max())
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
-    for (k, d) in diag.iter_mut().enumerate() {
-        for i in 0..3 {
-            if i == 2 || !free[k][i] {
-                d[(i, i)] = scale; // not a variable: a unit row with zero right-hand side
+        let scale = diag
+            .iter()
+            .map(|d| d.diagonal().max())
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
+        for (k, d) in diag.iter_mut().enumerate() {
+            for i in 0..3 {
+                if i == 2 || !free[k][i] {
+                    d[(i, i)] = scale; // not a variable: a unit row with zero right-hand side
+                }
             }
         }
+        let sol = solve_block_tridiagonal(&diag, &upper, REGULARISATION * scale, &rhs)?;
+        Some(
+            (0..blocks)
+                .map(|k| [0, 1].map(|i| if free[k][i] { sol[k][i] } else { x[k][i] }))
+                .collect(),
+        )
     }
-    let sol = solve_block_tridiagonal(&diag, &upper, REGULARISATION * scale, &rhs)?;
-    Some(
-        (0..blocks)
-            .map(|k| [0, 1].map(|i| if free[k][i] { sol[k][i] } else { x[k][i] }))
-            .collect(),
-    )
 }
