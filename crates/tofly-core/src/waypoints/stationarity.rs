@@ -368,3 +368,160 @@ impl Residuals {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn lcg(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    /// `½ Σ ‖r_j‖²` at `x`.
+    fn objective(res: &Residuals, x: &[[f64; 2]]) -> f64 {
+        let n = res.c.len();
+        (1..n - 1)
+            .filter(|&j| !res.skip[j])
+            .map(|j| 0.5 * res.at(j, x).norm_squared())
+            .sum()
+    }
+
+    /// The exact minimum by brute force: every variable free, at its lower or at its upper
+    /// bound, each free set solved densely (nalgebra's SVD), the best feasible one kept.
+    fn brute_force(res: &Residuals, vars: &[[Option<Var>; 2]]) -> f64 {
+        let list: Vec<(usize, usize, Var)> = vars
+            .iter()
+            .enumerate()
+            .flat_map(|(k, vs)| (0..2).filter_map(move |i| vs[i].map(|v| (k, i, v))))
+            .collect();
+        let mut best = f64::INFINITY;
+        for code in 0..3usize.pow(list.len() as u32) {
+            let mut x = vec![[0.0; 2]; vars.len()];
+            let mut free = Vec::new();
+            let mut c = code;
+            let mut ok = true;
+            for &(k, i, v) in &list {
+                match c % 3 {
+                    0 => free.push((k, i)),
+                    1 if v.lo.is_finite() => x[k][i] = v.lo,
+                    2 if v.hi.is_finite() => x[k][i] = v.hi,
+                    _ => ok = false,
+                }
+                c /= 3;
+            }
+            if !ok {
+                continue;
+            }
+            // Dense least squares for the free variables: columns are the residuals' unit
+            // responses, stacked over the waypoints.
+            let n = res.c.len();
+            let rows = 3 * (n - 2);
+            let base: Vec<f64> = (1..n - 1)
+                .flat_map(|j| {
+                    let r = if res.skip[j] {
+                        Vec3::zeros()
+                    } else {
+                        res.at(j, &x)
+                    };
+                    [r.x, r.y, r.z]
+                })
+                .collect();
+            let mut m = DMatrix::zeros(rows, free.len());
+            for (col, &(k, i)) in free.iter().enumerate() {
+                let mut e = x.clone();
+                e[k][i] += 1.0;
+                for j in 1..n - 1 {
+                    if res.skip[j] {
+                        continue;
+                    }
+                    let d = res.at(j, &e) - res.at(j, &x);
+                    for r in 0..3 {
+                        m[(3 * (j - 1) + r, col)] = d[r];
+                    }
+                }
+            }
+            if !free.is_empty() {
+                let rhs = -DVector::from_vec(base);
+                let sol = m.svd(true, true).solve(&rhs, 1e-12).unwrap();
+                for (col, &(k, i)) in free.iter().enumerate() {
+                    x[k][i] = sol[col];
+                }
+            }
+            let feasible = list.iter().all(|&(k, i, v)| {
+                x[k][i] >= v.lo - 1e-12 * (1.0 + v.lo.abs())
+                    && x[k][i] <= v.hi + 1e-12 * (1.0 + v.hi.abs())
+            });
+            if feasible {
+                best = best.min(objective(res, &x));
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn the_active_set_least_squares_reaches_the_brute_force_minimum() {
+        let mut next = lcg(7);
+        for case in 0..300 {
+            let n = 3 + case % 4; // 3 to 6 waypoints: up to 5 segments and 4 caps
+            let v3 = |next: &mut dyn FnMut() -> f64| Vec3::new(next(), next(), next());
+            let mut vars = vec![[None::<Var>; 2]; n - 1];
+            let mut res = Residuals {
+                c: (0..n).map(|_| v3(&mut next)).collect(),
+                a: vec![Vec3::zeros(); n],
+                b: vec![Vec3::zeros(); n],
+                m: vec![Vec3::zeros(); n],
+                skip: vec![false; n],
+            };
+            for (k, var) in vars.iter_mut().enumerate() {
+                if next() > -0.2 {
+                    // A family: a ray or a segment of the line, as the bounds α, β ≥ 0 give.
+                    let d = v3(&mut next).normalize();
+                    res.b[k] = -d * next();
+                    res.a[k + 1] = d * next();
+                    let lo = if next() > 0.0 {
+                        next()
+                    } else {
+                        f64::NEG_INFINITY
+                    };
+                    let hi = if next() > 0.0 {
+                        lo.max(-1.0) + 1.0 + next()
+                    } else {
+                        f64::INFINITY
+                    };
+                    var[0] = Some(Var { lo, hi });
+                }
+                if k + 2 < n && next() > 0.2 {
+                    res.m[k + 1] = v3(&mut next).normalize();
+                    var[1] = Some(Var {
+                        lo: 0.0,
+                        hi: f64::INFINITY,
+                    });
+                }
+            }
+            let x = res.solve_bounded(&vars);
+            for (k, vs) in vars.iter().enumerate() {
+                for i in 0..2 {
+                    if let Some(v) = vs[i] {
+                        assert!(
+                            x[k][i] >= v.lo && x[k][i] <= v.hi,
+                            "case {case}: infeasible"
+                        );
+                    }
+                }
+            }
+            let (got, want) = (objective(&res, &x), brute_force(&res, &vars));
+            // Both solve the same normal equations to rounding (the regularisation weighs
+            // 1e-14 of the largest diagonal): agreement to 1e-9 of the objective's scale.
+            assert!(
+                got <= want + 1e-9 * (1.0 + want),
+                "case {case}: active set {got}, brute force {want}"
+            );
+        }
+    }
+}
