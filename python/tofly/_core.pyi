@@ -110,9 +110,8 @@ class OptimizedPlan:
     @property
     def stationarity(self) -> float:
         """The measure that decides "converged": projected_gradient, or where a segment flies at
-        full thrust (a kink of the total) and it is smaller, accel_max times the largest residual
-        of the generalised gradient plus the caps' normal cones. Never more than
-        projected_gradient."""
+        full thrust (a kink of the total), accel_max times the largest residual of the generalised
+        gradient plus the caps' normal cones."""
     @property
     def stop(self) -> str:
         """Why the optimiser stopped: one of STOP_REASONS."""

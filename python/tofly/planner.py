@@ -109,8 +109,9 @@ def plan(
         :data:`~tofly.defaults.MAX_PIECES`
         for the methods that run the NLP (``"nlp"``, ``"pmp"``, ``init="nlp"``).
     tolerance : float
-        ``"optimal"`` stops when the largest normalised costate jump ``accel_max ‖Δq‖`` (net of active
-        caps) is below this.
+        ``"optimal"`` stops when its optimality measure (:attr:`OptimizerReport.stationarity`: the
+        largest normalised costate jump ``accel_max ‖Δq‖``, net of active caps and of the costate
+        families of segments at full thrust) is below this.
     max_iterations : int
         Newton iterations of ``"optimal"`` at most, 0 to :data:`~tofly.defaults.MAX_NEWTON_ITERATIONS`.
         Each solves every segment at most 41 times (a line search of up to 40 trials, and the

@@ -17,6 +17,7 @@ satisfied by :class:`Trajectory` (from :func:`tofly.plan`) and
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
@@ -148,13 +149,14 @@ class OptimizerReport:
     stop : StopReason
     tolerance : float
     stationarity : float
-        The optimality measure that decides :attr:`converged`, never more than ``projected_gradient``.
-        Where a segment flies at full thrust in one direction (the first and last legs of a row of
-        collinear waypoints) the total time has a kink: a whole family of costates gives that
-        segment's trajectory, and the jump of the one its solve returned need not vanish at the
-        optimum. The measure is then ``accel_max`` times the largest residual of the costate jumps
-        over that family and the caps' normal cones (one element of the generalised gradient, so an
-        upper bound on its distance from zero). For ``"direct"``, IPOPT's dual infeasibility.
+        The optimality measure that decides :attr:`converged` (NaN if not computed). It is
+        ``projected_gradient``, except where a segment flies at full thrust in one direction (the
+        first and last legs of a row of collinear waypoints): the total time has a kink there, a
+        whole family of costates gives that segment's trajectory, and the jump of the one its solve
+        returned need not vanish at the optimum. The measure is then ``accel_max`` times the largest
+        residual of the costate jumps over that family and the caps' normal cones (one element of
+        the generalised gradient, so an upper bound on its distance from zero). For ``"direct"``,
+        IPOPT's dual infeasibility.
     """
 
     init: str
@@ -163,7 +165,7 @@ class OptimizerReport:
     projected_gradient: float
     stop: StopReason
     tolerance: float
-    stationarity: float
+    stationarity: float = math.nan
 
     @property
     def converged(self) -> bool:

@@ -399,7 +399,8 @@ def test_goals_beside_the_full_thrust_tip_are_solved(direction):
     for delta in np.geomspace(1e-8, 1e-4, 25):
         goal = tip + delta * e
         seg = tofly.steer((0, 0, 0), (0, 0, 0), (10, 0, 0), goal, accel_max=A, gravity=g)
-        # The solver stops at a gauge within 1e-13 of one: T within ~1e-13 of the bound's scale.
+        # Every returned time is a proven lower bound's iterate (a gauge within 1e-13 of one, or
+        # within 1e-11 on the tangent path): never below the point's own bound but by rounding.
         assert seg.duration >= t_point * (1 - 1e-12)
 
         def thrust(t: float, seg: tofly.Segment = seg) -> np.ndarray:

@@ -96,3 +96,21 @@ def test_a_corner_that_is_not_the_optimum_is_not_certified():
     assert best.optimizer is not None and best.optimizer.converged
     assert sum(s.duration for s in corner.segments) > best.duration + 1e-3
     assert corner.stop != "converged" and corner.stationarity > 1e-2
+
+
+@pytest.mark.parametrize("points", [3, 5, 9])
+def test_a_vertical_row_converges_to_the_1d_minimum(points):
+    # Rest to rest straight up through waypoints 10 m apart: full thrust up, then full thrust down,
+    # with the switch inside a segment. The vertical projection of any flight is a 1D flight with
+    # accelerations in [-(A + g), A - g], whose minimum time is a proven lower bound; this one meets
+    # it, so it is the global minimum. Newton alone stalled a hair off the full-thrust segments
+    # (deficits of 1e-8); the snap onto full thrust lets the measure certify it.
+    a, g = PMM["accel_max"], 9.8066
+    wp = np.array([[0.0, 0.0, 5.0 + 10.0 * i] for i in range(points)])
+    traj = tofly.plan(wp, **PMM)
+    o = traj.optimizer
+    assert o is not None and o.converged and o.stationarity <= 1e-8, o
+    height = 10.0 * (points - 1)
+    lower = np.sqrt(2.0 * height * (1.0 / (a - g) + 1.0 / (a + g)))
+    # Each segment certified to a gauge of 1e-13; 1e-11 relative covers the sum.
+    assert traj.duration == pytest.approx(lower, rel=1e-11)

@@ -138,7 +138,16 @@ impl Trajectory {
         for seg in &self.segments {
             for j in 0..tol.samples {
                 let t = seg.duration() * (j as f64 / last);
-                worst = worst.max(seg.sample(t).thrust.norm() / accel_max - 1.0);
+                let excess = seg.sample(t).thrust.norm() / accel_max - 1.0;
+                // A NaN thrust is the worst of all (`f64::max` would drop it).
+                worst = if excess.is_nan() {
+                    excess
+                } else {
+                    worst.max(excess)
+                };
+                if worst.is_nan() {
+                    return Ok(Flown::ThrustAbove(worst));
+                }
             }
         }
         if worst > tol.thrust {

@@ -79,7 +79,7 @@ fn interruptible<R: Send>(
 /// each solving every segment), `projected_gradient` (`accel_max` times the largest costate
 /// jump net of active caps; zero at a stationary point where the total is differentiable),
 /// `stationarity` (the measure that decides convergence: also net of the freedom of segments
-/// flown at full thrust, never more than `projected_gradient`) and `stop`, one of
+/// flown at full thrust) and `stop`, one of
 /// `STOP_REASONS`.
 #[pyclass(frozen, module = "tofly._core")]
 pub struct OptimizedPlan {
@@ -123,8 +123,8 @@ impl OptimizedPlan {
     }
 
     /// The optimality measure that decides "converged": `projected_gradient`, or where a
-    /// segment flies at full thrust (a kink of the total) and it is smaller, `accel_max` times
-    /// the largest residual of the generalised gradient plus the caps' normal cones.
+    /// segment flies at full thrust (a kink of the total), `accel_max` times the largest
+    /// residual of the generalised gradient plus the caps' normal cones.
     #[getter]
     fn stationarity(&self) -> f64 {
         self.inner.stationarity

@@ -60,6 +60,7 @@ def summary(p: ReportPlans, flown: Flown | None = None) -> dict[str, Any]:
             "newton_iterations": o.iterations,
             "evaluations": o.evaluations,
             "projected_gradient": o.projected_gradient,
+            "stationarity": o.stationarity,
             "largest_costate_jump": _num(np.max(jumps_opt)) if jumps_opt.size else 0.0,
         },
         "pmp_largest_costate_jump": _num(np.max(jumps_pmp)) if jumps_pmp.size else 0.0,
@@ -168,7 +169,8 @@ def _convergence(s: dict[str, Any]) -> list[str]:
         f"- Stop reason: `{o['stop']}` after {o['newton_iterations']} Newton iterations "
         f"({o['evaluations']} evaluations of the total time), started from the `{o['init']}` guess.",
         f"- Largest normalised costate jump accel_max·‖Δq‖ at an interior waypoint: "
-        f"{_fmt(o['largest_costate_jump'])} (projected gradient {o['projected_gradient']:.2e}); "
+        f"{_fmt(o['largest_costate_jump'])} (projected gradient {o['projected_gradient']:.2e}, optimality "
+        f"measure {o['stationarity']:.2e}); "
         f"the PMP extension's is {_fmt(s['pmp_largest_costate_jump'])}.",
         "",
     ]

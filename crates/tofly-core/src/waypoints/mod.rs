@@ -155,10 +155,9 @@ pub struct OptimizedPlan {
     /// differentiable.
     pub projected_gradient: f64,
     /// The optimality measure that decides [`StopReason::Converged`]: the projected gradient,
-    /// or where a segment flies at full thrust in a fixed direction (a kink of `Σ T`) and it
-    /// is smaller, `accel_max` times the largest residual of the generalised gradient plus
-    /// the normal cones of the caps (`stationarity.rs`). Never more than
-    /// `projected_gradient`.
+    /// or where a segment flies at full thrust in a fixed direction (a kink of `Σ T`),
+    /// `accel_max` times the largest residual of the generalised gradient plus the normal
+    /// cones of the caps (`stationarity.rs`).
     pub stationarity: f64,
     /// Why the iteration stopped.
     pub stop: StopReason,

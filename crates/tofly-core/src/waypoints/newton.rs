@@ -9,8 +9,9 @@
 //! ([`Newton::newton_direction`]), backtracks on the projected path
 //! ([`Newton::line_search`]) and adapts the shift ([`Newton::accept`]).
 
+use super::stationarity::{snap, stationarity};
 use super::{cancelled, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
-use super::{stationarity::stationarity, CAP_ROUNDING, MAX_TRIALS};
+use super::{CAP_ROUNDING, MAX_TRIALS};
 use crate::linalg::{solve_block_tridiagonal, ShiftSchedule, ARMIJO_FRACTION};
 use crate::parallel::MIN_PER_TASK;
 use crate::{steer, steer_with_hint, Error, Problem, Segment, Vec3, VelocityHessian};
@@ -35,6 +36,8 @@ const SHIFT: ShiftSchedule = ShiftSchedule {
 /// The noise of the total time relative to itself: each segment's time is certified to a
 /// gauge of 1 ± 1e-13, and cold and warm solves differ by that much.
 const TOTAL_TIME_NOISE: f64 = 1e-12;
+/// Snaps onto full thrust per run at most ([`Newton::snap`]).
+const MAX_SNAPS: usize = 8;
 
 impl WaypointProblem {
     /// Segments and total time for the full velocity list, each segment warm-started from
@@ -83,10 +86,11 @@ impl WaypointProblem {
             * self.accel_max
     }
 
-    /// The optimality measure at `v`: the projected gradient `pg`, or the measure at
-    /// nonsmooth points where some segment flies at full thrust and that is smaller.
+    /// The optimality measure at `v`: the projected gradient `pg`, or where some segment flies
+    /// at full thrust, the measure at nonsmooth points alone (the costate a solve returns for
+    /// such a segment need not be a member of its family, so `pg` is no bound there).
     fn measure(&self, v: &[Vec3], segs: &[Segment], pg: f64) -> f64 {
-        stationarity(self, v, segs).map_or(pg, |s| s.min(pg))
+        stationarity(self, v, segs).unwrap_or(pg)
     }
 
     /// Clips the interior velocities to their caps (the end velocities are the user's).
@@ -231,6 +235,8 @@ pub(super) struct Newton {
     first_step: f64,
     iterations: usize,
     evaluations: usize,
+    /// Snaps taken ([`Newton::snap`]), at most [`MAX_SNAPS`].
+    snaps: usize,
     pub(super) stop: Option<StopReason>,
 }
 
@@ -262,6 +268,7 @@ impl Newton {
             first_step: 1.0,
             iterations: 0,
             evaluations: 1,
+            snaps: 0,
             stop: None,
         })
     }
@@ -311,7 +318,11 @@ impl Newton {
         };
         match self.line_search(p, &direction, cancel) {
             Search::Accepted(trial) => self.accept(p, trial),
-            Search::NoDescent => self.stop = Some(StopReason::NoDescent),
+            Search::NoDescent => {
+                if !self.snap(p, cancel) {
+                    self.stop = Some(StopReason::NoDescent);
+                }
+            }
             Search::Cancelled => {}
         }
     }
@@ -430,6 +441,40 @@ impl Newton {
             step *= 0.5;
         }
         Search::NoDescent
+    }
+
+    /// Where no step descends, puts the nearly saturated segments exactly at full thrust
+    /// ([`snap`]): the kink of `Σ T` Newton stalls a hair away from. Taken if it lowers the
+    /// total beyond its noise, or keeps it within the noise and halves the optimality measure;
+    /// returns whether it was taken (then the run goes on).
+    fn snap(&mut self, p: &WaypointProblem, cancel: &AtomicBool) -> bool {
+        if self.snaps >= MAX_SNAPS {
+            return false;
+        }
+        let Some(v) = snap(p, &self.velocities, &self.segments) else {
+            return false;
+        };
+        self.evaluations += 1;
+        let Ok((ft, st)) = p.evaluate(&v, Some(&self.segments), cancel) else {
+            return false;
+        };
+        let grad = Model::gradient(&st);
+        let pg = p.projected_gradient(&v, &grad.grad);
+        let measure = p.measure(&v, &st, pg);
+        let noise = TOTAL_TIME_NOISE * self.total_time;
+        let better = ft < self.total_time - noise
+            || (ft <= self.total_time + noise && measure <= 0.5 * self.stationarity);
+        if !better {
+            return false;
+        }
+        self.snaps += 1;
+        self.velocities = v;
+        self.total_time = ft;
+        self.segments = st;
+        self.model = grad;
+        self.projected_gradient = pg;
+        self.stationarity = measure;
+        true
     }
 
     /// Moves to an accepted trial point: a shift that shrinks after a whole first step and

@@ -12,9 +12,13 @@
 //! ```
 //!
 //! (from `H(0) = 1 + p·v_0 + q(0)·(A d + g) = 0` with `q(0) = −α d`, `p = (β − α) d / T`, and
-//! `d·v_f = d·v_0 + T (A + d·g)`). A solver returns one member of this family, whichever its
-//! iteration met; the costate jump computed from it can be large at a plan that is optimal
-//! (a row of collinear waypoints, rest to rest, has jumps of `0.32` there).
+//! `d·v_f = d·v_0 + T (A + d·g)`). A solve returns a costate on that line, whichever its
+//! iteration met (not always with `α, β ≥ 0`); the costate jump computed from it can be large
+//! at a plan that is optimal (a row of collinear waypoints, rest to rest, has jumps of `0.32`
+//! there). One-sided differences around such a segment show the rest of the local picture:
+//! every direction with `e·d > 0` at its end leaves the fast branch's domain (a cliff, or a
+//! `√δ` wall from rest), and along the edge `T` changes only at second order, so the family's
+//! unbounded ray is the normal cone and a residual across `d` is a true descent direction.
 //!
 //! The measure is `accel_max · max_j ‖r_j‖` for the residuals `r_j` at the interior waypoints
 //! that minimise `Σ ‖r_j‖²` over the members of every saturated segment's family and the
@@ -36,9 +40,9 @@ use nalgebra::Matrix3;
 
 /// Largest deficit `δ = 1 − ‖(v_f − v_0)/T − g‖ / accel_max` of a saturated segment: 100
 /// times the gauge tolerance (1e-13) to which every segment time is certified, so that
-/// segments at full thrust count whatever the rounding of their solve, and segments whose
-/// thrust turns measurably (a deficit of 1e-7 is a thrust direction turning by ~1e-4 rad)
-/// do not.
+/// segments at full thrust count whatever the rounding of their solve. A thrust direction
+/// sweeping an angle θ evenly has `δ ≈ θ²/24`: this admits sweeps below ~1.5e-5 rad (a
+/// deficit of 1e-7 is ~1.5e-3 rad, and does not count).
 pub(crate) const SATURATION: f64 = 1e-11;
 
 /// Active-set passes at most, per variable: each pass fixes or frees one variable.
@@ -369,6 +373,85 @@ impl Residuals {
     }
 }
 
+/// Largest deficit `δ` (see [`SATURATION`]) of a segment that [`snap`] puts exactly at full
+/// thrust: one whose thrust sweeps ~5e-3 rad at most. Newton's iterates near a full-thrust
+/// optimum stop a hair off it (the cliff beyond the edge cuts every step back), with deficits
+/// of 1e-9 to 1e-7.
+const SNAP: f64 = 1e-6;
+
+/// Newton steps at most on the duration of a constant full thrust.
+const SNAP_STEPS: usize = 50;
+
+/// The duration and end velocity of one constant full thrust from velocity `v0` over the
+/// displacement `dr` (`‖2 (dr − v0 T)/T² − g‖ = accel_max`), by Newton's method on `T` from
+/// `t` (the segment's own duration, so that the nearby root is found); `None` if it does not
+/// converge to a positive root.
+fn full_thrust(p: &WaypointProblem, v0: &Vec3, dr: &Vec3, mut t: f64) -> Option<(f64, Vec3)> {
+    let (am, g) = (p.accel_max, p.gravity);
+    for _ in 0..SNAP_STEPS {
+        let a = (dr - v0 * t) * (2.0 / (t * t)) - g;
+        let da = (dr * -4.0 + v0 * (2.0 * t)) / (t * t * t);
+        let step = (a.norm_squared() - am * am) / (2.0 * a.dot(&da));
+        let next = t - step;
+        if !(next.is_finite() && next > 0.0) {
+            return None;
+        }
+        let done = (next - t).abs() <= 1e-15 * t;
+        t = next;
+        if done {
+            break;
+        }
+    }
+    let a = (dr - v0 * t) * (2.0 / (t * t)) - g;
+    ((a.norm() / am - 1.0).abs() <= 1e-12).then(|| (t, dr * (2.0 / t) - v0))
+}
+
+/// The velocities with every nearly saturated segment (deficit below [`SNAP`]) put exactly at
+/// full thrust, or `None` if none is: each such segment's end velocity is recomputed from its
+/// start in flight order, except the run of them into the last waypoint (whose velocity is the
+/// user's), whose start velocities are recomputed from their ends, backwards. A velocity that
+/// would exceed its cap is left as it is.
+pub(super) fn snap(p: &WaypointProblem, v: &[Vec3], segs: &[Segment]) -> Option<Vec<Vec3>> {
+    let n = p.waypoints.len();
+    let near: Vec<bool> = segs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let t = s.duration();
+            let mean = (v[i + 1] - v[i]) / t - p.gravity;
+            t > 0.0 && 1.0 - mean.norm() / p.accel_max <= SNAP
+        })
+        .collect();
+    let backward = near.iter().rev().take_while(|&&x| x).count();
+    let mut out = v.to_vec();
+    let mut changed = false;
+    let fits = |k: usize, x: &Vec3| x.norm() <= p.speed_caps[k] * (1.0 - CAP_ROUNDING);
+    for i in 0..n - 1 - backward {
+        if near[i] && i + 1 < n - 1 {
+            let dr = p.waypoints[i + 1] - p.waypoints[i];
+            if let Some((_, v1)) = full_thrust(p, &out[i], &dr, segs[i].duration()) {
+                if fits(i + 1, &v1) {
+                    out[i + 1] = v1;
+                    changed = true;
+                }
+            }
+        }
+    }
+    for i in (n - 1 - backward..n - 1).rev() {
+        if i >= 1 {
+            // Time reversed: from −v_{i+1} over −dr, the end velocity is −v_i.
+            let dr = p.waypoints[i] - p.waypoints[i + 1];
+            if let Some((_, v0)) = full_thrust(p, &-out[i + 1], &dr, segs[i].duration()) {
+                if fits(i, &-v0) {
+                    out[i] = -v0;
+                    changed = true;
+                }
+            }
+        }
+    }
+    changed.then_some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -462,6 +545,31 @@ mod tests {
             }
         }
         best
+    }
+
+    #[test]
+    fn full_thrust_matches_the_constant_acceleration_closed_form() {
+        // Across gravity from 5 m/s along x over 10 m: the acceleration a = √(A² − g²) along x,
+        // so v1 = √(v0² + 2 a L) and T = (v1 − v0)/a.
+        let (am, g) = (34.32, 9.8066);
+        let p = WaypointProblem {
+            waypoints: vec![Vec3::zeros(), Vec3::new(10.0, 0.0, 0.0)],
+            start_velocity: Vec3::zeros(),
+            end_velocity: Vec3::zeros(),
+            accel_max: am,
+            gravity: Vec3::new(0.0, 0.0, -g),
+            speed_caps: vec![f64::INFINITY; 2],
+        };
+        let a = (am * am - g * g).sqrt();
+        let v0 = Vec3::new(5.0, 0.0, 0.0);
+        let v1 = (25.0 + 2.0 * a * 10.0).sqrt();
+        let (t, end) = full_thrust(&p, &v0, &Vec3::new(10.0, 0.0, 0.0), 0.3).unwrap();
+        // Newton to 1e-15 of T; the closed form's own rounding is a few units.
+        assert!((t - (v1 - 5.0) / a).abs() <= 1e-14, "{t}");
+        assert!(
+            (end - Vec3::new(v1, 0.0, 0.0)).norm() <= 1e-12 * v1,
+            "{end:?}"
+        );
     }
 
     #[test]
