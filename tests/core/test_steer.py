@@ -400,7 +400,7 @@ def test_goals_beside_the_full_thrust_tip_are_solved(direction):
         goal = tip + delta * e
         seg = tofly.steer((0, 0, 0), (0, 0, 0), (10, 0, 0), goal, accel_max=A, gravity=g)
         # Every returned time is a proven lower bound's iterate (a gauge within 1e-13 of one, or
-        # within 1e-11 on the tangent path): never below the point's own bound but by rounding.
+        # within 1e-9 on the tangent path): never below the point's own bound but by rounding.
         assert seg.duration >= t_point * (1 - 1e-12)
 
         def thrust(t: float, seg: tofly.Segment = seg) -> np.ndarray:
@@ -419,8 +419,8 @@ def test_a_goal_that_one_constant_full_thrust_reaches_is_never_solved_slower(gra
     # the data (positions far from the origin, velocities computed in float64) could leave the gauge
     # a hair above one there, or refuse the 1D relaxation's single phase, and the certified iteration
     # then went on to a far slower extremal: 239 of 20,000 such goals came out up to 170 times slower
-    # (a verified trajectory, but not the minimum). The constant thrust itself is a trajectory of
-    # that duration, so the minimum can only be shorter.
+    # (a verified trajectory, but not the minimum), and 87 of 24,000 more 5 to 50 km out. The constant
+    # thrust itself is a trajectory of that duration, so the minimum can only be shorter.
     rng = np.random.default_rng(20261224)
     g = np.array([0.0, 0.0, -gravity])
     for k in range(400):
@@ -429,7 +429,9 @@ def test_a_goal_that_one_constant_full_thrust_reaches_is_never_solved_slower(gra
         d /= np.linalg.norm(d)
         v0 = rng.normal(size=3) * rng.uniform(0.0, 30.0)
         t = rng.uniform(0.05, 3.0)
-        r0 = rng.uniform(-500.0, 500.0, 3)
+        # Near the origin and 50 km out, where the rounding of the positions alone lifts the gauge
+        # at the tip above 1 + 1e-11.
+        r0 = rng.uniform(-500.0, 500.0, 3) * (1.0 if k % 2 else 100.0)
         acc = a * d + g
         r1, v1 = r0 + v0 * t + 0.5 * acc * t * t, v0 + acc * t
         seg = tofly.steer(r0, v0, r1, v1, accel_max=a, gravity=g)

@@ -43,8 +43,12 @@ const GAUGE_TOL: f64 = 1e-13;
 /// gauge is within this of one (it is then one to within rounding).
 const STALL_GAUGE_TOL: f64 = 1e-9;
 /// A gauge within this of one at a time the iteration then leaves far behind is a goal on
-/// the tip of the reachable set, reached only tangentially (see [`Iteration::tangent`]).
-const TANGENT_GAUGE_TOL: f64 = 1e-11;
+/// the tip of the reachable set, reached only tangentially (see [`Iteration::tangent`]). As
+/// loose as [`STALL_GAUGE_TOL`]: the candidate is kept only if its end state verifies (to 1e-9
+/// of the problem's scales), and far from the origin the rounding of the positions alone
+/// lifts the gauge at the tip to 1 + 3e-11 (a goal 3.4 km out), where 1e-11 left 87 of 24,000
+/// such goals up to 374 times slower.
+const TANGENT_GAUGE_TOL: f64 = 1e-9;
 /// "Far behind": the iteration ended beyond the tangent candidate by this fraction of it.
 const TANGENT_JUMP: f64 = 1e-6;
 /// Outer iterations before giving up.
