@@ -447,3 +447,41 @@ def test_a_goal_that_one_constant_full_thrust_reaches_is_never_solved_slower(gra
             # The solver verifies to 1e-9 of the problem's scales; DOP853 adds far less.
             assert np.linalg.norm(r - r1) <= 1e-8 * max(scale, 1.0)
             assert np.linalg.norm(v - v1) <= 1e-8 * max(np.linalg.norm(v1) + a * t, 1.0)
+
+
+def test_below_hover_a_goal_that_one_constant_full_thrust_reaches_is_solved():
+    # A drone that cannot hover (accel_max < |g|) reaches a given end velocity only within a window
+    # of times [t1, t2], the roots of ‖Δv − g t‖ = A t. One constant full thrust d reaches its goal
+    # at a root, on the tip of the reachable set: 16 of 20,000 such goals were reported unreachable
+    # "at any time" and 12 failed verification, for the iteration's start had rounded just past the
+    # root. The constant thrust is a trajectory of that duration, so the minimum can only be shorter,
+    # and no time below t1 can match the end velocity (an independent lower bound, computed here).
+    rng = np.random.default_rng(20261225)
+    g = np.array([0.0, 0.0, -9.81])
+    for k in range(3000):
+        a = rng.uniform(1.0, 9.5)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        v0 = rng.normal(size=3) * rng.uniform(0.0, 30.0)
+        t = rng.uniform(0.05, 3.0)
+        r0 = rng.uniform(-500.0, 500.0, 3)
+        acc = a * d + g
+        r1, v1 = r0 + v0 * t + 0.5 * acc * t * t, v0 + acc * t
+        seg = tofly.steer(r0, v0, r1, v1, accel_max=a, gravity=g)
+        dv = v1 - v0
+        qa, qb, qc = g @ g - a * a, -2 * dv @ g, dv @ dv
+        t1 = (-qb - np.sqrt(qb * qb - 4 * qa * qc)) / (2 * qa)
+        # 1e-9: the solver's end-state tolerance, as a fraction of the time; the window's root is
+        # computed here in float64 to about 1e-12 of it.
+        assert t1 * (1 - 1e-9) <= seg.duration <= t * (1 + 1e-9), (k, seg.duration, t1, t)
+        if k % 100 == 0:
+
+            def thrust(s: float, seg: tofly.Segment = seg) -> np.ndarray:
+                return seg.sample(s).thrust[0]
+
+            r, v = integrate_thrust(thrust, r0, v0, g, seg.duration)
+            scale = np.linalg.norm(r1 - r0) + np.linalg.norm(v0) * t
+            # The solver verifies to 1e-9 of the problem's scales (more near hover, up to 1e-7);
+            # DOP853 adds far less.
+            assert np.linalg.norm(r - r1) <= 1e-7 * max(scale, 1.0)
+            assert np.linalg.norm(v - v1) <= 1e-7 * max(np.linalg.norm(v1) + a * t, 1.0)

@@ -51,6 +51,9 @@ const STALL_GAUGE_TOL: f64 = 1e-9;
 const TANGENT_GAUGE_TOL: f64 = 1e-9;
 /// "Far behind": the iteration ended beyond the tangent candidate by this fraction of it.
 const TANGENT_JUMP: f64 = 1e-6;
+/// A constant thrust at the velocity bound is verified only if it misses the end position by
+/// at most this fraction of the goal's scale (a cheap screen; [`verify`] decides, to 1e-9).
+const TIP_SCREEN: f64 = 1e-6;
 /// Outer iterations before giving up.
 const MAX_OUTER: usize = 400;
 /// Newton steps of each gauge solve while far from `T*`: any normal certifies, so a couple
@@ -125,7 +128,73 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
         },
         result => result,
     };
-    near_hover_is_precision(p, result)
+    at_velocity_bound(p, &dr0, &dv0, near_hover_is_precision(p, result))
+}
+
+/// The velocity relaxation's minimum time, `T_v`: the smallest `T` with
+/// `‖Δv − g T‖ ≤ accel_max T`, a proven lower bound on `T*`. One constant full thrust,
+/// `(Δv/T_v − g)`, reaches the end velocity at `T_v`; if it also reaches the end position
+/// (`Δr = (v₀ + v_f) T_v / 2`), the goal is on the tip of the reachable set and that thrust is
+/// the minimum-time trajectory.
+///
+/// Such a goal is reachable at `T_v` alone and at no nearby later time when the drone cannot
+/// hover, so a rounding of the iteration's start just past `T_v` made it unreachable "at any
+/// time" (16 of 20,000 seeded tip goals below hover), or left a far slower extremal that failed
+/// verification (12). So where the iteration failed, the constant thrust at `T_v` is tried, and
+/// returned if it verifies. A converged answer is kept: it is certified, and beside the tip
+/// the constant thrust at `T_v` can verify within tolerance while the exact goal needs longer.
+///
+/// Below hover the end velocity is reachable only in a window `[T_v, T_w]`, and a goal can be
+/// on the tip at its far end `T_w`. The iteration's times are proven lower bounds, so where it
+/// ended claiming the goal unreachable at every later time, and one constant thrust reaches
+/// it at `T_w`, that claim was a rounding at `T_w` itself, and `T_w` is the minimum.
+fn at_velocity_bound(
+    p: &Problem,
+    dr0: &Vec3,
+    dv0: &Vec3,
+    result: Result<Segment, Error>,
+) -> Result<Segment, Error> {
+    let am = p.accel_max;
+    let Ok((tv, tw)) = bounds::velocity_window(&(dv0 / am), &(p.gravity / am)) else {
+        return result;
+    };
+    let times = match &result {
+        Err(Error::Infeasible(_)) => [Some(tv), Some(tw)],
+        Err(Error::Solver(_) | Error::Precision(_)) => [Some(tv), None],
+        _ => return result,
+    };
+    times
+        .into_iter()
+        .flatten()
+        .filter(|t| *t > 0.0 && t.is_finite())
+        .find_map(|t| {
+            // The position test first, cheaply: the mean of the boundary velocities over
+            // `t`, against a loose scale of the goal (the verification decides).
+            let miss = (dr0 - (p.start_velocity + p.end_velocity) * (0.5 * t)).norm();
+            let scale = dr0.norm() + (p.start_velocity.norm() + p.end_velocity.norm()) * t;
+            (miss <= TIP_SCREEN * scale)
+                .then(|| constant_thrust(p, t, 0))
+                .flatten()
+        })
+        .map_or(result, Ok)
+}
+
+/// The segment of one constant full thrust, `(Δv / T − g)` normalised, over `duration`, if it
+/// reaches the goal ([`verify`]).
+fn constant_thrust(p: &Problem, duration: f64, iterations: usize) -> Option<Segment> {
+    let thrust = (p.end_velocity - p.start_velocity) / duration - p.gravity;
+    let norm = thrust.norm();
+    if !(norm.is_finite() && norm > 0.0) {
+        return None;
+    }
+    let segment = Segment {
+        problem: *p,
+        duration,
+        a: Vec3::zeros(),
+        b: thrust / norm,
+        iterations,
+    };
+    verify(&segment).ok().map(|()| segment)
 }
 
 /// Near hover the gauge m(T) is flat in T (its slope falls with the margin), so its
@@ -211,24 +280,17 @@ struct Tangent {
 fn tangent_segment(p: &Problem, s: &Scaled, c: &Tangent) -> Option<Segment> {
     let (ts, (a, b)) = (s.ts, c.normal);
     let duration = c.t * ts;
-    let segment = |a: Vec3, b: Vec3| Segment {
+    let gauge = Segment {
         problem: *p,
         duration,
-        a,
+        a: a / ts,
         b,
         iterations: c.iterations,
     };
-    let gauge = segment(a / ts, b);
     if verify(&gauge).is_ok() {
         return Some(gauge);
     }
-    let thrust = (p.end_velocity - p.start_velocity) / duration - p.gravity;
-    let norm = thrust.norm();
-    if !(norm.is_finite() && norm > 0.0) {
-        return None;
-    }
-    let constant = segment(Vec3::zeros(), thrust / norm);
-    verify(&constant).ok().map(|()| constant)
+    constant_thrust(p, duration, c.iterations)
 }
 
 /// The scaled problem and its proven lower bound on `T*`, with the tightest 1D relaxation.
