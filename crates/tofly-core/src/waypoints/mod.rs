@@ -59,9 +59,33 @@ pub const MAX_TRIALS: usize = 40;
 /// it of the cap is on the cap.
 const CAP_ROUNDING: f64 = 1e-12;
 
-/// Whether a caller asked the run to stop; polled before every segment solve.
+/// Whether a caller asked the run to stop.
 fn cancelled(cancel: &AtomicBool) -> bool {
     cancel.load(Ordering::Relaxed)
+}
+
+/// The requests to stop a Newton run, polled before every segment solve: the caller's
+/// `cancel`, and in the race of the two cheap starts ([`starts`]), the other run's finding
+/// that this one can no longer win.
+#[derive(Clone, Copy)]
+struct Halt<'a> {
+    caller: &'a AtomicBool,
+    lost: Option<&'a AtomicBool>,
+}
+
+impl<'a> Halt<'a> {
+    /// The caller's request alone.
+    fn caller(cancel: &'a AtomicBool) -> Self {
+        Self {
+            caller: cancel,
+            lost: None,
+        }
+    }
+
+    /// Whether the run is to stop: the caller cancelled it, or it lost the race.
+    fn requested(&self) -> bool {
+        cancelled(self.caller) || self.lost.is_some_and(|l| l.load(Ordering::Relaxed))
+    }
 }
 
 /// The waypoint problem.
@@ -331,7 +355,8 @@ pub fn optimize_velocities_cancellable(
     {
         return Some(Err(e));
     }
-    let result = Newton::start(p, init, cancel).map(|run| run.run(p, settings, cancel));
+    let halt = Halt::caller(cancel);
+    let result = Newton::start(p, init, halt).map(|run| run.run(p, settings, halt));
     // The flag only ever goes from false to true: set now means it was set during the run,
     // and whatever the run returned may be cut short.
     (!cancelled(cancel)).then_some(result)
@@ -342,12 +367,14 @@ pub fn optimize_velocities_cancellable(
 /// Newton runs from a cautious guess (bisector directions, rest-to-rest speeds over the
 /// shorter leg, shrunk by the turn; suits weak drones and dense surveys) and from a
 /// racing-line guess (turn-radius speeds with forward and backward passes; suits agile
-/// drones on open tracks) advance in lockstep, one iteration each per round (in parallel),
-/// until one of them converges: the cautious run if both do in the same round. If neither
-/// converges, the one with the smaller total is returned. The choice depends only on
-/// iteration counts, so the result is deterministic.
+/// drones on open tracks) race on two threads. The one that converges in fewer Newton
+/// iterations is returned (the cautious run on a tie); if neither converges, the one with
+/// the smaller total. That is the plan of lockstep rounds, one iteration of each per round:
+/// the choice depends only on iteration counts, never on timing, so the result is
+/// deterministic. Each run stops as soon as it can no longer win, so with a second core the
+/// wall time is about that of the faster run.
 ///
-/// Work: twice that of [`optimize_velocities`], with the same limits.
+/// Work: at most twice that of [`optimize_velocities`], with the same limits.
 pub fn optimize_velocities_from_cheap_starts(
     p: &WaypointProblem,
     settings: &OptimizerSettings,

@@ -10,14 +10,13 @@
 //! ([`Newton::line_search`]) and adapts the shift ([`Newton::accept`]).
 
 use super::stationarity::{snap, stationarity};
-use super::{cancelled, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
+use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use super::{CAP_ROUNDING, MAX_TRIALS};
 use crate::linalg::{solve_block_tridiagonal, ShiftSchedule, ARMIJO_FRACTION};
 use crate::parallel::MIN_PER_TASK;
 use crate::{steer, steer_with_hint, Error, Problem, Segment, Vec3, VelocityHessian};
 use nalgebra::Matrix3;
 use rayon::prelude::*;
-use std::sync::atomic::AtomicBool;
 
 /// Largest entry of a segment's velocity Hessian, in units of `1 / (accel_max² T)`, taken
 /// as genuine: far above the entries of genuine Hessians, far below those of near-singular
@@ -42,16 +41,16 @@ const MAX_SNAPS: usize = 8;
 impl WaypointProblem {
     /// Segments and total time for the full velocity list, each segment warm-started from
     /// the matching segment of `near` if given ([`steer_with_hint`]: still certified).
-    /// Once `cancel` is set the remaining segments fail unsolved (the caller checks
-    /// `cancel`).
+    /// Once `halt` is set the remaining segments fail unsolved (the caller checks
+    /// `halt`).
     pub(super) fn evaluate(
         &self,
         v: &[Vec3],
         near: Option<&[Segment]>,
-        cancel: &AtomicBool,
+        halt: Halt<'_>,
     ) -> Result<(f64, Vec<Segment>), Error> {
         let solve = |i: usize| {
-            if cancelled(cancel) {
+            if halt.requested() {
                 return Err(Error::Solver("cancelled".into()));
             }
             let problem = Problem {
@@ -147,9 +146,9 @@ impl Model {
         !self.diag.is_empty()
     }
 
-    /// The model at `segs` with its curvature; once `cancel` is set the remaining Hessians
-    /// are skipped (zero), and the caller, which checks `cancel`, discards the model.
-    fn with_curvature(segs: &[Segment], cancel: &AtomicBool) -> Model {
+    /// The model at `segs` with its curvature; once `halt` is set the remaining Hessians
+    /// are skipped (zero), and the caller, which checks `halt`, discards the model.
+    fn with_curvature(segs: &[Segment], halt: Halt<'_>) -> Model {
         let n = segs.len() + 1;
         let hessians: Vec<VelocityHessian> = segs
             .par_iter()
@@ -158,7 +157,7 @@ impl Model {
             // none; the Levenberg–Marquardt shift then supplies the curvature. So does one
             // from a numerically singular system, which comes out finite but absurd.
             .map(|s| {
-                if cancelled(cancel) {
+                if halt.requested() {
                     return VelocityHessian::zeros();
                 }
                 s.velocity_hessian()
@@ -243,17 +242,13 @@ pub(super) struct Newton {
 impl Newton {
     /// The run at `init`, with the end velocities set to the user's and the interior ones
     /// clipped to their caps.
-    pub(super) fn start(
-        p: &WaypointProblem,
-        init: &[Vec3],
-        cancel: &AtomicBool,
-    ) -> Result<Self, Error> {
+    pub(super) fn start(p: &WaypointProblem, init: &[Vec3], halt: Halt<'_>) -> Result<Self, Error> {
         let n = p.waypoints.len();
         let mut v = init.to_vec();
         v[0] = p.start_velocity;
         v[n - 1] = p.end_velocity;
         p.project(&mut v);
-        let (f, segs) = p.evaluate(&v, None, cancel)?;
+        let (f, segs) = p.evaluate(&v, None, halt)?;
         let m = Model::gradient(&segs);
         let pg = p.projected_gradient(&v, &m.grad);
         let measure = p.measure(&v, &segs, pg);
@@ -273,26 +268,26 @@ impl Newton {
         })
     }
 
-    /// Steps until the run stops or `cancel` is set.
+    /// Steps until the run stops or `halt` is requested.
     pub(super) fn run(
         mut self,
         p: &WaypointProblem,
         settings: &OptimizerSettings,
-        cancel: &AtomicBool,
+        halt: Halt<'_>,
     ) -> OptimizedPlan {
-        while self.stop.is_none() && !cancelled(cancel) {
-            self.step(p, settings, cancel);
+        while self.stop.is_none() && !halt.requested() {
+            self.step(p, settings, halt);
         }
         self.finish()
     }
 
     /// One Newton iteration; sets `stop` when the run is over. Returns early, with the
-    /// iterate unchanged, once `cancel` is set.
+    /// iterate unchanged, once `halt` is requested.
     pub(super) fn step(
         &mut self,
         p: &WaypointProblem,
         settings: &OptimizerSettings,
-        cancel: &AtomicBool,
+        halt: Halt<'_>,
     ) {
         let n = p.waypoints.len();
         if self.stationarity <= settings.tolerance || n <= 2 {
@@ -304,8 +299,8 @@ impl Newton {
             return;
         }
         if !self.model.has_curvature() {
-            self.model = Model::with_curvature(&self.segments, cancel);
-            if cancelled(cancel) {
+            self.model = Model::with_curvature(&self.segments, halt);
+            if halt.requested() {
                 return;
             }
         }
@@ -316,10 +311,11 @@ impl Newton {
             self.stop = Some(StopReason::NoDescent);
             return;
         };
-        match self.line_search(p, &direction, cancel) {
+        match self.line_search(p, &direction, halt) {
             Search::Accepted(trial) => self.accept(p, trial),
             Search::NoDescent => {
-                if !self.snap(p, cancel) {
+                // A snap cut short by `halt` proves nothing: the run is discarded.
+                if !self.snap(p, halt) && !halt.requested() {
                     self.stop = Some(StopReason::NoDescent);
                 }
             }
@@ -398,17 +394,12 @@ impl Newton {
     }
 
     /// Backtracking along `direction`, projected onto the caps, from the current first step.
-    fn line_search(
-        &mut self,
-        p: &WaypointProblem,
-        direction: &[Vec3],
-        cancel: &AtomicBool,
-    ) -> Search {
+    fn line_search(&mut self, p: &WaypointProblem, direction: &[Vec3], halt: Halt<'_>) -> Search {
         let n = p.waypoints.len();
         let (v, grad) = (&self.velocities, &self.model.grad);
         let mut step = self.first_step;
         for trial_index in 0..MAX_TRIALS {
-            if cancelled(cancel) {
+            if halt.requested() {
                 return Search::Cancelled;
             }
             let mut trial = v.clone();
@@ -419,7 +410,7 @@ impl Newton {
             let decrease: f64 = (1..n - 1).map(|i| grad[i].dot(&(trial[i] - v[i]))).sum();
             if decrease < 0.0 {
                 self.evaluations += 1;
-                if let Ok((ft, st)) = p.evaluate(&trial, Some(&self.segments), cancel) {
+                if let Ok((ft, st)) = p.evaluate(&trial, Some(&self.segments), halt) {
                     // Near the optimum the decrease is below the noise of the total. There a
                     // step that does not raise the total beyond the noise is taken, and the
                     // gradient decides convergence. A step over a cliff (a segment falling
@@ -447,7 +438,7 @@ impl Newton {
     /// ([`snap`]): the kink of `Σ T` Newton stalls a hair away from. Taken if it lowers the
     /// total beyond its noise, or keeps it within the noise and halves the optimality measure;
     /// returns whether it was taken (then the run goes on).
-    fn snap(&mut self, p: &WaypointProblem, cancel: &AtomicBool) -> bool {
+    fn snap(&mut self, p: &WaypointProblem, halt: Halt<'_>) -> bool {
         if self.snaps >= MAX_SNAPS {
             return false;
         }
@@ -455,7 +446,7 @@ impl Newton {
             return false;
         };
         self.evaluations += 1;
-        let Ok((ft, st)) = p.evaluate(&v, Some(&self.segments), cancel) else {
+        let Ok((ft, st)) = p.evaluate(&v, Some(&self.segments), halt) else {
             return false;
         };
         let grad = Model::gradient(&st);

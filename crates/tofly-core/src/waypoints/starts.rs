@@ -3,12 +3,12 @@
 //! Neither guess needs a solve: a cautious one (rest-to-rest speeds, shrunk by the turn)
 //! that suits weak drones and dense surveys, and a racing line (turn-radius speeds with
 //! forward and backward passes, as in lap-time planners) that suits agile drones on open
-//! tracks. [`from_cheap_starts`] advances a Newton run from each in lockstep.
+//! tracks. [`from_cheap_starts`] races a Newton run from each.
 
 use super::newton::Newton;
-use super::{cancelled, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
+use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use crate::{Error, Vec3};
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// A turn within this of a reversal (in `1 + cos θ`, or in the length of the bisector of
 /// the unit legs, which is at most two) is a reversal: the drone stops there.
@@ -17,9 +17,6 @@ const REVERSAL: f64 = 1e-12;
 /// `accel_max²` under the square root (a tenth of `accel_max`), so that a drone which can
 /// barely hover still gets a moving guess.
 const MIN_SPARE_THRUST: f64 = 0.01;
-/// Waypoints from which the two Newton runs of [`from_cheap_starts`] advance on two
-/// threads: waking a second thread costs more than a round of a small plan.
-const PARALLEL_ROUNDS_FROM: usize = 48;
 
 /// A cautious start: each interior velocity along the bisector of the neighbouring legs,
 /// with the speed of a rest-to-rest move over the shorter leg, shrunk by the turn (zero for
@@ -106,47 +103,108 @@ pub(super) fn racing_line_start(p: &WaypointProblem) -> Vec<Vec3> {
     v
 }
 
-/// The lockstep runs of [`super::optimize_velocities_from_cheap_starts`] on a validated
-/// problem; returns early, with a result to be discarded, once `cancel` is set.
+/// The race of [`super::optimize_velocities_from_cheap_starts`] on a validated problem;
+/// returns early, with a result to be discarded, once `cancel` is set.
+///
+/// The two runs advance on two threads, each at its own pace, and the result is the one that
+/// lockstep rounds would give: the run that converges in fewer Newton steps (the cautious one
+/// on a tie), else the smaller total. So it depends on step counts alone, never on timing.
+/// A run stops as soon as it can no longer win: before a step that could only converge after
+/// the other run did, or, halted mid-step by the other, once that one converged at a step count
+/// its own current step cannot beat.
 pub(super) fn from_cheap_starts(
     p: &WaypointProblem,
     settings: &OptimizerSettings,
     cancel: &AtomicBool,
 ) -> Result<OptimizedPlan, Error> {
+    let race = Race::default();
     let (a, b) = rayon::join(
-        || Newton::start(p, &cautious_start(p), cancel),
-        || Newton::start(p, &racing_line_start(p), cancel),
+        || race.run(0, p, &cautious_start(p), settings, cancel),
+        || race.run(1, p, &racing_line_start(p), settings, cancel),
     );
-    let parallel = p.waypoints.len() > PARALLEL_ROUNDS_FROM;
-    let (mut a, mut b) = match (a, b) {
+    let (a, b) = match (a, b) {
         (Ok(a), Ok(b)) => (a, b),
-        (Ok(run), Err(_)) | (Err(_), Ok(run)) => return Ok(run.run(p, settings, cancel)),
+        (Ok(run), Err(_)) | (Err(_), Ok(run)) => return Ok(run.finish()),
         (Err(e), Err(_)) => return Err(e),
     };
-    loop {
-        match (a.stop, b.stop) {
-            (Some(StopReason::Converged), _) => return Ok(a.finish()),
-            (_, Some(StopReason::Converged)) => return Ok(b.finish()),
-            (Some(_), Some(_)) => {
-                return Ok(if b.total_time < a.total_time {
-                    b.finish()
-                } else {
-                    a.finish()
-                })
-            }
-            _ if cancelled(cancel) => return Ok(a.finish()),
-            _ => {}
+    let [ca, cb] = race
+        .converged_at
+        .each_ref()
+        .map(|c| c.load(Ordering::SeqCst));
+    let a_wins = if ca != NEVER || cb != NEVER {
+        ca <= cb
+    } else {
+        a.total_time <= b.total_time
+    };
+    Ok(if a_wins { a.finish() } else { b.finish() })
+}
+
+/// "Not converged" in [`Race::converged_at`].
+const NEVER: usize = usize::MAX;
+
+/// The shared state of the two runs of [`from_cheap_starts`] (run 0 cautious, run 1 the
+/// racing line).
+struct Race {
+    /// The step (1-based) at which each run found itself converged, or [`NEVER`].
+    converged_at: [AtomicUsize; 2],
+    /// The step each run is in (1-based; 0 before its first).
+    in_step: [AtomicUsize; 2],
+    /// Set by the other run when this one can no longer win.
+    lost: [AtomicBool; 2],
+}
+
+impl Default for Race {
+    fn default() -> Self {
+        Self {
+            converged_at: [AtomicUsize::new(NEVER), AtomicUsize::new(NEVER)],
+            in_step: [AtomicUsize::new(0), AtomicUsize::new(0)],
+            lost: [AtomicBool::new(false), AtomicBool::new(false)],
         }
-        let advance = |run: &mut Newton| {
-            if run.stop.is_none() {
-                run.step(p, settings, cancel)
-            }
+    }
+}
+
+impl Race {
+    /// Whether run `k`, converging at step `step`, beats the other run converged at `other`:
+    /// strictly fewer steps, or as many for the cautious run (lockstep checks it first).
+    fn wins(k: usize, step: usize, other: usize) -> bool {
+        step < other || (k == 0 && step == other)
+    }
+
+    /// Run `k` from `init` until it stops, is cancelled or can no longer win. A run that errs
+    /// at its start leaves the other to go on alone (it never converges, so it never halts the
+    /// other).
+    fn run(
+        &self,
+        k: usize,
+        p: &WaypointProblem,
+        init: &[Vec3],
+        settings: &OptimizerSettings,
+        cancel: &AtomicBool,
+    ) -> Result<Newton, Error> {
+        let halt = Halt {
+            caller: cancel,
+            lost: Some(&self.lost[k]),
         };
-        if parallel {
-            rayon::join(|| advance(&mut a), || advance(&mut b));
-        } else {
-            advance(&mut a);
-            advance(&mut b);
+        let mut run = Newton::start(p, init, halt)?;
+        let mut step = 0;
+        while run.stop.is_none() && !halt.requested() {
+            step += 1;
+            // Announce the step before reading the other's result: of this store and the
+            // other run's store of its convergence, each run sees at least one (SeqCst).
+            self.in_step[k].store(step, Ordering::SeqCst);
+            if !Race::wins(k, step, self.converged_at[1 - k].load(Ordering::SeqCst)) {
+                break;
+            }
+            run.step(p, settings, halt);
+            if run.stop == Some(StopReason::Converged) && !halt.requested() {
+                self.converged_at[k].store(step, Ordering::SeqCst);
+                // The other run's current step cannot win any more: halt it there.
+                let theirs = self.in_step[1 - k].load(Ordering::SeqCst);
+                if theirs > 0 && !Race::wins(1 - k, theirs, step) {
+                    self.lost[1 - k].store(true, Ordering::SeqCst);
+                }
+            }
         }
+        Ok(run)
     }
 }

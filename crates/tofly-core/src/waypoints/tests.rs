@@ -32,7 +32,7 @@ fn zigzag() -> WaypointProblem {
 fn gradient_matches_finite_differences_of_the_total_time() {
     let p = zigzag();
     let v = cautious_start(&p);
-    let (_, segs) = p.evaluate(&v, None, &never()).unwrap();
+    let (_, segs) = p.evaluate(&v, None, Halt::caller(&never())).unwrap();
     let h = 1e-6;
     for i in [1, 4, 7] {
         let g = segs[i - 1].sensitivities().end_velocity + segs[i].sensitivities().start_velocity;
@@ -40,8 +40,8 @@ fn gradient_matches_finite_differences_of_the_total_time() {
             let (mut vp, mut vm) = (v.clone(), v.clone());
             vp[i][k] += h;
             vm[i][k] -= h;
-            let fd = (p.evaluate(&vp, None, &never()).unwrap().0
-                - p.evaluate(&vm, None, &never()).unwrap().0)
+            let fd = (p.evaluate(&vp, None, Halt::caller(&never())).unwrap().0
+                - p.evaluate(&vm, None, Halt::caller(&never())).unwrap().0)
                 / (2.0 * h);
             // T to ~1e-13 s over h = 1e-6: ~1e-7 of rounding; h² truncation is smaller.
             assert!(
@@ -57,7 +57,7 @@ fn gradient_matches_finite_differences_of_the_total_time() {
 fn the_optimiser_only_descends_and_respects_caps() {
     let mut p = zigzag();
     let v0 = cautious_start(&p);
-    let (t0, _) = p.evaluate(&v0, None, &never()).unwrap();
+    let (t0, _) = p.evaluate(&v0, None, Halt::caller(&never())).unwrap();
     let plan = optimize_velocities(&p, &v0, &OptimizerSettings::default()).unwrap();
     let t1: f64 = plan.segments.iter().map(|s| s.duration()).sum();
     assert!(t1 <= t0, "{t1} > {t0}");
@@ -256,7 +256,7 @@ fn row() -> WaypointProblem {
 /// The largest one-sided decrease rate `−(F(v + h d) − F(v)) / h` of the total time over
 /// unit directions `d` (each waypoint's part random) at the interior waypoints.
 fn steepest_one_sided_decrease(p: &WaypointProblem, v: &[Vec3], h: f64) -> f64 {
-    let (f0, _) = p.evaluate(v, None, &never()).unwrap();
+    let (f0, _) = p.evaluate(v, None, Halt::caller(&never())).unwrap();
     let mut seed = 12345u64;
     let mut next = || {
         seed = seed
@@ -275,7 +275,7 @@ fn steepest_one_sided_decrease(p: &WaypointProblem, v: &[Vec3], h: f64) -> f64 {
         d[last] = Vec3::zeros();
         let norm = d.iter().map(|x| x.norm_squared()).sum::<f64>().sqrt();
         let trial: Vec<Vec3> = v.iter().zip(&d).map(|(x, e)| x + e * (h / norm)).collect();
-        let (f1, _) = p.evaluate(&trial, None, &never()).unwrap();
+        let (f1, _) = p.evaluate(&trial, None, Halt::caller(&never())).unwrap();
         worst = worst.max(-(f1 - f0) / h);
     }
     worst
@@ -317,7 +317,7 @@ fn the_measure_at_the_kink_is_not_fooled_by_a_point_off_it() {
     let plan = optimize_velocities_from_cheap_starts(&p, &OptimizerSettings::default()).unwrap();
     let mut v = plan.velocities.clone();
     v[2].x -= 1.0;
-    let run = Newton::start(&p, &v, &never()).unwrap();
+    let run = Newton::start(&p, &v, Halt::caller(&never())).unwrap();
     let measure = run.finish().stationarity;
     assert!(measure > 1e-3, "measure {measure}");
     // Speeding the middle waypoint back up descends at first order (in the measure's units,
@@ -325,9 +325,81 @@ fn the_measure_at_the_kink_is_not_fooled_by_a_point_off_it() {
     let h = 1e-6;
     let mut faster = v.clone();
     faster[2].x += h;
-    let rate = (p.evaluate(&v, None, &never()).unwrap().0
-        - p.evaluate(&faster, None, &never()).unwrap().0)
+    let rate = (p.evaluate(&v, None, Halt::caller(&never())).unwrap().0
+        - p.evaluate(&faster, None, Halt::caller(&never())).unwrap().0)
         / h
         * p.accel_max;
     assert!(rate > 1e-3, "descent rate {rate}");
+}
+
+/// The lockstep rounds the race of the two cheap starts must reproduce, written out here on
+/// one thread: one step of each run per round, the cautious run checked first, else the
+/// smaller total once both stop.
+fn lockstep(p: &WaypointProblem, settings: &OptimizerSettings) -> OptimizedPlan {
+    let cancel = never();
+    let halt = Halt::caller(&cancel);
+    let mut a = Newton::start(p, &cautious_start(p), halt).unwrap();
+    let mut b = Newton::start(p, &super::starts::racing_line_start(p), halt).unwrap();
+    loop {
+        match (a.stop, b.stop) {
+            (Some(StopReason::Converged), _) => return a.finish(),
+            (_, Some(StopReason::Converged)) => return b.finish(),
+            (Some(_), Some(_)) => {
+                return if b.total_time < a.total_time {
+                    b.finish()
+                } else {
+                    a.finish()
+                }
+            }
+            _ => {}
+        }
+        for run in [&mut a, &mut b] {
+            if run.stop.is_none() {
+                run.step(p, settings, halt);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
+    // The two runs advance on two threads at their own pace; the plan must not depend on
+    // that: the same velocities, bit for bit, as lockstep rounds, on problems where the
+    // racing line wins (the zigzag), where the cautious start does (a strong drone), where
+    // both stop without converging (a 3-iteration budget, and a weak drone's dense survey).
+    let budget = OptimizerSettings {
+        max_iterations: 3,
+        ..Default::default()
+    };
+    let mut open = zigzag();
+    open.accel_max = 40.0;
+    let cases = [
+        (zigzag(), OptimizerSettings::default()),
+        (open, OptimizerSettings::default()),
+        (zigzag(), budget),
+        (long_zigzag(3), OptimizerSettings::default()),
+    ];
+    let mut winners = Vec::new();
+    for (i, (p, settings)) in cases.iter().enumerate() {
+        let want = lockstep(p, settings);
+        let cautious = optimize_velocities(p, &cautious_start(p), settings).unwrap();
+        winners.push((want.velocities == cautious.velocities, want.stop));
+        for _ in 0..20 {
+            let got = optimize_velocities_from_cheap_starts(p, settings).unwrap();
+            assert_eq!(got.velocities, want.velocities, "case {i}");
+            assert_eq!(
+                (got.iterations, got.stop),
+                (want.iterations, want.stop),
+                "case {i}"
+            );
+        }
+    }
+    // The cases cover both winners and a race that nobody wins.
+    assert!(winners.iter().any(|&(cautious, _)| !cautious));
+    assert!(winners
+        .iter()
+        .any(|&(cautious, stop)| cautious && stop == StopReason::Converged));
+    assert!(winners
+        .iter()
+        .any(|&(_, stop)| stop != StopReason::Converged));
 }
