@@ -425,28 +425,38 @@ def test_a_goal_that_one_constant_full_thrust_reaches_is_never_solved_slower(gra
     g = np.array([0.0, 0.0, -gravity])
     for k in range(400):
         a = rng.uniform(max(1.0, 1.2 * gravity), 40.0)
-        d = rng.normal(size=3)
-        d /= np.linalg.norm(d)
-        v0 = rng.normal(size=3) * rng.uniform(0.0, 30.0)
-        t = rng.uniform(0.05, 3.0)
         # Near the origin and 50 km out, where the rounding of the positions alone lifts the gauge
         # at the tip above 1 + 1e-11.
-        r0 = rng.uniform(-500.0, 500.0, 3) * (1.0 if k % 2 else 100.0)
-        acc = a * d + g
-        r1, v1 = r0 + v0 * t + 0.5 * acc * t * t, v0 + acc * t
+        t, r0, v0, r1, v1 = _constant_thrust_goal(rng, a, g, 500.0 * (1.0 if k % 2 else 100.0))
         seg = tofly.steer(r0, v0, r1, v1, accel_max=a, gravity=g)
         # 1e-9: the solver's end-state tolerance; a slower extremal is longer by factors.
         assert seg.duration <= t * (1 + 1e-9), (k, seg.duration, t)
         if k % 20 == 0:
-
-            def thrust(s: float, seg: tofly.Segment = seg) -> np.ndarray:
-                return seg.sample(s).thrust[0]
-
-            r, v = integrate_thrust(thrust, r0, v0, g, seg.duration)
-            scale = np.linalg.norm(r1 - r0) + np.linalg.norm(v0) * t
             # The solver verifies to 1e-9 of the problem's scales; DOP853 adds far less.
-            assert np.linalg.norm(r - r1) <= 1e-8 * max(scale, 1.0)
-            assert np.linalg.norm(v - v1) <= 1e-8 * max(np.linalg.norm(v1) + a * t, 1.0)
+            _assert_flies_to(seg, r0, v0, r1, v1, g, t, a, tol=1e-8)
+
+
+def _constant_thrust_goal(rng: np.random.Generator, a: float, g: np.ndarray, extent: float) -> tuple:
+    """A random goal that one constant full thrust ``a`` reaches in ``t``: (t, r0, v0, r1, v1)."""
+    d = rng.normal(size=3)
+    d /= np.linalg.norm(d)
+    v0 = rng.normal(size=3) * rng.uniform(0.0, 30.0)
+    t = rng.uniform(0.05, 3.0)
+    r0 = rng.uniform(-extent, extent, 3)
+    acc = a * d + g
+    return t, r0, v0, r0 + v0 * t + 0.5 * acc * t * t, v0 + acc * t
+
+
+def _assert_flies_to(seg, r0, v0, r1, v1, g, t: float, a: float, tol: float) -> None:
+    """DOP853 integration of the segment's thrust reaches (r1, v1) to ``tol`` of the problem's scales."""
+
+    def thrust(s: float) -> np.ndarray:
+        return seg.sample(s).thrust[0]
+
+    r, v = integrate_thrust(thrust, r0, v0, g, seg.duration)
+    scale = np.linalg.norm(r1 - r0) + np.linalg.norm(v0) * t
+    assert np.linalg.norm(r - r1) <= tol * max(scale, 1.0)
+    assert np.linalg.norm(v - v1) <= tol * max(np.linalg.norm(v1) + a * t, 1.0)
 
 
 def test_below_hover_a_goal_that_one_constant_full_thrust_reaches_is_solved():
@@ -460,13 +470,7 @@ def test_below_hover_a_goal_that_one_constant_full_thrust_reaches_is_solved():
     g = np.array([0.0, 0.0, -9.81])
     for k in range(3000):
         a = rng.uniform(1.0, 9.5)
-        d = rng.normal(size=3)
-        d /= np.linalg.norm(d)
-        v0 = rng.normal(size=3) * rng.uniform(0.0, 30.0)
-        t = rng.uniform(0.05, 3.0)
-        r0 = rng.uniform(-500.0, 500.0, 3)
-        acc = a * d + g
-        r1, v1 = r0 + v0 * t + 0.5 * acc * t * t, v0 + acc * t
+        t, r0, v0, r1, v1 = _constant_thrust_goal(rng, a, g, 500.0)
         seg = tofly.steer(r0, v0, r1, v1, accel_max=a, gravity=g)
         dv = v1 - v0
         qa, qb, qc = g @ g - a * a, -2 * dv @ g, dv @ dv
@@ -475,13 +479,6 @@ def test_below_hover_a_goal_that_one_constant_full_thrust_reaches_is_solved():
         # computed here in float64 to about 1e-12 of it.
         assert t1 * (1 - 1e-9) <= seg.duration <= t * (1 + 1e-9), (k, seg.duration, t1, t)
         if k % 100 == 0:
-
-            def thrust(s: float, seg: tofly.Segment = seg) -> np.ndarray:
-                return seg.sample(s).thrust[0]
-
-            r, v = integrate_thrust(thrust, r0, v0, g, seg.duration)
-            scale = np.linalg.norm(r1 - r0) + np.linalg.norm(v0) * t
             # The solver verifies to 1e-9 of the problem's scales (more near hover, up to 1e-7);
             # DOP853 adds far less.
-            assert np.linalg.norm(r - r1) <= 1e-7 * max(scale, 1.0)
-            assert np.linalg.norm(v - v1) <= 1e-7 * max(np.linalg.norm(v1) + a * t, 1.0)
+            _assert_flies_to(seg, r0, v0, r1, v1, g, t, a, tol=1e-7)
