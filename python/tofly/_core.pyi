@@ -131,6 +131,9 @@ MAX_ITERATIONS: int
 MIN_SEPARATION: float
 MAX_MAGNITUDE: float
 PRECISION_MARGIN: float
+#: A plan's velocity tolerance at its waypoints, relative to ``‖v‖ + accel_max T``, and its floor (m/s).
+PLAN_VELOCITY_RTOL: float
+PLAN_VELOCITY_FLOOR: float
 MAX_ROWS: int
 
 def steer(

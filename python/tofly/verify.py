@@ -29,8 +29,9 @@ _CAP_RTOL = 1e-6
 #: of a long segment is a sum of terms of its length's size, each rounded to ~1e-16 of it.
 _WAYPOINT_RTOL = 1e-12
 #: Velocity tolerance at the waypoints, relative to the segment's speed scale ``‖v‖ + accel_max T``
-#: (the same relative accuracy the two-point solve guarantees), with an absolute floor in m/s.
-_VELOCITY_RTOL, _VELOCITY_FLOOR = 1e-9, 1e-12
+#: (the same relative accuracy the two-point solve guarantees), with an absolute floor in m/s; the core's,
+#: which its optimiser also holds a polished plan to.
+_VELOCITY_RTOL, _VELOCITY_FLOOR = _core.PLAN_VELOCITY_RTOL, _core.PLAN_VELOCITY_FLOOR
 
 
 def verify(traj: Trajectory, caps: np.ndarray) -> None:

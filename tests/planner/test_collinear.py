@@ -85,13 +85,18 @@ def test_the_row_is_no_slower_than_the_fine_nlp_and_the_pmp_extension():
 
 
 def test_a_corner_that_is_not_the_optimum_is_not_certified():
-    # With the paper's weak drone (10.5 m/s² against 9.8) Newton from the cheap start stalls on four
-    # collinear waypoints at 5.6292 s with its segments at full thrust; the optimum (from the NLP's
-    # start) dips between the waypoints and takes 5.6219 s. The measure must not call the corner
-    # converged.
+    # With the paper's weak drone (10.5 m/s² against 9.8) on four collinear waypoints, the corner where
+    # the first and last segments fly one constant full thrust along the row (a = √(A² − g²) across
+    # gravity, so the speed at waypoints 1 and 2 is √(2 a 10)) takes 5.6292 s; the optimum dips between
+    # the waypoints and takes 5.6219 s. Newton from the cheap start used to stall at that corner. The
+    # measure there (no iteration: the start's own) must not call it converged.
     wp = np.array([[0.0, 0, 5], [10.0, 0, 5], [20.0, 0, 5], [30.0, 0, 5]])
     kw = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8)}
-    corner = _core.optimize_velocities(wp, (0, 0, 0), (0, 0, 0), speed_caps=np.full(4, np.inf), **kw)
+    speed = np.sqrt(2 * np.sqrt(10.5**2 - 9.8**2) * 10.0)
+    at_corner = np.array([[0, 0, 0], [speed, 0, 0], [speed, 0, 0], [0, 0, 0]], dtype=float)
+    corner = _core.optimize_velocities(
+        wp, (0, 0, 0), (0, 0, 0), speed_caps=np.full(4, np.inf), init=at_corner, max_iterations=0, **kw
+    )
     best = tofly.plan(wp, **kw)
     assert best.optimizer is not None and best.optimizer.converged
     assert sum(s.duration for s in corner.segments) > best.duration + 1e-3

@@ -173,8 +173,7 @@ def test_a_failed_fallback_keeps_the_verified_plan(monkeypatch):
         raise tofly.SolverError("IPOPT failed (simulated)")
 
     monkeypatch.setattr(plan_module, "_nlp", failing_nlp)
-    wp = CASES["collinear"][0]
-    traj = tofly.plan(wp, **PAPER)  # the cheap starts stall here (previous test)
+    traj = tofly.plan(_tilted_row(), **PMM)  # the cheap starts stall here (previous test)
     assert traj.optimizer.init == "heuristic" and not traj.optimizer.converged
     assert traj.duration > 0
 
@@ -201,11 +200,21 @@ def test_caps_hold_and_are_active_with_kkt_signs(plans):
             assert traj.accel_max * np.linalg.norm(grad) <= JUMP_TOL
 
 
-def test_a_start_that_does_not_converge_falls_back_to_the_nlp(plans):
-    # Collinear waypoints across gravity with the paper's weak drone: from the cheap start Newton runs
-    # into a corner of the total time (vz → 0 at both waypoints, 5.6292 s) that is not the optimum
-    # (the drone dips between the waypoints, 5.6219 s); plan() retries from the NLP's velocities.
-    traj = plans["collinear"]["optimal"]
+def _tilted_row() -> np.ndarray:
+    """Eleven waypoints 10 m apart on a line climbing at 30°: the cheap starts stall there (no descent,
+    and the polish from their stall does not converge), the NLP's start does not."""
+    a = np.radians(30.0)
+    return np.array([[10.0 * i * np.cos(a), 0.0, 5.0 + 10.0 * i * np.sin(a)] for i in range(11)])
+
+
+PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}
+
+
+def test_a_start_that_does_not_converge_falls_back_to_the_nlp():
+    # (Collinear waypoints across gravity with the paper's weak drone used to stall at a corner of the
+    # total time, 5.6292 s against the optimum's 5.6219 s; the polish now reaches it from the cheap start,
+    # tests/planner/test_collinear.py.) plan() retries from the NLP's velocities and converges.
+    traj = tofly.plan(_tilted_row(), **PMM)
     assert traj.optimizer.init == "nlp (fallback)" and traj.optimizer.converged
     assert np.all(_jumps(traj) <= JUMP_TOL)
 

@@ -67,7 +67,7 @@ pub use extremes::Extremes;
 pub use problem::{Problem, MAX_MAGNITUDE};
 pub use segment::{Sample, Segment, Sensitivities, VelocityHessian};
 pub use steer::{steer, steer_with_hint, PRECISION_MARGIN};
-pub use trajectory::{Flown, Tolerances, Trajectory};
+pub use trajectory::{Flown, Tolerances, Trajectory, PLAN_VELOCITY_FLOOR, PLAN_VELOCITY_RTOL};
 pub use waypoints::{
     optimize_velocities, optimize_velocities_from_cheap_starts, OptimizedPlan, OptimizerSettings,
     StopReason, WaypointProblem,

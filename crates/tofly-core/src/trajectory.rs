@@ -7,6 +7,21 @@
 use crate::{Error, Sample, Segment, Vec3};
 use std::fmt::Display;
 
+/// The relative velocity tolerance of a plan's verification at its waypoints: this fraction of
+/// the segment's speed scale `‖v_waypoint‖ + accel_max T`, the relative accuracy the two-point
+/// solve guarantees (the Python package's `tofly.verify` passes it to
+/// [`Trajectory::check_through`]).
+pub const PLAN_VELOCITY_RTOL: f64 = 1e-9;
+/// The absolute floor of that tolerance (m/s).
+pub const PLAN_VELOCITY_FLOOR: f64 = 1e-12;
+
+/// The largest miss of a velocity `v` at an end of `seg` that a plan's verification allows,
+/// with [`Tolerances::velocity_relative`] `rtol` and floor `floor`.
+pub(crate) fn velocity_allowance(seg: &Segment, v: &Vec3, rtol: f64, floor: f64) -> f64 {
+    let accel_max = seg.problem().accel_max;
+    (rtol * (v.norm() + accel_max * seg.duration())).max(floor)
+}
+
 /// The tolerances of [`Trajectory::check_through`], each as the Python package's verifier
 /// (`tofly.verify`) sets it.
 #[derive(Debug, Clone, PartialEq)]
@@ -155,14 +170,17 @@ impl Trajectory {
         }
         let mut speeds = vec![0.0f64; n + 1];
         for (i, seg) in self.segments.iter().enumerate() {
-            let scale = accel_max * seg.duration();
             for (side, t) in [(0, 0.0), (1, seg.duration())] {
                 let k = i + side;
                 let s = seg.sample(t);
                 let position = (s.position - waypoints[k]).norm();
                 let velocity = (s.velocity - velocities[k]).norm();
-                let allowed = (tol.velocity_relative * (velocities[k].norm() + scale))
-                    .max(tol.velocity_floor);
+                let allowed = velocity_allowance(
+                    seg,
+                    &velocities[k],
+                    tol.velocity_relative,
+                    tol.velocity_floor,
+                );
                 // NaN fails both comparisons, so a non-finite state is a miss too.
                 if !(position <= tol.position[i] && velocity <= allowed) {
                     return Ok(Flown::Missed {

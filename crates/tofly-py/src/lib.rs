@@ -47,6 +47,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MIN_SEPARATION", tofly_core::waypoints::MIN_SEPARATION)?;
     m.add("MAX_MAGNITUDE", tofly_core::MAX_MAGNITUDE)?;
     m.add("PRECISION_MARGIN", tofly_core::PRECISION_MARGIN)?;
+    m.add("PLAN_VELOCITY_RTOL", tofly_core::PLAN_VELOCITY_RTOL)?;
+    m.add("PLAN_VELOCITY_FLOOR", tofly_core::PLAN_VELOCITY_FLOOR)?;
     m.add("MAX_ROWS", batch::MAX_ROWS)?;
     Ok(())
 }

@@ -30,6 +30,8 @@ use self::certificate::T_HORIZON;
 use self::continuation::{extrapolate_drift, predict_costate};
 use self::scaling::{check_scale, speed_scale, time_scale, Scaled, RESCALE_ABOVE};
 use self::verify::verify;
+/// The end-state check of every certified solve ([`verify`]), for segments built elsewhere.
+pub(crate) use self::verify::verify as verify_segment;
 use crate::linalg::plane_basis;
 use crate::problem::show;
 use crate::reachable::{energy_optimal_normal, gauge, Gauge};

@@ -32,7 +32,7 @@ const TERMS_TOL: f64 = 3e-11;
 /// `1/margin`; when a miss exceeds the loosest tolerance there, the problem is too
 /// ill-conditioned for float64 and the error is
 /// [`Error::Precision`].
-pub(super) fn verify(seg: &Segment) -> Result<(), Error> {
+pub(crate) fn verify(seg: &Segment) -> Result<(), Error> {
     let p = &seg.problem;
     let t = seg.duration;
     let am = p.accel_max;

@@ -16,14 +16,22 @@
 //! iterate ([`fn@crate::steer_with_hint`], which returns the same certified minimum as a
 //! cold solve), so a segment can never sit on a slower extremal.
 //!
+//! Where Newton stops without descent (a hair off segments flown at one constant full
+//! thrust, where `Σ T` has kinks and cliffs: the rows of a survey), a polish solves the
+//! minimum principle through every waypoint by multiple shooting in the costates, where the
+//! same conditions are smooth (`shooting.rs`); every segment is then solved again by the
+//! certified solver and the polish is kept only if it verifies and does not raise the total.
+//!
 //! Bounded work. A problem has at most [`MAX_WAYPOINTS`] waypoints and a run at most
 //! [`MAX_ITERATIONS`] Newton iterations; each iteration evaluates the total time (every
 //! segment solved) at most [`MAX_TRIALS`] times and the Hessian once. A run therefore solves
-//! at most `(1 + MAX_TRIALS · max_iterations) · (N − 1)` segments, and
-//! [`optimize_velocities_from_cheap_starts`] runs two. The `_cancellable` variants stop
+//! at most `(1 + MAX_TRIALS · max_iterations) · (N − 1)` segments, plus at most two polishes
+//! of at most 40 Levenberg–Marquardt iterations (each 32 closed-form end states per segment
+//! and at most 12 trials), and [`optimize_velocities_from_cheap_starts`] runs two. The `_cancellable` variants stop
 //! within one segment solve of a request and return no partial plan.
 
 mod newton;
+mod shooting;
 mod starts;
 mod stationarity;
 #[cfg(test)]

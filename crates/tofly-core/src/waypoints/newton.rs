@@ -9,11 +9,14 @@
 //! ([`Newton::newton_direction`]), backtracks on the projected path
 //! ([`Newton::line_search`]) and adapts the shift ([`Newton::accept`]).
 
+use super::shooting::polish;
 use super::stationarity::{snap, stationarity};
 use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use super::{CAP_ROUNDING, MAX_TRIALS};
 use crate::linalg::{solve_block_tridiagonal, ShiftSchedule, ARMIJO_FRACTION};
 use crate::parallel::MIN_PER_TASK;
+use crate::steer::verify_segment;
+use crate::trajectory::{velocity_allowance, PLAN_VELOCITY_FLOOR, PLAN_VELOCITY_RTOL};
 use crate::{steer, steer_with_hint, Error, Problem, Segment, Vec3, VelocityHessian};
 use nalgebra::Matrix3;
 use rayon::prelude::*;
@@ -37,12 +40,22 @@ const SHIFT: ShiftSchedule = ShiftSchedule {
 const TOTAL_TIME_NOISE: f64 = 1e-12;
 /// Snaps onto full thrust per run at most ([`Newton::snap`]).
 const MAX_SNAPS: usize = 8;
+/// Multiple-shooting polishes tried per run ([`Newton::polish`]): each is a few dozen
+/// Jacobians of the whole plan, and one from a plan it did not improve rarely succeeds later.
+const MAX_POLISHES: usize = 2;
+/// A polished segment is the certified one when their times agree to this fraction: the
+/// shooting system is solved to 1e-12, and the certified time to a gauge of 1e-13.
+const SAME_TIME: f64 = 1e-12;
 
 impl WaypointProblem {
     /// Segments and total time for the full velocity list, each segment warm-started from
     /// the matching segment of `near` if given ([`steer_with_hint`]: still certified).
     /// Once `halt` is set the remaining segments fail unsolved (the caller checks
     /// `halt`).
+    ///
+    /// A trial point (`near` given) also fails unless every segment ends at its velocity
+    /// within a plan's verification ([`reach_their_velocities`]), so that no step, snap or
+    /// polish moves the run onto a plan that its final check would refuse.
     pub(super) fn evaluate(
         &self,
         v: &[Vec3],
@@ -71,6 +84,11 @@ impl WaypointProblem {
             .with_min_len(MIN_PER_TASK)
             .map(solve)
             .collect::<Result<Vec<_>, _>>()?;
+        if near.is_some() && !reach_their_velocities(&segments, v) {
+            return Err(Error::Solver(
+                "a segment ends beyond the plan's velocity tolerance".into(),
+            ));
+        }
         Ok((segments.iter().map(|s| s.duration()).sum(), segments))
     }
 
@@ -236,6 +254,8 @@ pub(super) struct Newton {
     evaluations: usize,
     /// Snaps taken ([`Newton::snap`]), at most [`MAX_SNAPS`].
     snaps: usize,
+    /// Polishes tried ([`Newton::polish`]), at most [`MAX_POLISHES`].
+    polishes: usize,
     pub(super) stop: Option<StopReason>,
 }
 
@@ -264,6 +284,7 @@ impl Newton {
             iterations: 0,
             evaluations: 1,
             snaps: 0,
+            polishes: 0,
             stop: None,
         })
     }
@@ -314,8 +335,8 @@ impl Newton {
         match self.line_search(p, &direction, halt) {
             Search::Accepted(trial) => self.accept(p, trial),
             Search::NoDescent => {
-                // A snap cut short by `halt` proves nothing: the run is discarded.
-                if !self.snap(p, halt) && !halt.requested() {
+                // A snap or polish cut short by `halt` proves nothing: the run is discarded.
+                if !self.snap(p, halt) && !self.polish(p, halt) && !halt.requested() {
                     self.stop = Some(StopReason::NoDescent);
                 }
             }
@@ -468,6 +489,73 @@ impl Newton {
         true
     }
 
+    /// Where no step descends and no snap helps, the multiple-shooting polish
+    /// ([`polish`]): the extremal through every waypoint found from the stalled plan, its
+    /// segments solved again by the certified solver warm-started from its costates. Taken,
+    /// at most [`MAX_POLISHES`] times a run, if every speed stays within its cap and the
+    /// total does not rise beyond its noise; returns whether it was taken.
+    fn polish(&mut self, p: &WaypointProblem, halt: Halt<'_>) -> bool {
+        if self.polishes >= MAX_POLISHES {
+            return false;
+        }
+        self.polishes += 1;
+        let Some(found) = polish(p, &self.velocities, &self.segments, halt) else {
+            return false;
+        };
+        let v = found.velocities;
+        let n = v.len();
+        if (1..n - 1).any(|i| v[i].norm() > p.speed_caps[i]) {
+            return false;
+        }
+        self.evaluations += 1;
+        let Ok((ft, st)) = p.evaluate(&v, Some(&found.hints), halt) else {
+            return false;
+        };
+        let noise = TOTAL_TIME_NOISE * self.total_time;
+        if ft > self.total_time + noise {
+            return false;
+        }
+        // The shooting's own extremals, where they fly the certified time and verify: their
+        // costates are the minimum principle's for the optimal segment (they reach the goal at
+        // the certified minimum time), consistent through the waypoints to the system's
+        // tolerance, where a certified solve of a segment a hair off one constant full thrust
+        // returns a costate good to only ~1e-6 (an ill-conditioned maximiser).
+        let mut adopted = 0;
+        let st: Vec<Segment> = st
+            .into_iter()
+            .zip(found.hints)
+            .map(|(s, h)| {
+                let same = (h.duration - s.duration).abs() <= SAME_TIME * s.duration;
+                if same && verify_segment(&h).is_ok() {
+                    adopted += 1;
+                    Segment {
+                        iterations: s.iterations,
+                        ..h
+                    }
+                } else {
+                    s
+                }
+            })
+            .collect();
+        if !reach_their_velocities(&st, &v) {
+            return false;
+        }
+        let grad = Model::gradient(&st);
+        self.projected_gradient = p.projected_gradient(&v, &grad.grad);
+        // With every segment the shooting's, each costate is a valid one (no family to search):
+        // the measure is the projected gradient of those costates.
+        self.stationarity = if adopted == st.len() {
+            self.projected_gradient
+        } else {
+            p.measure(&v, &st, self.projected_gradient)
+        };
+        self.velocities = v;
+        self.total_time = ft;
+        self.segments = st;
+        self.model = grad;
+        true
+    }
+
     /// Moves to an accepted trial point: a shift that shrinks after a whole first step and
     /// grows after halvings, and the model at the new iterate.
     fn accept(&mut self, p: &WaypointProblem, trial: Trial) {
@@ -497,4 +585,16 @@ impl Newton {
             stop: self.stop.unwrap_or(StopReason::MaxIterations),
         }
     }
+}
+
+/// Whether every segment ends at its waypoint's velocity within a plan's verification
+/// ([`PLAN_VELOCITY_RTOL`]). Each certified solve verifies its own end state to the two-point
+/// tolerance, whose scale is the sum of both speeds; a segment a hair off one constant full
+/// thrust (the legs of a survey row) can land between the two (1.3e-9 of the plan's scale on a
+/// 1,002-waypoint grid).
+fn reach_their_velocities(segs: &[Segment], v: &[Vec3]) -> bool {
+    segs.iter().zip(&v[1..]).all(|(s, vk)| {
+        let miss = (s.sample(s.duration()).velocity - vk).norm();
+        miss <= velocity_allowance(s, vk, PLAN_VELOCITY_RTOL, PLAN_VELOCITY_FLOOR)
+    })
 }

@@ -1,0 +1,473 @@
+//! A polish of a stalled plan by multiple shooting on the minimum principle through every
+//! waypoint (math.md, "Through many waypoints").
+//!
+//! Where Newton on the velocities stops without descent, the plan is usually a hair off a
+//! nonsmooth point of `Σ T`: segments flown at nearly one constant full thrust (the legs of a
+//! survey row), whose time is a cliff-edged, ill-conditioned function of its boundary
+//! velocities. In the costates the same conditions are smooth: on segment `i` the velocity
+//! costate is `q(t) = q₀ᵢ − pᵢ t` (`pᵢ` the position costate), the thrust is
+//! `−A q/‖q‖`, and the whole plan is an extremal when
+//!
+//! - each segment, integrated from its start, reaches its waypoint and the next velocity,
+//! - its Hamiltonian `1 + p·v + q·(u + g)` is zero (free time),
+//! - the velocity costate is continuous through every interior waypoint (the position
+//!   costate jumps there: the waypoint's multiplier).
+//!
+//! With unknowns `(q₀ᵢ, pᵢ, Tᵢ)` per segment and the interior velocities, that is a square
+//! system, block banded in segment order. A constant-thrust segment is just `q ∥ d` there,
+//! a point like any other, where the velocities see a kink. Levenberg–Marquardt solves it
+//! from the stalled plan, with a central-difference Jacobian of the closed-form end states
+//! ([`Segment::sample`]) and a banded Cholesky solve. The caller re-solves every segment
+//! with the certified solver, warm-started from these costates, and keeps the result only if
+//! it verifies and does not raise the total.
+
+use super::{Halt, WaypointProblem};
+use crate::parallel::MIN_PER_TASK;
+use crate::{Problem, Segment, Vec3};
+use rayon::prelude::*;
+
+/// Unknowns (and residuals) per segment but the last: `q₀` (3), `p` (3), `T`, and the next
+/// waypoint's velocity (3); the last segment has no velocity of its own (7).
+const BLOCK: usize = 10;
+/// Columns a block of residuals depends on: the previous velocity (3), its own segment's
+/// seven unknowns, its next velocity (3) and the next segment's `q₀` (3), contiguous from
+/// `BLOCK·i − 3`.
+const SPAN: usize = 16;
+/// Half-bandwidth of `JᵀJ`.
+const BAND: usize = SPAN - 1;
+/// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps).
+const MAX_STEPS: usize = 40;
+/// Trial steps per iteration at most, the damping raised fourfold after each.
+const MAX_TRIALS: usize = 12;
+/// The system is solved when every scaled residual is below this: the end states then miss
+/// by 1e-12 of each leg and the costates jump by 1e-12 of `1/accel_max`, three orders below
+/// the segments' verification and the optimiser's tolerance.
+const RESIDUAL_TOL: f64 = 1e-12;
+/// Central-difference step, relative to each unknown's scale: the closed forms are accurate
+/// to about 1e-15 of their terms, so the derivatives are to about 1e-9, which keeps
+/// Levenberg–Marquardt converging fast to `RESIDUAL_TOL`.
+const FD_STEP: f64 = 1e-6;
+/// A segment flies one constant full thrust (the tip of its reachable set) when its mean
+/// acceleration is within this fraction of `accel_max`; its costate from the certified solve
+/// is then one member of a family, often a degenerate one, and the start takes the constant
+/// member `q = −d/(A + d·g)` instead.
+const TIP_DEFICIT: f64 = 1e-6;
+
+/// The stalled plan's velocities, the extremal found (every segment's costates as a hint for
+/// the certified solver), or `None` if Levenberg–Marquardt does not solve the system.
+pub(super) struct Polished {
+    pub(super) velocities: Vec<Vec3>,
+    pub(super) hints: Vec<Segment>,
+}
+
+/// Multiple shooting from the plan `(v, segs)`; `None` when the system is not solved to
+/// [`RESIDUAL_TOL`], a segment's time would not stay positive, or `halt` is requested.
+pub(super) fn polish(
+    p: &WaypointProblem,
+    v: &[Vec3],
+    segs: &[Segment],
+    halt: Halt<'_>,
+) -> Option<Polished> {
+    let s = Shooting::new(p, segs);
+    let mut x = s.start(v, segs);
+    let mut f = s.residuals(&x)?;
+    let mut cost = norm2(&f);
+    let mut damping = 1e-3;
+    for _ in 0..MAX_STEPS {
+        if max_abs(&f) <= RESIDUAL_TOL {
+            return Some(s.polished(&x));
+        }
+        if halt.requested() {
+            return None;
+        }
+        let (jtj, jtf) = s.normal_equations(&x, &f)?;
+        let mut accepted = false;
+        for _ in 0..MAX_TRIALS {
+            let Some(step) = damped_step(&jtj, &jtf, damping) else {
+                damping *= 4.0;
+                continue;
+            };
+            let trial: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + d).collect();
+            if let Some(ft) = s.residuals(&trial) {
+                let ct = norm2(&ft);
+                if ct < cost {
+                    (x, f, cost) = (trial, ft, ct);
+                    damping = (damping / 3.0).max(1e-12);
+                    accepted = true;
+                    break;
+                }
+            }
+            damping *= 4.0;
+        }
+        if !accepted {
+            return None;
+        }
+    }
+    (max_abs(&f) <= RESIDUAL_TOL).then(|| s.polished(&x))
+}
+
+/// The problem's data for the shooting system and its scales.
+struct Shooting<'a> {
+    p: &'a WaypointProblem,
+    /// Segments.
+    m: usize,
+    /// Per segment: the scale of the end position (its leg) and of the end velocity
+    /// (`accel_max` times its time at the start, plus its speeds).
+    scales: Vec<(f64, f64)>,
+}
+
+impl<'a> Shooting<'a> {
+    fn new(p: &'a WaypointProblem, segs: &[Segment]) -> Self {
+        let scales = segs
+            .iter()
+            .map(|s| {
+                let q = s.problem();
+                let leg = (q.end_position - q.start_position).norm();
+                let speed =
+                    q.accel_max * s.duration() + q.start_velocity.norm() + q.end_velocity.norm();
+                (leg, speed)
+            })
+            .collect();
+        Self {
+            p,
+            m: segs.len(),
+            scales,
+        }
+    }
+
+    /// Number of unknowns (and of residuals).
+    fn size(&self) -> usize {
+        BLOCK * self.m - 3
+    }
+
+    /// The unknowns at the plan: each segment's own costates, or at a tip its constant
+    /// member, and the interior velocities.
+    fn start(&self, v: &[Vec3], segs: &[Segment]) -> Vec<f64> {
+        let (am, g) = (self.p.accel_max, self.p.gravity);
+        let mut x = vec![0.0; self.size()];
+        for (i, s) in segs.iter().enumerate() {
+            let t = s.duration();
+            let (pc, q0) = s.costates(0.0);
+            let mean = (v[i + 1] - v[i]) / t - g;
+            let (q0, pc) = if (am - mean.norm()).abs() <= TIP_DEFICIT * am
+                || !(q0.iter().chain(pc.iter()).all(|c| c.is_finite()))
+            {
+                let d = mean / mean.norm();
+                (-d / (am + d.dot(&g)), Vec3::zeros())
+            } else {
+                (q0, pc)
+            };
+            let o = BLOCK * i;
+            x[o..o + 3].copy_from_slice(q0.as_slice());
+            x[o + 3..o + 6].copy_from_slice(pc.as_slice());
+            x[o + 6] = t;
+            if i + 1 < self.m {
+                x[o + 7..o + 10].copy_from_slice(v[i + 1].as_slice());
+            }
+        }
+        x
+    }
+
+    /// Velocity at waypoint `i` (the fixed ends, or an unknown).
+    fn velocity(&self, x: &[f64], i: usize) -> Vec3 {
+        if i == 0 {
+            self.p.start_velocity
+        } else if i == self.m {
+            self.p.end_velocity
+        } else {
+            vec3(x, BLOCK * (i - 1) + 7)
+        }
+    }
+
+    /// The extremal of segment `i` from velocity `v0` with costates `(q0, pc)` over `t`.
+    fn segment(&self, i: usize, v0: Vec3, v1: Vec3, q0: Vec3, pc: Vec3, t: f64) -> Segment {
+        let w = &self.p.waypoints;
+        Segment {
+            problem: Problem {
+                start_position: w[i],
+                start_velocity: v0,
+                end_position: w[i + 1],
+                end_velocity: v1,
+                accel_max: self.p.accel_max,
+                gravity: self.p.gravity,
+            },
+            duration: t,
+            // q(τ) = q₀ − p τ is minus the navigation vector b + a (t − τ) in the scaling
+            // where κ = 1 (`Segment::costates`).
+            a: -pc,
+            b: -(q0 - pc * t),
+            iterations: 0,
+        }
+    }
+
+    /// The scaled residuals of segment `i` from its local unknowns (`local`, [`SPAN`] values
+    /// from `BLOCK·i − 3`, the missing ones of the first and last segments ignored): end
+    /// position and velocity, Hamiltonian, and the jump of `accel_max q` to the next segment.
+    /// `None` if its time is not positive.
+    fn block(&self, i: usize, local: &[f64; SPAN]) -> Option<[f64; BLOCK]> {
+        let am = self.p.accel_max;
+        let v0 = if i == 0 {
+            self.p.start_velocity
+        } else {
+            vec3(local, 0)
+        };
+        let (q0, pc, t) = (vec3(local, 3), vec3(local, 6), local[9]);
+        let last = i + 1 == self.m;
+        let v1 = if last {
+            self.p.end_velocity
+        } else {
+            vec3(local, 10)
+        };
+        if !(t > 0.0 && t.is_finite()) {
+            return None;
+        }
+        let end = self.segment(i, v0, v1, q0, pc, t).sample(t);
+        let (leg, speed) = self.scales[i];
+        let dr = (end.position - self.p.waypoints[i + 1]) / leg;
+        let dv = (end.velocity - v1) / speed;
+        let h = 1.0 + pc.dot(&v0) - am * q0.norm() + q0.dot(&self.p.gravity);
+        let mut r = [0.0; BLOCK];
+        r[0..3].copy_from_slice(dr.as_slice());
+        r[3..6].copy_from_slice(dv.as_slice());
+        r[6] = h;
+        if !last {
+            let jump = (q0 - pc * t - vec3(local, 13)) * am;
+            r[7..10].copy_from_slice(jump.as_slice());
+        }
+        Some(r)
+    }
+
+    /// The local unknowns of segment `i` ([`Shooting::block`]).
+    fn local(&self, x: &[f64], i: usize) -> [f64; SPAN] {
+        let mut l = [0.0; SPAN];
+        let n = self.size();
+        for (c, slot) in l.iter_mut().enumerate() {
+            let g = (BLOCK * i + c).wrapping_sub(3);
+            if g < n {
+                *slot = x[g];
+            }
+        }
+        l
+    }
+
+    /// Rows of segment `i` (10, or 7 for the last).
+    fn rows(&self, i: usize) -> usize {
+        if i + 1 == self.m {
+            7
+        } else {
+            BLOCK
+        }
+    }
+
+    /// Whether local column `c` of segment `i` is an unknown of the system.
+    fn is_unknown(&self, i: usize, c: usize) -> bool {
+        (BLOCK * i + c)
+            .checked_sub(3)
+            .is_some_and(|g| g < self.size())
+    }
+
+    fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let blocks: Vec<Option<[f64; BLOCK]>> = (0..self.m)
+            .into_par_iter()
+            .with_min_len(MIN_PER_TASK)
+            .map(|i| self.block(i, &self.local(x, i)))
+            .collect();
+        let mut f = Vec::with_capacity(self.size());
+        for (i, b) in blocks.into_iter().enumerate() {
+            f.extend_from_slice(&b?[..self.rows(i)]);
+        }
+        Some(f)
+    }
+
+    /// The scale of unknown `c` of segment `i`'s local ones, for its difference step.
+    fn step_scale(&self, i: usize, c: usize, local: &[f64; SPAN]) -> f64 {
+        let speed = self.scales[i].1;
+        match c {
+            0..=2 | 10..=12 => speed,
+            3..=8 | 13..=15 => vec3(local, 3).norm() + vec3(local, 6).norm() * local[9],
+            _ => local[9],
+        }
+    }
+
+    /// `JᵀJ` (band, lower: `jtj[k][d] = (JᵀJ)[k][k − d]`) and `JᵀF`, with the Jacobian by
+    /// central differences, block by block.
+    fn normal_equations(&self, x: &[f64], f: &[f64]) -> Option<(Vec<[f64; BAND + 1]>, Vec<f64>)> {
+        let jac: Vec<Option<[[f64; SPAN]; BLOCK]>> = (0..self.m)
+            .into_par_iter()
+            .with_min_len(MIN_PER_TASK)
+            .map(|i| self.jacobian_block(x, i))
+            .collect();
+        let n = self.size();
+        let mut jtj = vec![[0.0; BAND + 1]; n];
+        let mut jtf = vec![0.0; n];
+        for (i, jb) in jac.into_iter().enumerate() {
+            let jb = jb?;
+            let base = (BLOCK * i) as isize - 3;
+            for (r, row) in jb.iter().enumerate().take(self.rows(i)) {
+                let fr = f[BLOCK * i + r];
+                for c1 in 0..SPAN {
+                    if !self.is_unknown(i, c1) {
+                        continue;
+                    }
+                    let g1 = (base + c1 as isize) as usize;
+                    jtf[g1] += row[c1] * fr;
+                    for c2 in 0..=c1 {
+                        if self.is_unknown(i, c2) {
+                            jtj[g1][c1 - c2] += row[c1] * row[c2];
+                        }
+                    }
+                }
+            }
+        }
+        Some((jtj, jtf))
+    }
+
+    /// The rows of segment `i` differentiated by its local unknowns (`[row][column]`).
+    fn jacobian_block(&self, x: &[f64], i: usize) -> Option<[[f64; SPAN]; BLOCK]> {
+        let local = self.local(x, i);
+        let mut jb = [[0.0; SPAN]; BLOCK];
+        for c in 0..SPAN {
+            if !self.is_unknown(i, c) {
+                continue;
+            }
+            let h =
+                FD_STEP * (local[c].abs() + self.step_scale(i, c, &local)).max(f64::MIN_POSITIVE);
+            let (mut up, mut dn) = (local, local);
+            up[c] += h;
+            dn[c] -= h;
+            let (ru, rd) = (self.block(i, &up)?, self.block(i, &dn)?);
+            for r in 0..self.rows(i) {
+                jb[r][c] = (ru[r] - rd[r]) / (2.0 * h);
+            }
+        }
+        Some(jb)
+    }
+
+    /// The velocities and the segments' extremals at the solution.
+    fn polished(&self, x: &[f64]) -> Polished {
+        let velocities: Vec<Vec3> = (0..=self.m).map(|i| self.velocity(x, i)).collect();
+        let hints = (0..self.m)
+            .map(|i| {
+                let o = BLOCK * i;
+                self.segment(
+                    i,
+                    velocities[i],
+                    velocities[i + 1],
+                    vec3(x, o),
+                    vec3(x, o + 3),
+                    x[o + 6],
+                )
+            })
+            .collect();
+        Polished { velocities, hints }
+    }
+}
+
+/// The step of `(JᵀJ + μ diag(JᵀJ)) δ = −JᵀF` (Marquardt's scaling, the diagonal floored
+/// at `1e-30` of its largest entry), or `None` if the band is not positive definite.
+fn damped_step(jtj: &[[f64; BAND + 1]], jtf: &[f64], damping: f64) -> Option<Vec<f64>> {
+    let top = jtj.iter().map(|r| r[0]).fold(0.0, f64::max);
+    let mut band: Vec<[f64; BAND + 1]> = jtj.to_vec();
+    for r in &mut band {
+        r[0] += damping * r[0].max(1e-30 * top);
+    }
+    let rhs: Vec<f64> = jtf.iter().map(|g| -g).collect();
+    banded_cholesky_solve(&mut band, rhs)
+}
+
+/// Solves `M x = rhs` for the symmetric positive definite `M` given by its lower band
+/// (`band[k][d] = M[k][k − d]`, `d ≤ BAND`), factorising it in place; `None` if a pivot is
+/// not positive.
+fn banded_cholesky_solve(band: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Option<Vec<f64>> {
+    let n = band.len();
+    for j in 0..n {
+        let lo = j.saturating_sub(BAND);
+        let mut d = band[j][0];
+        for k in lo..j {
+            d -= band[j][j - k] * band[j][j - k];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        let d = d.sqrt();
+        band[j][0] = d;
+        for i in j + 1..n.min(j + BAND + 1) {
+            let mut s = band[i][i - j];
+            for k in i.saturating_sub(BAND)..j {
+                s -= band[i][i - k] * band[j][j - k];
+            }
+            band[i][i - j] = s / d;
+        }
+    }
+    for i in 0..n {
+        let mut s = rhs[i];
+        for k in i.saturating_sub(BAND)..i {
+            s -= band[i][i - k] * rhs[k];
+        }
+        rhs[i] = s / band[i][0];
+    }
+    for i in (0..n).rev() {
+        let mut s = rhs[i];
+        for k in i + 1..n.min(i + BAND + 1) {
+            s -= band[k][k - i] * rhs[k];
+        }
+        rhs[i] = s / band[i][0];
+    }
+    Some(rhs)
+}
+
+fn vec3(x: &[f64], o: usize) -> Vec3 {
+    Vec3::new(x[o], x[o + 1], x[o + 2])
+}
+
+fn norm2(f: &[f64]) -> f64 {
+    f.iter().map(|r| r * r).sum()
+}
+
+fn max_abs(f: &[f64]) -> f64 {
+    f.iter().fold(0.0, |m, r| m.max(r.abs()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_banded_cholesky_solves_against_a_dense_solve() {
+        // A random SPD band matrix (BᵀB plus the identity, B banded) of 40 unknowns, solved
+        // here and by nalgebra's dense Cholesky: they agree to rounding (1e-12 of the
+        // solution; the matrix's condition number is below 1e3).
+        let n = 40;
+        let mut seed = 12345u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut b = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            for j in i.saturating_sub(BAND / 2)..=i {
+                b[(i, j)] = rand();
+            }
+        }
+        let m = b.transpose() * &b + nalgebra::DMatrix::<f64>::identity(n, n);
+        let rhs: Vec<f64> = (0..n).map(|_| rand()).collect();
+        let mut band = vec![[0.0; BAND + 1]; n];
+        for (i, row) in band.iter_mut().enumerate() {
+            for (d, slot) in row.iter_mut().enumerate() {
+                if d <= i {
+                    *slot = m[(i, i - d)];
+                }
+            }
+        }
+        let ours = banded_cholesky_solve(&mut band, rhs.clone()).unwrap();
+        let dense = m
+            .cholesky()
+            .unwrap()
+            .solve(&nalgebra::DVector::from_vec(rhs));
+        for i in 0..n {
+            assert!((ours[i] - dense[i]).abs() <= 1e-12 * dense.amax(), "{i}");
+        }
+    }
+}

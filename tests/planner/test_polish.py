@@ -1,0 +1,100 @@
+"""Lawnmower grids: the multiple-shooting polish finds and certifies their optimum (issue 17).
+
+On a survey grid the legs of each row are flown within a hair of one constant full thrust, where the
+total time of the exact segments is an ill-conditioned, cliff-edged function of the waypoint
+velocities: Newton on the velocities stops without descent there, and the plan used to fall back to
+the NLP (and still stop uncertified). The optimiser now solves the minimum principle through every
+waypoint by multiple shooting in the costates (``crates/tofly-core/src/waypoints/shooting.rs``) and
+re-solves every segment with the certified solver. These tests check the result against things the
+optimiser does not compute: the NLP with five switching points, the PMP extension, one-sided finite
+differences of the total of afresh-certified segments, and an ODE integration of the plan.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import tofly
+from reference import integrate_thrust
+from tofly import _core
+
+PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}  # pmm_uav_planner's drone
+
+
+def grid(n: int) -> np.ndarray:
+    """The side-by-side harness's lawnmower (``shared/benchmarks/pmm``): R rows of P points 10 m apart,
+    R the largest divisor of ``n`` up to √n, rows 10 m apart, flown boustrophedon at 20 m."""
+    rows = max(d for d in range(1, math.isqrt(n) + 1) if n % d == 0)
+    per_row = n // rows
+    pts = []
+    for j in range(rows):
+        xs = range(per_row) if j % 2 == 0 else range(per_row - 1, -1, -1)
+        pts += [(10.0 * i, 10.0 * j, 20.0) for i in xs]
+    return np.array(pts)
+
+
+def total(wp: np.ndarray, v: np.ndarray) -> float:
+    """Σ T of the exact segments at waypoint velocities ``v``, each solved afresh by the certified solver."""
+    return sum(_core.steer(wp[i], v[i], wp[i + 1], v[i + 1], **PMM).duration for i in range(len(wp) - 1))
+
+
+@pytest.mark.parametrize("n", [22, 102])
+def test_a_grid_converges_from_the_cheap_start(n):
+    traj = tofly.plan(grid(n), **PMM)
+    o = traj.optimizer
+    # No NLP fallback: the cheap start, Newton, and the polish.
+    assert o is not None and o.converged and o.init == "heuristic", o
+    assert o.stationarity <= 1e-8
+
+
+def test_the_grid_is_no_slower_than_the_fine_nlp_and_the_pmp_extension():
+    wp = grid(22)
+    optimal = tofly.plan(wp, **PMM)
+    nlp = tofly.plan(wp, method="nlp", switching_points=5, **PMM)
+    pmp = tofly.plan(wp, method="pmp", **PMM)
+    # Before the polish the plan took 7.32875 s, above the PMP extension's 7.32826 s. 1e-12 relative is
+    # the rounding of the certified sum; the NLP flies 1e-6 below the thrust bound, which only slows it.
+    assert optimal.duration <= nlp.duration * (1 + 1e-12)
+    assert optimal.duration <= pmp.duration * (1 + 1e-12)
+
+
+def test_no_direction_descends_at_the_polished_grid():
+    wp = grid(22)
+    traj = tofly.plan(wp, **PMM)
+    assert traj.optimizer is not None and traj.optimizer.converged
+    v = traj.waypoint_velocities
+    f0 = total(wp, v)
+    assert f0 == pytest.approx(traj.duration, rel=1e-12)
+    rng = np.random.default_rng(22)
+    h = 1e-6
+    worst = -np.inf
+    for _ in range(100):
+        d = rng.normal(size=v.shape)
+        d[0] = d[-1] = 0.0
+        d /= np.linalg.norm(d)
+        worst = max(worst, -(total(wp, v + h * d) - f0) / h)
+    # One-sided difference quotients of a stationary point are non-negative up to the curvature, h·|T''|,
+    # and rounding: the segment times are certified to ~1e-13 relative, 7.3 s × 1e-13 / h ≈ 7e-7 s per
+    # (m/s), and near the tips of the reachable sets T'' is large. In the measure's units (accel_max ×
+    # rate) 1e-4 separates that from the stalled plan's 0.4 (the measure before the polish).
+    assert worst * PMM["accel_max"] <= 1e-4, worst
+
+
+def test_the_polished_grid_flies_through_its_waypoints():
+    wp = grid(22)
+    traj = tofly.plan(wp, **PMM)
+    g = np.asarray(PMM["gravity"])
+    times = np.concatenate([[0.0], np.cumsum(traj.segment_durations)])
+    r, v = np.asarray(wp[0], dtype=float), np.zeros(3)
+    for k, seg in enumerate(traj.segments):
+
+        def thrust(t: float, seg: tofly.Segment = seg) -> np.ndarray:
+            return seg.sample(t).thrust[0]
+
+        r, v = integrate_thrust(thrust, r, v, g, seg.duration)
+        # DOP853 at rtol 1e-12 across 21 segments, each ending within the plan's 1e-9 of its scales:
+        # 1e-6 m and 1e-6 m/s leave room for the integration's own error over 7 s.
+        assert np.linalg.norm(r - wp[k + 1]) <= 1e-6, (k, times[k + 1])
+        assert np.linalg.norm(v - traj.waypoint_velocities[k + 1]) <= 1e-6
