@@ -98,3 +98,30 @@ def test_the_polished_grid_flies_through_its_waypoints():
         # 1e-6 m and 1e-6 m/s leave room for the integration's own error over 7 s.
         assert np.linalg.norm(r - wp[k + 1]) <= 1e-6, (k, times[k + 1])
         assert np.linalg.norm(v - traj.waypoint_velocities[k + 1]) <= 1e-6
+
+
+def test_a_capped_grid_converges_with_its_caps_active_and_kkt_signs():
+    # The harness's "grid 22 cap": the speed capped at 90/√3 m/s at every waypoint, where the rows' legs
+    # would fly faster. The polish holds the waypoints on their caps with a multiplier each; it used to
+    # stop uncertified at 7.35614 s.
+    cap = 90.0 / np.sqrt(3.0)
+    wp = grid(22)
+    traj = tofly.plan(wp, speed_cap=cap, **PMM)
+    o = traj.optimizer
+    assert o is not None and o.converged and o.stationarity <= 1e-8, o
+    speeds = np.linalg.norm(traj.waypoint_velocities, axis=1)
+    # On the cap to rounding (1e-12: the multiple-shooting system's tolerance on ‖v‖ = c).
+    assert np.all(speeds <= cap * (1 + 1e-12))
+    active = speeds[1:-1] >= cap * (1 - 1e-9)
+    assert np.any(active)
+    for k, grad in enumerate(traj.costate_jumps):
+        if active[k]:
+            u = traj.waypoint_velocities[k + 1] / speeds[k + 1]
+            # KKT on the sphere: more speed would save time (the gradient points inwards), and no
+            # tangential part beyond the optimiser's tolerance.
+            assert grad @ u <= 0.0
+            assert traj.accel_max * np.linalg.norm(grad - (grad @ u) * u) <= 1e-8
+    pmp = tofly.plan(wp, speed_cap=cap, method="pmp", **PMM)
+    nlp = tofly.plan(wp, speed_cap=cap, method="nlp", switching_points=5, **PMM)
+    assert traj.duration <= pmp.duration * (1 + 1e-12)
+    assert traj.duration <= nlp.duration * (1 + 1e-12)

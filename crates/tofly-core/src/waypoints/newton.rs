@@ -504,7 +504,7 @@ impl Newton {
         };
         let v = found.velocities;
         let n = v.len();
-        if (1..n - 1).any(|i| v[i].norm() > p.speed_caps[i]) {
+        if (1..n - 1).any(|i| v[i].norm() > p.speed_caps[i] * (1.0 + CAP_ROUNDING)) {
             return false;
         }
         self.evaluations += 1;

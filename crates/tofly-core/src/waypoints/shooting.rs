@@ -26,13 +26,16 @@ use crate::parallel::MIN_PER_TASK;
 use crate::{Problem, Segment, Vec3};
 use rayon::prelude::*;
 
-/// Unknowns (and residuals) per segment but the last: `q₀` (3), `p` (3), `T`, and the next
-/// waypoint's velocity (3); the last segment has no velocity of its own (7).
-const BLOCK: usize = 10;
-/// Columns a block of residuals depends on: the previous velocity (3), its own segment's
-/// seven unknowns, its next velocity (3) and the next segment's `q₀` (3), contiguous from
-/// `BLOCK·i − 3`.
-const SPAN: usize = 16;
+/// Unknowns (and residuals) per segment but the last: `q₀` (3), `p` (3), `T`, the next
+/// waypoint's velocity (3) and its cap's multiplier; the last segment has neither (7).
+const BLOCK: usize = 11;
+/// Local columns of a block of residuals start this far before its own unknowns: the previous
+/// velocity (3) and the previous cap's multiplier (unused).
+const OFFSET: usize = 4;
+/// Columns a block of residuals depends on, contiguous from `BLOCK·i − OFFSET`: the previous
+/// velocity and multiplier, its own segment's seven unknowns, its next velocity and multiplier
+/// and the next segment's `q₀` (3).
+const SPAN: usize = 18;
 /// Half-bandwidth of `JᵀJ`.
 const BAND: usize = SPAN - 1;
 /// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps).
@@ -52,6 +55,9 @@ const FD_STEP: f64 = 1e-6;
 /// is then one member of a family, often a degenerate one, and the start takes the constant
 /// member `q = −d/(A + d·g)` instead.
 const TIP_DEFICIT: f64 = 1e-6;
+/// A waypoint whose speed is within this fraction of its cap is held on the cap (the optimiser
+/// projects onto the caps exactly); its multiplier must come out non-negative, to this.
+const CAP_ACTIVE: f64 = 1e-9;
 
 /// The stalled plan's velocities, the extremal found (every segment's costates as a hint for
 /// the certified solver), or `None` if Levenberg–Marquardt does not solve the system.
@@ -68,14 +74,14 @@ pub(super) fn polish(
     segs: &[Segment],
     halt: Halt<'_>,
 ) -> Option<Polished> {
-    let s = Shooting::new(p, segs);
+    let s = Shooting::new(p, v, segs);
     let mut x = s.start(v, segs);
     let mut f = s.residuals(&x)?;
     let mut cost = norm2(&f);
     let mut damping = 1e-3;
     for _ in 0..MAX_STEPS {
         if max_abs(&f) <= RESIDUAL_TOL {
-            return Some(s.polished(&x));
+            return s.polished(&x);
         }
         if halt.requested() {
             return None;
@@ -103,7 +109,11 @@ pub(super) fn polish(
             return None;
         }
     }
-    (max_abs(&f) <= RESIDUAL_TOL).then(|| s.polished(&x))
+    if max_abs(&f) <= RESIDUAL_TOL {
+        s.polished(&x)
+    } else {
+        None
+    }
 }
 
 /// The problem's data for the shooting system and its scales.
@@ -114,10 +124,12 @@ struct Shooting<'a> {
     /// Per segment: the scale of the end position (its leg) and of the end velocity
     /// (`accel_max` times its time at the start, plus its speeds).
     scales: Vec<(f64, f64)>,
+    /// Per waypoint: whether it is held on its speed cap.
+    capped: Vec<bool>,
 }
 
 impl<'a> Shooting<'a> {
-    fn new(p: &'a WaypointProblem, segs: &[Segment]) -> Self {
+    fn new(p: &'a WaypointProblem, v: &[Vec3], segs: &[Segment]) -> Self {
         let scales = segs
             .iter()
             .map(|s| {
@@ -128,16 +140,26 @@ impl<'a> Shooting<'a> {
                 (leg, speed)
             })
             .collect();
+        let n = v.len();
+        let capped = (0..n)
+            .map(|i| {
+                i > 0
+                    && i + 1 < n
+                    && p.speed_caps[i].is_finite()
+                    && v[i].norm() >= p.speed_caps[i] * (1.0 - CAP_ACTIVE)
+            })
+            .collect();
         Self {
             p,
             m: segs.len(),
             scales,
+            capped,
         }
     }
 
     /// Number of unknowns (and of residuals).
     fn size(&self) -> usize {
-        BLOCK * self.m - 3
+        BLOCK * self.m - OFFSET
     }
 
     /// The unknowns at the plan: each segment's own costates, or at a tip its constant
@@ -163,6 +185,16 @@ impl<'a> Shooting<'a> {
             x[o + 6] = t;
             if i + 1 < self.m {
                 x[o + 7..o + 10].copy_from_slice(v[i + 1].as_slice());
+            }
+        }
+        // A held cap's multiplier from the current jump along the velocity (0 if it pulls
+        // inwards: the solve then decides).
+        for i in 0..self.m.saturating_sub(1) {
+            if self.capped[i + 1] {
+                let o = BLOCK * i;
+                let qt = vec3(&x, o) - vec3(&x, o + 3) * x[o + 6];
+                let jump = (qt - vec3(&x, o + BLOCK)) * am;
+                x[o + 10] = jump.dot(&v[i + 1].normalize()).max(0.0);
             }
         }
         x
@@ -201,9 +233,11 @@ impl<'a> Shooting<'a> {
     }
 
     /// The scaled residuals of segment `i` from its local unknowns (`local`, [`SPAN`] values
-    /// from `BLOCK·i − 3`, the missing ones of the first and last segments ignored): end
-    /// position and velocity, Hamiltonian, and the jump of `accel_max q` to the next segment.
-    /// `None` if its time is not positive.
+    /// from `BLOCK·i − OFFSET`, the missing ones of the first and last segments ignored): end
+    /// position and velocity, Hamiltonian, the jump of `accel_max q` to the next segment (less
+    /// the cap's multiplier `μ` along the velocity, where the next waypoint is held on its cap:
+    /// the KKT condition on the sphere), and the cap (`‖v‖ = c`, or else `μ = 0`). `None` if
+    /// its time is not positive.
     fn block(&self, i: usize, local: &[f64; SPAN]) -> Option<[f64; BLOCK]> {
         let am = self.p.accel_max;
         let v0 = if i == 0 {
@@ -211,12 +245,12 @@ impl<'a> Shooting<'a> {
         } else {
             vec3(local, 0)
         };
-        let (q0, pc, t) = (vec3(local, 3), vec3(local, 6), local[9]);
+        let (q0, pc, t) = (vec3(local, 4), vec3(local, 7), local[10]);
         let last = i + 1 == self.m;
         let v1 = if last {
             self.p.end_velocity
         } else {
-            vec3(local, 10)
+            vec3(local, 11)
         };
         if !(t > 0.0 && t.is_finite()) {
             return None;
@@ -231,7 +265,15 @@ impl<'a> Shooting<'a> {
         r[3..6].copy_from_slice(dv.as_slice());
         r[6] = h;
         if !last {
-            let jump = (q0 - pc * t - vec3(local, 13)) * am;
+            let mu = local[14];
+            let mut jump = (q0 - pc * t - vec3(local, 15)) * am;
+            if self.capped[i + 1] {
+                let cap = self.p.speed_caps[i + 1];
+                jump -= v1 * (mu / v1.norm());
+                r[10] = (v1.norm() - cap) / cap;
+            } else {
+                r[10] = mu;
+            }
             r[7..10].copy_from_slice(jump.as_slice());
         }
         Some(r)
@@ -242,7 +284,7 @@ impl<'a> Shooting<'a> {
         let mut l = [0.0; SPAN];
         let n = self.size();
         for (c, slot) in l.iter_mut().enumerate() {
-            let g = (BLOCK * i + c).wrapping_sub(3);
+            let g = (BLOCK * i + c).wrapping_sub(OFFSET);
             if g < n {
                 *slot = x[g];
             }
@@ -250,7 +292,7 @@ impl<'a> Shooting<'a> {
         l
     }
 
-    /// Rows of segment `i` (10, or 7 for the last).
+    /// Rows of segment `i` (11, or 7 for the last).
     fn rows(&self, i: usize) -> usize {
         if i + 1 == self.m {
             7
@@ -262,7 +304,7 @@ impl<'a> Shooting<'a> {
     /// Whether local column `c` of segment `i` is an unknown of the system.
     fn is_unknown(&self, i: usize, c: usize) -> bool {
         (BLOCK * i + c)
-            .checked_sub(3)
+            .checked_sub(OFFSET)
             .is_some_and(|g| g < self.size())
     }
 
@@ -283,9 +325,10 @@ impl<'a> Shooting<'a> {
     fn step_scale(&self, i: usize, c: usize, local: &[f64; SPAN]) -> f64 {
         let speed = self.scales[i].1;
         match c {
-            0..=2 | 10..=12 => speed,
-            3..=8 | 13..=15 => vec3(local, 3).norm() + vec3(local, 6).norm() * local[9],
-            _ => local[9],
+            0..=2 | 11..=13 => speed,
+            3 | 14 => 1.0,
+            10 => local[10],
+            _ => vec3(local, 4).norm() + vec3(local, 7).norm() * local[10],
         }
     }
 
@@ -302,7 +345,7 @@ impl<'a> Shooting<'a> {
         let mut jtf = vec![0.0; n];
         for (i, jb) in jac.into_iter().enumerate() {
             let jb = jb?;
-            let base = (BLOCK * i) as isize - 3;
+            let base = (BLOCK * i) as isize - OFFSET as isize;
             for (r, row) in jb.iter().enumerate().take(self.rows(i)) {
                 let fr = f[BLOCK * i + r];
                 for c1 in 0..SPAN {
@@ -343,8 +386,15 @@ impl<'a> Shooting<'a> {
         Some(jb)
     }
 
-    /// The velocities and the segments' extremals at the solution.
-    fn polished(&self, x: &[f64]) -> Polished {
+    /// The velocities and the segments' extremals at the solution; `None` if a held cap's
+    /// multiplier is negative (the cap pulls the wrong way: the waypoint is not on it at the
+    /// optimum).
+    fn polished(&self, x: &[f64]) -> Option<Polished> {
+        if (0..self.m.saturating_sub(1))
+            .any(|i| self.capped[i + 1] && x[BLOCK * i + 10] < -CAP_ACTIVE)
+        {
+            return None;
+        }
         let velocities: Vec<Vec3> = (0..=self.m).map(|i| self.velocity(x, i)).collect();
         let hints = (0..self.m)
             .map(|i| {
@@ -359,7 +409,7 @@ impl<'a> Shooting<'a> {
                 )
             })
             .collect();
-        Polished { velocities, hints }
+        Some(Polished { velocities, hints })
     }
 }
 
