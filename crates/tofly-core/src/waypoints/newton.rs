@@ -62,6 +62,22 @@ impl WaypointProblem {
         near: Option<&[Segment]>,
         halt: Halt<'_>,
     ) -> Result<(f64, Vec<Segment>), Error> {
+        let (total, segments) = self.solve_all(v, near, halt)?;
+        if near.is_some() && !reach_their_velocities(&segments, v) {
+            return Err(Error::Solver(
+                "a segment ends beyond the plan's velocity tolerance".into(),
+            ));
+        }
+        Ok((total, segments))
+    }
+
+    /// [`WaypointProblem::evaluate`] without the check of the end velocities.
+    fn solve_all(
+        &self,
+        v: &[Vec3],
+        near: Option<&[Segment]>,
+        halt: Halt<'_>,
+    ) -> Result<(f64, Vec<Segment>), Error> {
         let solve = |i: usize| {
             if halt.requested() {
                 return Err(Error::Solver("cancelled".into()));
@@ -84,11 +100,6 @@ impl WaypointProblem {
             .with_min_len(MIN_PER_TASK)
             .map(solve)
             .collect::<Result<Vec<_>, _>>()?;
-        if near.is_some() && !reach_their_velocities(&segments, v) {
-            return Err(Error::Solver(
-                "a segment ends beyond the plan's velocity tolerance".into(),
-            ));
-        }
         Ok((segments.iter().map(|s| s.duration()).sum(), segments))
     }
 
@@ -493,7 +504,8 @@ impl Newton {
     /// ([`polish`]): the extremal through every waypoint found from the stalled plan, its
     /// segments solved again by the certified solver warm-started from its costates. Taken,
     /// at most [`MAX_POLISHES`] times a run, if every speed stays within its cap and the
-    /// total does not rise beyond its noise; returns whether it was taken.
+    /// total does not rise beyond its noise (or, where the system was not solved, falls
+    /// beyond it: the run then goes on from a better start); returns whether it was taken.
     fn polish(&mut self, p: &WaypointProblem, halt: Halt<'_>) -> bool {
         if self.polishes >= MAX_POLISHES {
             return false;
@@ -502,31 +514,43 @@ impl Newton {
         let Some(found) = polish(p, &self.velocities, &self.segments, halt) else {
             return false;
         };
-        let v = found.velocities;
+        let mut v = found.velocities;
         let n = v.len();
         if (1..n - 1).any(|i| v[i].norm() > p.speed_caps[i] * (1.0 + CAP_ROUNDING)) {
             return false;
         }
+        if !found.solved {
+            // Only a start: its velocities onto the caps as any trial's.
+            p.project(&mut v);
+        }
         self.evaluations += 1;
-        let Ok((ft, st)) = p.evaluate(&v, Some(&found.hints), halt) else {
+        // Without the end-velocity check: the shooting's extremals may replace segments that
+        // miss it; the plan is checked once they have.
+        let Ok((ft, st)) = p.solve_all(&v, Some(&found.hints), halt) else {
             return false;
         };
         let noise = TOTAL_TIME_NOISE * self.total_time;
-        if ft > self.total_time + noise {
+        let enough = if found.solved {
+            ft <= self.total_time + noise
+        } else {
+            ft < self.total_time - noise
+        };
+        if !enough {
             return false;
         }
-        // The shooting's own extremals, where they fly the certified time and verify: their
-        // costates are the minimum principle's for the optimal segment (they reach the goal at
-        // the certified minimum time), consistent through the waypoints to the system's
-        // tolerance, where a certified solve of a segment a hair off one constant full thrust
-        // returns a costate good to only ~1e-6 (an ill-conditioned maximiser).
+        // The shooting's own extremals, where it solved the system, they fly the certified time
+        // and they verify: their costates are the minimum principle's for the optimal segment
+        // (they reach the goal at the certified minimum time), consistent through the waypoints
+        // to the system's tolerance, where a certified solve of a segment a hair off one
+        // constant full thrust returns a costate good to only ~1e-6 (an ill-conditioned
+        // maximiser).
         let mut adopted = 0;
         let st: Vec<Segment> = st
             .into_iter()
             .zip(found.hints)
             .map(|(s, h)| {
                 let same = (h.duration - s.duration).abs() <= SAME_TIME * s.duration;
-                if same && verify_segment(&h).is_ok() {
+                if found.solved && same && verify_segment(&h).is_ok() {
                     adopted += 1;
                     Segment {
                         iterations: s.iterations,

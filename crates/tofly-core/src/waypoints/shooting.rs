@@ -39,7 +39,9 @@ const SPAN: usize = 18;
 /// Half-bandwidth of `JᵀJ`.
 const BAND: usize = SPAN - 1;
 /// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps).
-const MAX_STEPS: usize = 40;
+const MAX_STEPS: usize = 300;
+/// Solves of the system at most, each after the caps held changed ([`polish`]).
+const MAX_CAP_PASSES: usize = 6;
 /// Trial steps per iteration at most, the damping raised fourfold after each.
 const MAX_TRIALS: usize = 12;
 /// The system is solved when every scaled residual is below this: the end states then miss
@@ -59,61 +61,43 @@ const TIP_DEFICIT: f64 = 1e-6;
 /// projects onto the caps exactly); its multiplier must come out non-negative, to this.
 const CAP_ACTIVE: f64 = 1e-9;
 
-/// The stalled plan's velocities, the extremal found (every segment's costates as a hint for
-/// the certified solver), or `None` if Levenberg–Marquardt does not solve the system.
+/// What the shooting found: the velocities at its last iterate and every segment's extremal
+/// there (the costates as hints for the certified solver), and whether the system was solved
+/// to [`RESIDUAL_TOL`] (else the iterate is only a better start: its segments do not meet).
 pub(super) struct Polished {
     pub(super) velocities: Vec<Vec3>,
     pub(super) hints: Vec<Segment>,
+    pub(super) solved: bool,
 }
 
-/// Multiple shooting from the plan `(v, segs)`; `None` when the system is not solved to
-/// [`RESIDUAL_TOL`], a segment's time would not stay positive, or `halt` is requested.
+/// Multiple shooting from the plan `(v, segs)`. `None` if `halt` is requested or the first
+/// residuals cannot be formed; otherwise the last iterate, [`Polished::solved`] if the system
+/// is solved to [`RESIDUAL_TOL`] with every speed within its cap and every held cap's
+/// multiplier non-negative.
+///
+/// The caps held are those the plan is on; a solution that leaves a free waypoint above its cap
+/// holds it too, and one whose multiplier at a held cap is negative (the cap pulls the wrong
+/// way) frees it, for at most [`MAX_CAP_PASSES`] solves in all.
 pub(super) fn polish(
     p: &WaypointProblem,
     v: &[Vec3],
     segs: &[Segment],
     halt: Halt<'_>,
 ) -> Option<Polished> {
-    let s = Shooting::new(p, v, segs);
+    let mut s = Shooting::new(p, v, segs);
     let mut x = s.start(v, segs);
-    let mut f = s.residuals(&x)?;
-    let mut cost = norm2(&f);
-    let mut damping = 1e-3;
-    for _ in 0..MAX_STEPS {
-        if max_abs(&f) <= RESIDUAL_TOL {
-            return s.polished(&x);
+    let mut solved = false;
+    for _ in 0..MAX_CAP_PASSES {
+        solved = s.levenberg_marquardt(&mut x, halt)? <= RESIDUAL_TOL;
+        if !solved || !s.update_caps(&mut x) {
+            break;
         }
-        if halt.requested() {
-            return None;
-        }
-        let (jtj, jtf) = s.normal_equations(&x, &f)?;
-        let mut accepted = false;
-        for _ in 0..MAX_TRIALS {
-            let Some(step) = damped_step(&jtj, &jtf, damping) else {
-                damping *= 4.0;
-                continue;
-            };
-            let trial: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + d).collect();
-            if let Some(ft) = s.residuals(&trial) {
-                let ct = norm2(&ft);
-                if ct < cost {
-                    (x, f, cost) = (trial, ft, ct);
-                    damping = (damping / 3.0).max(1e-12);
-                    accepted = true;
-                    break;
-                }
-            }
-            damping *= 4.0;
-        }
-        if !accepted {
-            return None;
-        }
+        solved = false;
     }
-    if max_abs(&f) <= RESIDUAL_TOL {
-        s.polished(&x)
-    } else {
-        None
+    if halt.requested() {
+        return None;
     }
+    s.polished(&x, solved)
 }
 
 /// The problem's data for the shooting system and its scales.
@@ -386,12 +370,77 @@ impl<'a> Shooting<'a> {
         Some(jb)
     }
 
-    /// The velocities and the segments' extremals at the solution; `None` if a held cap's
-    /// multiplier is negative (the cap pulls the wrong way: the waypoint is not on it at the
-    /// optimum).
-    fn polished(&self, x: &[f64]) -> Option<Polished> {
-        if (0..self.m.saturating_sub(1))
-            .any(|i| self.capped[i + 1] && x[BLOCK * i + 10] < -CAP_ACTIVE)
+    /// Levenberg–Marquardt on the system from `x` (in place), until it is solved, no trial
+    /// step lowers the residual, [`MAX_STEPS`] or `halt`; the largest residual at the end.
+    /// `None` if the residuals at `x` cannot be formed.
+    fn levenberg_marquardt(&self, x: &mut Vec<f64>, halt: Halt<'_>) -> Option<f64> {
+        let mut f = self.residuals(x)?;
+        let mut cost = norm2(&f);
+        let mut damping = 1e-3;
+        for _ in 0..MAX_STEPS {
+            if max_abs(&f) <= RESIDUAL_TOL || halt.requested() {
+                break;
+            }
+            let Some((jtj, jtf)) = self.normal_equations(x, &f) else {
+                break;
+            };
+            let mut accepted = false;
+            for _ in 0..MAX_TRIALS {
+                let Some(step) = damped_step(&jtj, &jtf, damping) else {
+                    damping *= 4.0;
+                    continue;
+                };
+                let trial: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + d).collect();
+                if let Some(ft) = self.residuals(&trial) {
+                    let ct = norm2(&ft);
+                    if ct < cost {
+                        (*x, f, cost) = (trial, ft, ct);
+                        damping = (damping / 3.0).max(1e-12);
+                        accepted = true;
+                        break;
+                    }
+                }
+                damping *= 4.0;
+            }
+            if !accepted {
+                break;
+            }
+        }
+        Some(max_abs(&f))
+    }
+
+    /// After a solve: holds every free waypoint above its cap (its velocity scaled onto it,
+    /// the multiplier from its jump) and frees every held one with a negative multiplier.
+    /// Whether anything changed.
+    fn update_caps(&mut self, x: &mut [f64]) -> bool {
+        let am = self.p.accel_max;
+        let mut changed = false;
+        for i in 0..self.m.saturating_sub(1) {
+            let (o, k) = (BLOCK * i, i + 1);
+            let cap = self.p.speed_caps[k];
+            let v = vec3(x, o + 7);
+            if self.capped[k] && x[o + 10] < -CAP_ACTIVE {
+                self.capped[k] = false;
+                x[o + 10] = 0.0;
+                changed = true;
+            } else if !self.capped[k] && v.norm() > cap * (1.0 + CAP_ACTIVE) {
+                self.capped[k] = true;
+                let on = v * (cap / v.norm());
+                x[o + 7..o + 10].copy_from_slice(on.as_slice());
+                let qt = vec3(x, o) - vec3(x, o + 3) * x[o + 6];
+                x[o + 10] = ((qt - vec3(x, o + BLOCK)) * am).dot(&(on / cap)).max(0.0);
+                changed = true;
+            }
+        }
+        changed
+    }
+
+    /// The velocities and the segments' extremals at `x`; `None` if the system is `solved`
+    /// but a held cap's multiplier is still negative (the passes ran out).
+    fn polished(&self, x: &[f64], solved: bool) -> Option<Polished> {
+        if solved
+            && (0..self.m.saturating_sub(1))
+                .any(|i| self.capped[i + 1] && x[BLOCK * i + 10] < -CAP_ACTIVE)
         {
             return None;
         }
@@ -409,7 +458,11 @@ impl<'a> Shooting<'a> {
                 )
             })
             .collect();
-        Some(Polished { velocities, hints })
+        Some(Polished {
+            velocities,
+            hints,
+            solved,
+        })
     }
 }
 
