@@ -40,11 +40,12 @@ def total(wp: np.ndarray, v: np.ndarray) -> float:
     return sum(_core.steer(wp[i], v[i], wp[i + 1], v[i + 1], **PMM).duration for i in range(len(wp) - 1))
 
 
-@pytest.mark.parametrize("n", [22, 102])
-def test_a_grid_converges_from_the_cheap_start(n):
-    traj = tofly.plan(grid(n), **PMM)
+@pytest.mark.parametrize("cap", [None, 90.0 / np.sqrt(3.0)])
+@pytest.mark.parametrize("n", [22, 102, 402])
+def test_a_grid_converges_from_the_cheap_start(n, cap):
+    traj = tofly.plan(grid(n), speed_cap=cap, **PMM)
     o = traj.optimizer
-    # No NLP fallback: the cheap start, Newton, and the polish.
+    # No NLP fallback: the cheap start, Newton, and the polish (with the caps held where they bind).
     assert o is not None and o.converged and o.init == "heuristic", o
     assert o.stationarity <= 1e-8
 
