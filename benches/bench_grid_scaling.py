@@ -57,8 +57,12 @@ def main() -> None:
                 worst = max(worst, max(times))
             o = traj.optimizer
             pp, tp = min(pmm_meds), min(tofly_meds)
-            print(f"| {n} | {'51.96' if cap else ''} | {pmm['flight_time_s']:.3f} | {traj.duration:.3f} | {pp:.2f} | "
-                  f"{tp:.2f} / {worst:.2f} | {tp / pp:.2f} | {o.stop.value} ({o.init}) | {o.stationarity:.0e} |", flush=True)
+            capped = "51.96" if cap else ""
+            print(
+                f"| {n} | {capped} | {pmm['flight_time_s']:.3f} | {traj.duration:.3f} | {pp:.2f} | "
+                f"{tp:.2f} / {worst:.2f} | {tp / pp:.2f} | {o.stop.value} ({o.init}) | {o.stationarity:.0e} |",
+                flush=True,
+            )
     print(f"load after: {h.load()}")
 
 
