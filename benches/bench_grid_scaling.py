@@ -40,8 +40,10 @@ def main() -> None:
     cfg = h.CACHE / "config" / "planner_default.yaml"
     h.write_config(cfg, h.CACHE / "config" / "planner_config.yaml", h.DEFAULT)
     print(f"load before: {h.load()}")
-    print("| grid | cap | pmm flight (s) | tofly flight (s) | pmm plan (ms) | tofly plan median / worst (ms) "
-          "| plan tofly/pmm | tofly stop (start) | measure |")
+    print(
+        "| grid | cap | pmm flight (s) | tofly flight (s) | pmm plan (ms) | tofly plan median / worst (ms) "
+        "| plan tofly/pmm | tofly stop (start) | measure |"
+    )
     print("|--:|---|--:|--:|--:|--:|--:|---|--:|")
     for n in args.sizes:
         path = h.CACHE / "tracks" / f"scaling_grid_{n}.yaml"
@@ -60,7 +62,8 @@ def main() -> None:
             capped = "51.96" if cap else ""
             print(
                 f"| {n} | {capped} | {pmm['flight_time_s']:.3f} | {traj.duration:.3f} | {pp:.2f} | "
-                f"{tp:.2f} / {worst:.2f} | {tp / pp:.2f} | {o.stop.value} ({o.init}) | {o.stationarity:.0e} |",
+                f"{tp:.2f} / {worst:.2f} | {tp / pp:.2f} | {o.stop.value} ({o.init}) "
+                f"| {o.stationarity:.0e} |",
                 flush=True,
             )
     print(f"load after: {h.load()}")
