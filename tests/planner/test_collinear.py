@@ -14,23 +14,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import tofly
+from cases import PMM, steepest_one_sided_decrease
 from tofly import _core
 
-PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}  # pmm_uav_planner's drone
 ZERO_G = {"accel_max": 5.0, "gravity": (0.0, 0.0, 0.0)}
 
 
 def row(points: int, spacing: float = 10.0) -> np.ndarray:
     """``points`` waypoints ``spacing`` m apart along x, at 20 m altitude."""
     return np.array([[spacing * i, 0.0, 20.0] for i in range(points)])
-
-
-def total(wp: np.ndarray, v: np.ndarray, accel_max: float, gravity) -> float:
-    """Σ T of the exact segments at waypoint velocities ``v`` (each solved afresh)."""
-    return sum(
-        _core.steer(wp[i], v[i], wp[i + 1], v[i + 1], accel_max=accel_max, gravity=gravity).duration
-        for i in range(len(wp) - 1)
-    )
 
 
 # Odd numbers of waypoints: the switch from accelerating to braking falls on the middle one. At 31
@@ -57,16 +49,7 @@ def test_no_direction_descends_at_the_certified_row(points):
     wp = row(points)
     traj = tofly.plan(wp, **PMM)
     assert traj.optimizer is not None and traj.optimizer.converged
-    v = traj.waypoint_velocities
-    f0 = total(wp, v, **PMM)
-    rng = np.random.default_rng(points)
-    h = 1e-6
-    worst = -np.inf
-    for _ in range(100):
-        d = rng.normal(size=v.shape)
-        d[0] = d[-1] = 0.0
-        d /= np.linalg.norm(d)
-        worst = max(worst, -(total(wp, v + h * d, **PMM) - f0) / h)
+    worst = steepest_one_sided_decrease(wp, traj.waypoint_velocities, PMM, seed=points)
     # One-sided difference quotients: the total grows like √δ or δ / ln(1/δ) off the kink, so they
     # are non-negative up to rounding (segment times certified to ~1e-13 relative: 3.5 s × 1e-13 / h
     # ≈ 4e-7). In the measure's units (accel_max × rate) that is 1.2e-5.

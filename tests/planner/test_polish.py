@@ -12,32 +12,11 @@ differences of the total of afresh-certified segments, and an ODE integration of
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 import tofly
+from cases import PMM, grid, steepest_one_sided_decrease, total_time
 from reference import integrate_thrust
-from tofly import _core
-
-PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}  # pmm_uav_planner's drone
-
-
-def grid(n: int) -> np.ndarray:
-    """The side-by-side harness's lawnmower (``shared/benchmarks/pmm``): R rows of P points 10 m apart,
-    R the largest divisor of ``n`` up to √n, rows 10 m apart, flown boustrophedon at 20 m."""
-    rows = max(d for d in range(1, math.isqrt(n) + 1) if n % d == 0)
-    per_row = n // rows
-    pts = []
-    for j in range(rows):
-        xs = range(per_row) if j % 2 == 0 else range(per_row - 1, -1, -1)
-        pts += [(10.0 * i, 10.0 * j, 20.0) for i in xs]
-    return np.array(pts)
-
-
-def total(wp: np.ndarray, v: np.ndarray) -> float:
-    """Σ T of the exact segments at waypoint velocities ``v``, each solved afresh by the certified solver."""
-    return sum(_core.steer(wp[i], v[i], wp[i + 1], v[i + 1], **PMM).duration for i in range(len(wp) - 1))
 
 
 @pytest.mark.parametrize("cap", [None, 90.0 / np.sqrt(3.0)])
@@ -66,16 +45,8 @@ def test_no_direction_descends_at_the_polished_grid():
     traj = tofly.plan(wp, **PMM)
     assert traj.optimizer is not None and traj.optimizer.converged
     v = traj.waypoint_velocities
-    f0 = total(wp, v)
-    assert f0 == pytest.approx(traj.duration, rel=1e-12)
-    rng = np.random.default_rng(22)
-    h = 1e-6
-    worst = -np.inf
-    for _ in range(100):
-        d = rng.normal(size=v.shape)
-        d[0] = d[-1] = 0.0
-        d /= np.linalg.norm(d)
-        worst = max(worst, -(total(wp, v + h * d) - f0) / h)
+    assert total_time(wp, v, **PMM) == pytest.approx(traj.duration, rel=1e-12)
+    worst = steepest_one_sided_decrease(wp, v, PMM, seed=22)
     # One-sided difference quotients of a stationary point are non-negative up to the curvature, h·|T''|,
     # and rounding: the segment times are certified to ~1e-13 relative, 7.3 s × 1e-13 / h ≈ 7e-7 s per
     # (m/s), and near the tips of the reachable sets T'' is large. In the measure's units (accel_max ×

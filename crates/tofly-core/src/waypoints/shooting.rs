@@ -541,13 +541,7 @@ mod tests {
         // here and by nalgebra's dense Cholesky: they agree to rounding (1e-12 of the
         // solution; the matrix's condition number is below 1e3).
         let n = 40;
-        let mut seed = 12345u64;
-        let mut rand = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rand = crate::waypoints::tests::uniform(12345);
         let mut b = nalgebra::DMatrix::<f64>::zeros(n, n);
         for i in 0..n {
             for j in i.saturating_sub(BAND / 2)..=i {

@@ -9,6 +9,16 @@ fn never() -> AtomicBool {
     AtomicBool::new(false)
 }
 
+/// A seeded stream of uniform numbers in [−½, ½) (a 64-bit linear congruential generator).
+pub(super) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
 fn zigzag() -> WaypointProblem {
     let mut w = Vec::new();
     for j in 0..3 {
@@ -257,13 +267,7 @@ fn row() -> WaypointProblem {
 /// unit directions `d` (each waypoint's part random) at the interior waypoints.
 fn steepest_one_sided_decrease(p: &WaypointProblem, v: &[Vec3], h: f64) -> f64 {
     let (f0, _) = p.evaluate(v, None, Halt::caller(&never())).unwrap();
-    let mut seed = 12345u64;
-    let mut next = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut next = uniform(12345);
     let mut worst = f64::NEG_INFINITY;
     for _ in 0..200 {
         let mut d: Vec<Vec3> = v
