@@ -201,9 +201,9 @@ def test_caps_hold_and_are_active_with_kkt_signs(plans):
 
 
 def _tilted_row() -> np.ndarray:
-    """Eleven waypoints 10 m apart on a line climbing at 30°: the cheap starts stall there (no descent,
+    """Eleven waypoints 10 m apart on a line climbing at 20°: the cheap starts stall there (no descent,
     and the polish from their stall does not converge), the NLP's start does not."""
-    a = np.radians(30.0)
+    a = np.radians(20.0)
     return np.array([[10.0 * i * np.cos(a), 0.0, 5.0 + 10.0 * i * np.sin(a)] for i in range(11)])
 
 

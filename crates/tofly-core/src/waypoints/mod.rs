@@ -26,7 +26,7 @@
 //! [`MAX_ITERATIONS`] Newton iterations; each iteration evaluates the total time (every
 //! segment solved) at most [`MAX_TRIALS`] times and the Hessian once. A run therefore solves
 //! at most `(1 + MAX_TRIALS · max_iterations) · (N − 1)` segments, plus at most two polishes
-//! of at most 40 Levenberg–Marquardt iterations (each 32 closed-form end states per segment
+//! of at most 300 Levenberg–Marquardt iterations (each 32 closed-form end states per segment
 //! and at most 12 trials), and [`optimize_velocities_from_cheap_starts`] runs two. The `_cancellable` variants stop
 //! within one segment solve of a request and return no partial plan.
 

@@ -46,6 +46,9 @@ const MAX_POLISHES: usize = 2;
 /// A polished segment is the certified one when their times agree to this fraction: the
 /// shooting system is solved to 1e-12, and the certified time to a gauge of 1e-13.
 const SAME_TIME: f64 = 1e-12;
+/// Halvings of a line search before a polish is tried, while one remains (a step of 1/1024 of
+/// Newton's).
+const TRIALS_BEFORE_POLISH: usize = 10;
 
 impl WaypointProblem {
     /// Segments and total time for the full velocity list, each segment warm-started from
@@ -343,14 +346,28 @@ impl Newton {
             self.stop = Some(StopReason::NoDescent);
             return;
         };
-        match self.line_search(p, &direction, halt) {
-            Search::Accepted(trial) => self.accept(p, trial),
-            Search::NoDescent => {
-                // A snap or polish cut short by `halt` proves nothing: the run is discarded.
-                if !self.snap(p, halt) && !self.polish(p, halt) && !halt.requested() {
-                    self.stop = Some(StopReason::NoDescent);
-                }
+        // While a polish remains, the search stops after [`TRIALS_BEFORE_POLISH`] halvings: a
+        // Newton step cut back that far is at a kink, where the polish is the way on. If
+        // neither a snap nor the polish helps, the remaining halvings follow.
+        let short = self.polishes < MAX_POLISHES;
+        let first = if short {
+            TRIALS_BEFORE_POLISH
+        } else {
+            MAX_TRIALS
+        };
+        let mut search = self.line_search(p, &direction, 0..first, halt);
+        if matches!(search, Search::NoDescent) {
+            // A snap or polish cut short by `halt` proves nothing: the run is discarded.
+            if self.snap(p, halt) || self.polish(p, halt) || halt.requested() {
+                return;
             }
+            if short {
+                search = self.line_search(p, &direction, first..MAX_TRIALS, halt);
+            }
+        }
+        match search {
+            Search::Accepted(trial) => self.accept(p, trial),
+            Search::NoDescent => self.stop = Some(StopReason::NoDescent),
             Search::Cancelled => {}
         }
     }
@@ -425,12 +442,19 @@ impl Newton {
         None
     }
 
-    /// Backtracking along `direction`, projected onto the caps, from the current first step.
-    fn line_search(&mut self, p: &WaypointProblem, direction: &[Vec3], halt: Halt<'_>) -> Search {
+    /// Backtracking along `direction`, projected onto the caps: the trials `trials` of the
+    /// halvings from the current first step.
+    fn line_search(
+        &mut self,
+        p: &WaypointProblem,
+        direction: &[Vec3],
+        trials: std::ops::Range<usize>,
+        halt: Halt<'_>,
+    ) -> Search {
         let n = p.waypoints.len();
         let (v, grad) = (&self.velocities, &self.model.grad);
-        let mut step = self.first_step;
-        for trial_index in 0..MAX_TRIALS {
+        let mut step = self.first_step * 0.5f64.powi(trials.start as i32);
+        for trial_index in trials {
             if halt.requested() {
                 return Search::Cancelled;
             }

@@ -38,10 +38,10 @@ const OFFSET: usize = 4;
 const SPAN: usize = 18;
 /// Half-bandwidth of `JᵀJ`.
 const BAND: usize = SPAN - 1;
-/// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps).
+/// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps): from a
+/// stall far from the optimum it converges only linearly at first (a 402-waypoint grid from
+/// its cheap start's stall, 15 s slower than the optimum, takes about 120).
 const MAX_STEPS: usize = 300;
-/// Solves of the system at most, each after the caps held changed ([`polish`]).
-const MAX_CAP_PASSES: usize = 6;
 /// Trial steps per iteration at most, the damping raised fourfold after each.
 const MAX_TRIALS: usize = 12;
 /// The system is solved when every scaled residual is below this: the end states then miss
@@ -57,8 +57,8 @@ const FD_STEP: f64 = 1e-6;
 /// is then one member of a family, often a degenerate one, and the start takes the constant
 /// member `q = −d/(A + d·g)` instead.
 const TIP_DEFICIT: f64 = 1e-6;
-/// A waypoint whose speed is within this fraction of its cap is held on the cap (the optimiser
-/// projects onto the caps exactly); its multiplier must come out non-negative, to this.
+/// A waypoint whose speed is within this fraction of its cap is on it (the optimiser projects
+/// onto the caps exactly): its multiplier starts from its costate jump.
 const CAP_ACTIVE: f64 = 1e-9;
 
 /// What the shooting found: the velocities at its last iterate and every segment's extremal
@@ -72,28 +72,18 @@ pub(super) struct Polished {
 
 /// Multiple shooting from the plan `(v, segs)`. `None` if `halt` is requested or the first
 /// residuals cannot be formed; otherwise the last iterate, [`Polished::solved`] if the system
-/// is solved to [`RESIDUAL_TOL`] with every speed within its cap and every held cap's
-/// multiplier non-negative.
-///
-/// The caps held are those the plan is on; a solution that leaves a free waypoint above its cap
-/// holds it too, and one whose multiplier at a held cap is negative (the cap pulls the wrong
-/// way) frees it, for at most [`MAX_CAP_PASSES`] solves in all.
+/// is solved to [`RESIDUAL_TOL`] (every speed then within its cap and every cap's multiplier
+/// non-negative, to that tolerance: the caps enter by the complementarity of each multiplier
+/// and its cap's slack).
 pub(super) fn polish(
     p: &WaypointProblem,
     v: &[Vec3],
     segs: &[Segment],
     halt: Halt<'_>,
 ) -> Option<Polished> {
-    let mut s = Shooting::new(p, v, segs);
+    let s = Shooting::new(p, v, segs);
     let mut x = s.start(v, segs);
-    let mut solved = false;
-    for _ in 0..MAX_CAP_PASSES {
-        solved = s.levenberg_marquardt(&mut x, halt)? <= RESIDUAL_TOL;
-        if !solved || !s.update_caps(&mut x) {
-            break;
-        }
-        solved = false;
-    }
+    let solved = s.levenberg_marquardt(&mut x, halt)? <= RESIDUAL_TOL;
     if halt.requested() {
         return None;
     }
@@ -108,7 +98,8 @@ struct Shooting<'a> {
     /// Per segment: the scale of the end position (its leg) and of the end velocity
     /// (`accel_max` times its time at the start, plus its speeds).
     scales: Vec<(f64, f64)>,
-    /// Per waypoint: whether it is held on its speed cap.
+    /// Per waypoint: whether it is interior with a finite speed cap (its multiplier and the
+    /// cap's complementarity enter the system).
     capped: Vec<bool>,
 }
 
@@ -126,12 +117,7 @@ impl<'a> Shooting<'a> {
             .collect();
         let n = v.len();
         let capped = (0..n)
-            .map(|i| {
-                i > 0
-                    && i + 1 < n
-                    && p.speed_caps[i].is_finite()
-                    && v[i].norm() >= p.speed_caps[i] * (1.0 - CAP_ACTIVE)
-            })
+            .map(|i| i > 0 && i + 1 < n && p.speed_caps[i].is_finite())
             .collect();
         Self {
             p,
@@ -171,10 +157,11 @@ impl<'a> Shooting<'a> {
                 x[o + 7..o + 10].copy_from_slice(v[i + 1].as_slice());
             }
         }
-        // A held cap's multiplier from the current jump along the velocity (0 if it pulls
-        // inwards: the solve then decides).
+        // A cap's multiplier from the current jump along the velocity where the plan is on
+        // the cap (0 if that pulls inwards, and off the cap: the solve then decides).
         for i in 0..self.m.saturating_sub(1) {
-            if self.capped[i + 1] {
+            let on = v[i + 1].norm() >= self.p.speed_caps[i + 1] * (1.0 - CAP_ACTIVE);
+            if self.capped[i + 1] && on {
                 let o = BLOCK * i;
                 let qt = vec3(&x, o) - vec3(&x, o + 3) * x[o + 6];
                 let jump = (qt - vec3(&x, o + BLOCK)) * am;
@@ -252,9 +239,14 @@ impl<'a> Shooting<'a> {
             let mu = local[14];
             let mut jump = (q0 - pc * t - vec3(local, 15)) * am;
             if self.capped[i + 1] {
-                let cap = self.p.speed_caps[i + 1];
-                jump -= v1 * (mu / v1.norm());
-                r[10] = (v1.norm() - cap) / cap;
+                // KKT on the ball ‖v‖ ≤ c: the jump is μ v/‖v‖ with μ ≥ 0, c − ‖v‖ ≥ 0 and
+                // one of them zero, as the root of Fischer–Burmeister's function.
+                let (cap, speed) = (self.p.speed_caps[i + 1], v1.norm());
+                if speed > 0.0 {
+                    jump -= v1 * (mu / speed);
+                }
+                let slack = (cap - speed) / cap;
+                r[10] = mu + slack - mu.hypot(slack);
             } else {
                 r[10] = mu;
             }
@@ -409,41 +401,8 @@ impl<'a> Shooting<'a> {
         Some(max_abs(&f))
     }
 
-    /// After a solve: holds every free waypoint above its cap (its velocity scaled onto it,
-    /// the multiplier from its jump) and frees every held one with a negative multiplier.
-    /// Whether anything changed.
-    fn update_caps(&mut self, x: &mut [f64]) -> bool {
-        let am = self.p.accel_max;
-        let mut changed = false;
-        for i in 0..self.m.saturating_sub(1) {
-            let (o, k) = (BLOCK * i, i + 1);
-            let cap = self.p.speed_caps[k];
-            let v = vec3(x, o + 7);
-            if self.capped[k] && x[o + 10] < -CAP_ACTIVE {
-                self.capped[k] = false;
-                x[o + 10] = 0.0;
-                changed = true;
-            } else if !self.capped[k] && v.norm() > cap * (1.0 + CAP_ACTIVE) {
-                self.capped[k] = true;
-                let on = v * (cap / v.norm());
-                x[o + 7..o + 10].copy_from_slice(on.as_slice());
-                let qt = vec3(x, o) - vec3(x, o + 3) * x[o + 6];
-                x[o + 10] = ((qt - vec3(x, o + BLOCK)) * am).dot(&(on / cap)).max(0.0);
-                changed = true;
-            }
-        }
-        changed
-    }
-
-    /// The velocities and the segments' extremals at `x`; `None` if the system is `solved`
-    /// but a held cap's multiplier is still negative (the passes ran out).
+    /// The velocities and the segments' extremals at `x`.
     fn polished(&self, x: &[f64], solved: bool) -> Option<Polished> {
-        if solved
-            && (0..self.m.saturating_sub(1))
-                .any(|i| self.capped[i + 1] && x[BLOCK * i + 10] < -CAP_ACTIVE)
-        {
-            return None;
-        }
         let velocities: Vec<Vec3> = (0..=self.m).map(|i| self.velocity(x, i)).collect();
         let hints = (0..self.m)
             .map(|i| {
