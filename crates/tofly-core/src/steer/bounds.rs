@@ -69,39 +69,28 @@ impl Scaled {
 
 /// Smallest `T ≥ 0` with `‖Δv₀ − g T‖ ≤ T` (velocity alone, `accel_max = 1`):
 /// a proven lower bound on the minimum time.
-fn velocity_lower_bound(dv0: &Vec3, g: &Vec3) -> Result<f64, Error> {
-    velocity_window(dv0, g).map(|(lo, _)| lo)
-}
-
-/// The times `[lo, hi]` at which the end velocity alone can be reached,
-/// `‖Δv₀ − g T‖ ≤ T` (`accel_max = 1`): `hi` is infinite when the thrust beats gravity.
-pub(super) fn velocity_window(dv0: &Vec3, g: &Vec3) -> Result<(f64, f64), Error> {
+pub(super) fn velocity_lower_bound(dv0: &Vec3, g: &Vec3) -> Result<f64, Error> {
     let c = dv0.norm_squared();
+    if c == 0.0 {
+        return Ok(0.0);
+    }
     // (‖g‖² − 1) T² − 2 (Δv₀·g) T + ‖Δv₀‖² ≤ 0.
     let qa = g.norm_squared() - 1.0;
     let qb = -2.0 * dv0.dot(g);
     let disc = qb * qb - 4.0 * qa * c;
-    if qa < 0.0 {
-        // Opens downward: exactly one nonnegative root.
-        let lo = if c == 0.0 {
-            0.0
-        } else {
-            2.0 * c / (-qb + disc.sqrt())
-        };
-        Ok((lo, f64::INFINITY))
-    } else if disc < 0.0 || qb >= 0.0 && c > 0.0 {
+    let no_root = || {
         Err(Error::Infeasible(
             "the end velocity cannot be reached at any time: accel_max is too small against gravity"
                 .into(),
         ))
-    } else if c == 0.0 {
-        // Δv₀ = 0: reachable at T = 0 and up to the other root, 2 Δv₀·g/(‖g‖² − 1), if
-        // positive.
-        Ok((0.0, (-qb / qa).max(0.0)))
+    };
+    if qa < 0.0 {
+        // Opens downward: exactly one positive root.
+        Ok(2.0 * c / (-qb + disc.sqrt()))
+    } else if disc < 0.0 || qb >= 0.0 {
+        no_root()
     } else {
-        // Opens upward, both roots positive (Δv₀·g > 0), computed without cancellation.
-        let root = -qb + disc.sqrt();
-        Ok((2.0 * c / root, root / (2.0 * qa)))
+        Ok(2.0 * c / (-qb + disc.sqrt()))
     }
 }
 

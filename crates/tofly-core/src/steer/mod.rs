@@ -137,48 +137,45 @@ fn solve(problem: &Problem, hint: Option<(Vec3, Vec3)>) -> Result<Segment, Error
 /// `‖Δv − g T‖ ≤ accel_max T`, a proven lower bound on `T*`. One constant full thrust,
 /// `(Δv/T_v − g)`, reaches the end velocity at `T_v`; if it also reaches the end position
 /// (`Δr = (v₀ + v_f) T_v / 2`), the goal is on the tip of the reachable set and that thrust is
-/// the minimum-time trajectory.
+/// the minimum-time trajectory: nothing reaches the end velocity sooner.
 ///
-/// Such a goal is reachable at `T_v` alone and at no nearby later time when the drone cannot
-/// hover, so a rounding of the iteration's start just past `T_v` made it unreachable "at any
-/// time" (16 of 20,000 seeded tip goals below hover), or left a far slower extremal that failed
-/// verification (12). So where the iteration failed, the constant thrust at `T_v` is tried, and
-/// returned if it verifies. A converged answer is kept: it is certified, and beside the tip
+/// At such a goal the gauge touches one only tangentially, and a rounding of the iteration's
+/// start just past `T_v` made a drone that cannot hover report the goal unreachable "at any
+/// time" (16 of 20,000 seeded tip goals), or land on a far slower extremal that failed
+/// verification (12). So where the iteration failed, the constant thrust at `T_v` is tried,
+/// and returned if it verifies. A converged answer is kept: it is certified, and beside the tip
 /// the constant thrust at `T_v` can verify within tolerance while the exact goal needs longer.
 ///
-/// Below hover the end velocity is reachable only in a window `[T_v, T_w]`, and a goal can be
-/// on the tip at its far end `T_w`. The iteration's times are proven lower bounds, so where it
-/// ended claiming the goal unreachable at every later time, and one constant thrust reaches
-/// it at `T_w`, that claim was a rounding at `T_w` itself, and `T_w` is the minimum.
+/// (Below hover the end velocity is reachable only up to a second root `T_w` as well, and a
+/// goal can sit on the tip there; but it may be reachable well before `T_w`, so a constant
+/// thrust at `T_w` is no minimum and is not tried: such a goal keeps its typed error.)
 fn at_velocity_bound(
     p: &Problem,
     dr0: &Vec3,
     dv0: &Vec3,
     result: Result<Segment, Error>,
 ) -> Result<Segment, Error> {
+    if !matches!(
+        result,
+        Err(Error::Infeasible(_) | Error::Solver(_) | Error::Precision(_))
+    ) {
+        return result;
+    }
     let am = p.accel_max;
-    let Ok((tv, tw)) = bounds::velocity_window(&(dv0 / am), &(p.gravity / am)) else {
+    let Ok(tv) = bounds::velocity_lower_bound(&(dv0 / am), &(p.gravity / am)) else {
         return result;
     };
-    let times = match &result {
-        Err(Error::Infeasible(_)) => [Some(tv), Some(tw)],
-        Err(Error::Solver(_) | Error::Precision(_)) => [Some(tv), None],
-        _ => return result,
-    };
-    times
-        .into_iter()
-        .flatten()
-        .filter(|t| *t > 0.0 && t.is_finite())
-        .find_map(|t| {
-            // The position test first, cheaply: the mean of the boundary velocities over
-            // `t`, against a loose scale of the goal (the verification decides).
-            let miss = (dr0 - (p.start_velocity + p.end_velocity) * (0.5 * t)).norm();
-            let scale = dr0.norm() + (p.start_velocity.norm() + p.end_velocity.norm()) * t;
-            (miss <= TIP_SCREEN * scale)
-                .then(|| constant_thrust(p, t, 0))
-                .flatten()
-        })
-        .map_or(result, Ok)
+    if !(tv > 0.0 && tv.is_finite()) {
+        return result;
+    }
+    // The position test first, cheaply: the mean of the boundary velocities over `T_v`,
+    // against a loose scale of the goal (the verification decides).
+    let miss = (dr0 - (p.start_velocity + p.end_velocity) * (0.5 * tv)).norm();
+    let scale = dr0.norm() + (p.start_velocity.norm() + p.end_velocity.norm()) * tv;
+    if miss.is_nan() || miss > TIP_SCREEN * scale {
+        return result;
+    }
+    constant_thrust(p, tv, 0).map_or(result, Ok)
 }
 
 /// The segment of one constant full thrust, `(Δv / T − g)` normalised, over `duration`, if it

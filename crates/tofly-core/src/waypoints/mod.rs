@@ -26,9 +26,10 @@
 //! [`MAX_ITERATIONS`] Newton iterations; each iteration evaluates the total time (every
 //! segment solved) at most [`MAX_TRIALS`] times and the Hessian once. A run therefore solves
 //! at most `(1 + MAX_TRIALS · max_iterations) · (N − 1)` segments, plus at most two polishes
-//! of at most 300 Levenberg–Marquardt iterations (each 32 closed-form end states per segment
+//! of at most 300 Levenberg–Marquardt iterations (each 36 closed-form end states per segment
 //! and at most 12 trials), and [`optimize_velocities_from_cheap_starts`] runs two. The `_cancellable` variants stop
-//! within one segment solve of a request and return no partial plan.
+//! within one segment solve of a request (one Levenberg–Marquardt iteration in a polish) and
+//! return no partial plan.
 
 mod newton;
 mod shooting;

@@ -10,7 +10,7 @@
 //! ([`Newton::line_search`]) and adapts the shift ([`Newton::accept`]).
 
 use super::shooting::polish;
-use super::stationarity::{snap, stationarity};
+use super::stationarity::{snap, stationarity, SATURATION};
 use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use super::{CAP_ROUNDING, MAX_TRIALS};
 use crate::linalg::{solve_block_tridiagonal, ShiftSchedule, ARMIJO_FRACTION};
@@ -574,7 +574,7 @@ impl Newton {
             .zip(found.hints)
             .map(|(s, h)| {
                 let same = (h.duration - s.duration).abs() <= SAME_TIME * s.duration;
-                if found.solved && same && verify_segment(&h).is_ok() {
+                if found.solved && same && in_family(&h) && verify_segment(&h).is_ok() {
                     adopted += 1;
                     Segment {
                         iterations: s.iterations,
@@ -588,6 +588,9 @@ impl Newton {
         if !reach_their_velocities(&st, &v) {
             return false;
         }
+        // The total of the segments kept (the shooting's times agree with the certified ones to
+        // SAME_TIME).
+        let ft: f64 = st.iter().map(|s| s.duration()).sum();
         let grad = Model::gradient(&st);
         self.projected_gradient = p.projected_gradient(&v, &grad.grad);
         // With every segment the shooting's, each costate is a valid one (no family to search):
@@ -645,4 +648,19 @@ fn reach_their_velocities(segs: &[Segment], v: &[Vec3]) -> bool {
         let miss = (s.sample(s.duration()).velocity - vk).norm();
         miss <= velocity_allowance(s, vk, PLAN_VELOCITY_RTOL, PLAN_VELOCITY_FLOOR)
     })
+}
+
+/// Whether a segment's costate is a member of its family where it flies one constant full
+/// thrust `d` (stationarity.rs): the velocity costate `q ∥ d` must not change sign along it,
+/// so the thrust points along `d` at both ends. Any other segment's costate is its own.
+fn in_family(seg: &Segment) -> bool {
+    let p = seg.problem();
+    let t = seg.duration();
+    let mean = (p.end_velocity - p.start_velocity) / t - p.gravity;
+    if p.accel_max - mean.norm() > SATURATION * p.accel_max {
+        return true;
+    }
+    [0.0, t]
+        .iter()
+        .all(|&s| seg.sample(s).thrust.dot(&mean) > 0.0)
 }

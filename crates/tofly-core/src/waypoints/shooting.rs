@@ -81,6 +81,14 @@ pub(super) fn polish(
     segs: &[Segment],
     halt: Halt<'_>,
 ) -> Option<Polished> {
+    // A waypoint capped at zero speed must stop there, where the cap's normal cone is all of
+    // space: the system has no multiplier for that, so there is no polish.
+    if p.speed_caps[1..p.speed_caps.len() - 1]
+        .iter()
+        .any(|c| c.is_nan() || *c <= 0.0)
+    {
+        return None;
+    }
     let s = Shooting::new(p, v, segs);
     let mut x = s.start(v, segs);
     let solved = s.levenberg_marquardt(&mut x, halt)? <= RESIDUAL_TOL;
@@ -141,10 +149,12 @@ impl<'a> Shooting<'a> {
             let t = s.duration();
             let (pc, q0) = s.costates(0.0);
             let mean = (v[i + 1] - v[i]) / t - g;
-            let (q0, pc) = if (am - mean.norm()).abs() <= TIP_DEFICIT * am
-                || !(q0.iter().chain(pc.iter()).all(|c| c.is_finite()))
-            {
-                let d = mean / mean.norm();
+            let d = mean / mean.norm();
+            // The constant member needs `A + d·g > 0` (H = 0 with q = −d/(A + d·g)); below
+            // hover, thrusting against gravity, the certified costate stays.
+            let tip = (am - mean.norm()).abs() <= TIP_DEFICIT * am
+                || !(q0.iter().chain(pc.iter()).all(|c| c.is_finite()));
+            let (q0, pc) = if tip && am + d.dot(&g) > TIP_DEFICIT * am {
                 (-d / (am + d.dot(&g)), Vec3::zeros())
             } else {
                 (q0, pc)
@@ -245,7 +255,8 @@ impl<'a> Shooting<'a> {
                 if speed > 0.0 {
                     jump -= v1 * (mu / speed);
                 }
-                let slack = (cap - speed) / cap;
+                // In the segment's own speed scale, so that a small cap is not a stiff row.
+                let slack = (cap - speed) / self.scales[i].1;
                 r[10] = mu + slack - mu.hypot(slack);
             } else {
                 r[10] = mu;
@@ -300,11 +311,13 @@ impl<'a> Shooting<'a> {
     /// The scale of unknown `c` of segment `i`'s local ones, for its difference step.
     fn step_scale(&self, i: usize, c: usize, local: &[f64; SPAN]) -> f64 {
         let speed = self.scales[i].1;
+        let (q0, pc, t) = (vec3(local, 4).norm(), vec3(local, 7).norm(), local[10]);
         match c {
             0..=2 | 11..=13 => speed,
             3 | 14 => 1.0,
-            10 => local[10],
-            _ => vec3(local, 4).norm() + vec3(local, 7).norm() * local[10],
+            7..=9 => q0 / t + pc,
+            10 => t,
+            _ => q0 + pc * t,
         }
     }
 
@@ -486,8 +499,15 @@ fn norm2(f: &[f64]) -> f64 {
     f.iter().map(|r| r * r).sum()
 }
 
+/// The largest `|f_i|`, infinite if any is NaN (`f64::max` would drop it).
 fn max_abs(f: &[f64]) -> f64 {
-    f.iter().fold(0.0, |m, r| m.max(r.abs()))
+    f.iter().fold(0.0, |m, r| {
+        if r.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(r.abs())
+        }
+    })
 }
 
 #[cfg(test)]
@@ -496,18 +516,20 @@ mod tests {
 
     #[test]
     fn the_banded_cholesky_solves_against_a_dense_solve() {
-        // A random SPD band matrix (BᵀB plus the identity, B banded) of 40 unknowns, solved
+        // A random SPD band matrix (B Bᵀ plus the identity, B banded) of 40 unknowns, solved
         // here and by nalgebra's dense Cholesky: they agree to rounding (1e-12 of the
         // solution; the matrix's condition number is below 1e3).
         let n = 40;
         let mut rand = crate::waypoints::tests::uniform(12345);
         let mut b = nalgebra::DMatrix::<f64>::zeros(n, n);
         for i in 0..n {
-            for j in i.saturating_sub(BAND / 2)..=i {
+            for j in i.saturating_sub(BAND)..=i {
                 b[(i, j)] = rand();
             }
         }
-        let m = b.transpose() * &b + nalgebra::DMatrix::<f64>::identity(n, n);
+        // B B^T keeps the band of the lower-triangular B (its entries (i, i − d), d ≤ BAND, the
+        // outermost nonzero): the full band is exercised.
+        let m = &b * b.transpose() + nalgebra::DMatrix::<f64>::identity(n, n);
         let rhs: Vec<f64> = (0..n).map(|_| rand()).collect();
         let mut band = vec![[0.0; BAND + 1]; n];
         for (i, row) in band.iter_mut().enumerate() {

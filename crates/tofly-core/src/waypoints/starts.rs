@@ -7,6 +7,7 @@
 
 use super::newton::Newton;
 use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
+use crate::parallel::MIN_PER_TASK;
 use crate::{Error, Vec3};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -117,6 +118,9 @@ pub(super) fn from_cheap_starts(
     settings: &OptimizerSettings,
     cancel: &AtomicBool,
 ) -> Result<OptimizedPlan, Error> {
+    if p.waypoints.len() > MIN_PER_TASK {
+        return lockstep(p, settings, cancel);
+    }
     let race = Race::default();
     let (a, b) = rayon::join(
         || race.run(0, p, &cautious_start(p), settings, cancel),
@@ -134,9 +138,51 @@ pub(super) fn from_cheap_starts(
     let a_wins = if ca != NEVER || cb != NEVER {
         ca <= cb
     } else {
-        a.total_time <= b.total_time
+        b.total_time.partial_cmp(&a.total_time) != Some(std::cmp::Ordering::Less)
     };
     Ok(if a_wins { a.finish() } else { b.finish() })
+}
+
+/// The lockstep rounds of the race for plans long enough that every evaluation already splits
+/// its segments across rayon's threads: there a run waiting on its own parallel work can be
+/// handed the other run whole (work stealing), and would then run it to its end unhalted. One
+/// iteration of each run per round, the two in parallel; the same plan as the race.
+fn lockstep(
+    p: &WaypointProblem,
+    settings: &OptimizerSettings,
+    cancel: &AtomicBool,
+) -> Result<OptimizedPlan, Error> {
+    let halt = Halt::caller(cancel);
+    let (a, b) = rayon::join(
+        || Newton::start(p, &cautious_start(p), halt),
+        || Newton::start(p, &racing_line_start(p), halt),
+    );
+    let (mut a, mut b) = match (a, b) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Ok(run), Err(_)) | (Err(_), Ok(run)) => return Ok(run.run(p, settings, halt)),
+        (Err(e), Err(_)) => return Err(e),
+    };
+    loop {
+        match (a.stop, b.stop) {
+            (Some(StopReason::Converged), _) => return Ok(a.finish()),
+            (_, Some(StopReason::Converged)) => return Ok(b.finish()),
+            (Some(_), Some(_)) => {
+                return Ok(if b.total_time < a.total_time {
+                    b.finish()
+                } else {
+                    a.finish()
+                })
+            }
+            _ if halt.requested() => return Ok(a.finish()),
+            _ => {}
+        }
+        let advance = |run: &mut Newton| {
+            if run.stop.is_none() {
+                run.step(p, settings, halt)
+            }
+        };
+        rayon::join(|| advance(&mut a), || advance(&mut b));
+    }
 }
 
 /// "Not converged" in [`Race::converged_at`].
