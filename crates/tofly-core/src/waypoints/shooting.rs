@@ -255,8 +255,8 @@ impl<'a> Shooting<'a> {
                 if speed > 0.0 {
                     jump -= v1 * (mu / speed);
                 }
-                // In the segment's own speed scale, so that a small cap is not a stiff row.
-                let slack = (cap - speed) / self.scales[i].1;
+                // Relative to the cap (positive: zero caps skip the polish).
+                let slack = (cap - speed) / cap;
                 r[10] = mu + slack - mu.hypot(slack);
             } else {
                 r[10] = mu;
