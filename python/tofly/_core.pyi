@@ -188,9 +188,12 @@ def optimize_velocities(
     init: npt.ArrayLike | None = ...,
     max_iterations: int = ...,
     tolerance: float = ...,
+    hint_segments: list[Segment] | None = ...,
 ) -> OptimizedPlan:
     """Newton's method on the interior waypoint velocities, minimising the sum of exact two-point
     times (gradient = costate jumps, exact block-tridiagonal Hessian). `init=None` starts from the
-    cheap Rust guesses. At most 10,000 waypoints and 10,000 iterations (InvalidInputError beyond).
+    cheap Rust guesses. `hint_segments` (with `init`): a previous plan's segments, one per segment, for
+    a warm replan; those whose problem is exactly this plan's are reused. At most 10,000 waypoints and
+    10,000 iterations (InvalidInputError beyond).
     Runs on a thread of its own while the caller checks for signals every 10 ms: Ctrl-C raises
     KeyboardInterrupt within milliseconds and returns nothing. Used by `tofly.plan`."""

@@ -187,9 +187,11 @@ def waypoint_problem(
     v0 = as_float_array(start_velocity, "start_velocity", (3,))
     vf = as_float_array(end_velocity, "end_velocity", (3,))
     for name, a in (("gravity", g), ("start_velocity", v0), ("end_velocity", vf)):
-        if not np.all(np.isfinite(a)):
+        # Three components: plain floats are cheaper than numpy's reductions here.
+        xs = a.tolist()
+        if not all(math.isfinite(x) for x in xs):
             raise InvalidInputError(f"{name} contains NaN or inf")
-        if np.any(np.abs(a) > MAX_MAGNITUDE):
+        if any(abs(x) > MAX_MAGNITUDE for x in xs):
             raise InvalidInputError(f"{name} must have components within ±{MAX_MAGNITUDE:.0e}, got {show(a)}")
     if speed_cap is None:
         cap = np.full(n, np.inf)
@@ -200,17 +202,17 @@ def waypoint_problem(
             raise InvalidInputError("speed_cap contains NaN")
         if np.any(cap < 0):
             raise InvalidInputError(f"speed_cap must be >= 0 (np.inf for no cap), got min {show(cap.min())}")
-    if np.linalg.norm(v0) > cap[0] * (1 + 1e-12):
+    s0, sf = math.hypot(*v0.tolist()), math.hypot(*vf.tolist())
+    if s0 > cap[0] * (1 + 1e-12):
         raise InvalidInputError(
-            f"start_velocity has speed {show(np.linalg.norm(v0))} above the speed cap {show(cap[0])} "
-            "at waypoint 0"
+            f"start_velocity has speed {show(s0)} above the speed cap {show(cap[0])} at waypoint 0"
         )
-    if np.linalg.norm(vf) > cap[-1] * (1 + 1e-12):
+    if sf > cap[-1] * (1 + 1e-12):
         raise InvalidInputError(
-            f"end_velocity has speed {show(np.linalg.norm(vf))} above the speed cap {show(cap[-1])} "
-            f"at waypoint {n - 1}"
+            f"end_velocity has speed {show(sf)} above the speed cap {show(cap[-1])} at waypoint {n - 1}"
         )
-    seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
+    d = np.diff(w, axis=0)
+    seg = np.sqrt(np.einsum("ij,ij->i", d, d))
     extent = float(np.max(np.abs(w - w[0])))
     close = np.flatnonzero(seg < MIN_SEPARATION * extent) if extent > 0 else np.arange(n - 1)
     if close.size:

@@ -175,8 +175,9 @@ def plan(
         check_nlp_size(n, switching_points)
     problem = _Problem(wp, amax, g, v0, vf, caps, switching_points, progress)
     guess = _hint_velocities(hint, wp, method)
+    near = _hint_segments(hint, wp) if guess is not None else None
     if method == "optimal":
-        traj: Trajectory = _plan_optimal(problem, init, int(max_iterations), tol, guess)
+        traj: Trajectory = _plan_optimal(problem, init, int(max_iterations), tol, guess, near)
     elif method == "pmp":
         traj = _plan_pmp(problem)
     else:
@@ -251,8 +252,10 @@ def _optimise(
     max_iterations: int,
     tol: float,
     nlp: NlpResult | None = None,
+    near: list | None = None,
 ) -> ExactTrajectory:
-    """Newton in Rust on Σ T_i from the waypoint velocities ``guess`` (or Rust's cheap starts)."""
+    """Newton in Rust on Σ T_i from the waypoint velocities ``guess`` (or Rust's cheap starts), its first
+    evaluation warm-started from the segments ``near`` if given (a warm replan's)."""
     plan = _core.optimize_velocities(
         p.waypoints,
         p.start_velocity,
@@ -263,6 +266,7 @@ def _optimise(
         init=guess,
         max_iterations=max_iterations,
         tolerance=tol,
+        hint_segments=near,
     )
     report = OptimizerReport(
         label,
@@ -293,7 +297,12 @@ def _from_nlp(p: _Problem, label: str, max_iterations: int, tol: float) -> Exact
 
 
 def _plan_optimal(
-    p: _Problem, init: str, max_iterations: int, tol: float, hint: np.ndarray | None = None
+    p: _Problem,
+    init: str,
+    max_iterations: int,
+    tol: float,
+    hint: np.ndarray | None = None,
+    near: list | None = None,
 ) -> ExactTrajectory:
     if init == "nlp":
         return _from_nlp(p, "nlp", max_iterations, tol)
@@ -302,7 +311,7 @@ def _plan_optimal(
         # there reaches the optimum in a few iterations when little has changed; if it does not
         # converge, the cold starts run too and the better plan is returned, so a hint never makes
         # the answer worse than a cold plan's.
-        warm = _optimise(p, hint, "hint", max_iterations, tol)
+        warm = _optimise(p, hint, "hint", max_iterations, tol, near=near)
         if warm.optimizer is not None and warm.optimizer.converged:
             return warm
         cold = _plan_optimal(p, init, max_iterations, tol)
@@ -351,6 +360,16 @@ def _hint_velocities(hint: object, waypoints: np.ndarray, method: str) -> np.nda
     guess[1:] = hint.waypoint_velocities[len(known) - len(ahead) :]
     guess[0] = 0.0  # replaced by start_velocity in Rust
     return guess
+
+
+def _hint_segments(hint: object, waypoints: np.ndarray) -> list | None:
+    """The hint's segments aligned with the replan's (see :func:`_hint_velocities`): the one the vehicle
+    is on for the first (a warm start only), then the hint's own through the waypoints still ahead (reused
+    by the optimiser where the problem is the same, bit for bit)."""
+    if not isinstance(hint, ExactTrajectory):
+        return None
+    first = len(hint.waypoints) - len(waypoints)
+    return list(hint.segments[first:])
 
 
 def _plan_pmp(p: _Problem) -> ExactTrajectory:

@@ -40,7 +40,7 @@ def verify(traj: Trajectory, caps: np.ndarray) -> None:
     Waypoints within :data:`~tofly.defaults.WAYPOINT_TOL` (or 1e-12 of the segment's length, if
     larger); thrust norm at most ``accel_max (1 +`` :data:`~tofly.defaults.THRUST_TOL` ``)``.
     """
-    lengths = np.linalg.norm(np.diff(traj.waypoints, axis=0), axis=1)
+    lengths = _norms(np.diff(traj.waypoints, axis=0))
     tol = np.maximum(WAYPOINT_TOL, _WAYPOINT_RTOL * lengths)
     if isinstance(traj, ExactTrajectory):
         speeds = _verify_segments(traj, tol)

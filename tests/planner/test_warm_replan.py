@@ -74,3 +74,24 @@ def test_hint_errors_name_the_problem():
         tofly.plan(wp, accel_max=10.5, hint=[1, 2, 3])
     with pytest.raises(tofly.InvalidInputError, match="method='optimal'"):
         tofly.plan(wp, accel_max=10.5, hint=prev, method="pmp")
+
+
+def test_hint_segments_of_the_wrong_count_or_without_init_are_refused():
+    from tofly import _core
+
+    wp = zigzag(3, 2)
+    prev = tofly.plan(wp, accel_max=10.5, gravity=(0.0, 0.0, -9.8))
+    kw = {"accel_max": 10.5, "gravity": (0.0, 0.0, -9.8), "speed_caps": np.full(len(wp), np.inf)}
+    segs = list(prev.segments)
+    with pytest.raises(tofly.InvalidInputError, match="needs 5 segments"):
+        _core.optimize_velocities(
+            wp, (0, 0, 0), (0, 0, 0), init=prev.waypoint_velocities, hint_segments=segs[1:], **kw
+        )
+    with pytest.raises(tofly.InvalidInputError, match="need init"):
+        _core.optimize_velocities(wp, (0, 0, 0), (0, 0, 0), hint_segments=segs, **kw)
+    # The previous plan's own segments for its own problem: every one is reused, and the plan is the
+    # same, bit for bit, with no iteration.
+    same = _core.optimize_velocities(
+        wp, (0, 0, 0), (0, 0, 0), init=prev.waypoint_velocities, hint_segments=segs, **kw
+    )
+    assert [s.duration for s in same.segments] == [s.duration for s in segs] and same.iterations == 0

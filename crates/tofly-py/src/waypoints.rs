@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 use tofly_core::waypoints::{
-    optimize_velocities_cancellable, optimize_velocities_from_cheap_starts_cancellable,
+    optimize_velocities_from_cheap_starts_cancellable, optimize_velocities_near_cancellable,
 };
 use tofly_core::{OptimizerSettings, WaypointProblem};
 
@@ -157,10 +157,13 @@ impl OptimizedPlan {
 /// Ctrl-C stops it within [`SIGNAL_POLL`] and raises KeyboardInterrupt; at most
 /// `tofly_core::waypoints::MAX_WAYPOINTS` waypoints and `MAX_ITERATIONS` iterations.
 ///
+/// ``hint_segments``: a previous plan's segments, one per segment (with ``init``), for a warm
+/// replan: those whose problem is exactly this plan's are reused, the others warm-started.
+///
 /// Returns an `OptimizedPlan`.
 #[pyfunction]
 #[pyo3(signature = (waypoints, start_velocity, end_velocity, *, accel_max, gravity, speed_caps,
-                    init = None, max_iterations = None, tolerance = None))]
+                    init = None, max_iterations = None, tolerance = None, hint_segments = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn optimize_velocities<'py>(
     py: Python<'py>,
@@ -173,6 +176,7 @@ pub fn optimize_velocities<'py>(
     init: Option<&Bound<'py, PyAny>>,
     max_iterations: Option<usize>,
     tolerance: Option<f64>,
+    hint_segments: Option<Vec<PyRef<'py, Segment>>>,
 ) -> PyResult<OptimizedPlan> {
     let caps: PyArrayLike1<'_, f64, AllowTypeChange> = speed_caps
         .extract()
@@ -191,8 +195,17 @@ pub fn optimize_velocities<'py>(
         max_iterations: max_iterations.unwrap_or(defaults.max_iterations),
         tolerance: tolerance.unwrap_or(defaults.tolerance),
     };
+    let near: Option<Vec<tofly_core::Segment>> =
+        hint_segments.map(|segs| segs.iter().map(|s| s.inner).collect());
+    if near.is_some() && start.is_none() {
+        return Err(InvalidInputError::new_err(
+            "hint_segments need init: the velocities they were solved for",
+        ));
+    }
     let run = interruptible(py, |cancel| match &start {
-        Some(v) => optimize_velocities_cancellable(&problem, v, &settings, cancel),
+        Some(v) => {
+            optimize_velocities_near_cancellable(&problem, v, near.as_deref(), &settings, cancel)
+        }
         None => optimize_velocities_from_cheap_starts_cancellable(&problem, &settings, cancel),
     })?;
     // The flag is only set together with an exception, returned above.

@@ -305,6 +305,17 @@ fn check_settings(settings: &OptimizerSettings) -> Result<(), Error> {
     Ok(())
 }
 
+fn check_near(p: &WaypointProblem, near: Option<&[Segment]>) -> Result<(), Error> {
+    let m = p.waypoints.len() - 1;
+    match near {
+        Some(segs) if segs.len() != m => Err(Error::InvalidInput(format!(
+            "a warm start needs {m} segments, one per segment of the plan, got {}",
+            segs.len()
+        ))),
+        _ => Ok(()),
+    }
+}
+
 fn check_init(p: &WaypointProblem, init: &[Vec3]) -> Result<(), Error> {
     let n = p.waypoints.len();
     if init.len() != n {
@@ -357,15 +368,32 @@ pub fn optimize_velocities_cancellable(
     settings: &OptimizerSettings,
     cancel: &AtomicBool,
 ) -> Option<Result<OptimizedPlan, Error>> {
+    optimize_velocities_near_cancellable(p, init, None, settings, cancel)
+}
+
+/// [`optimize_velocities_cancellable`] warm-started from `near`, one segment per segment of
+/// `p` (a previous plan's, for a replan in a real-time loop): the first evaluation reuses
+/// each segment of `near` whose problem is exactly this plan's segment (it is a certified
+/// solve of that very problem) and solves the others warm-started from it
+/// ([`fn@crate::steer_with_hint`], still certified). The result is the same certified plan
+/// as without `near`, to the solver's tolerance; only the work differs.
+pub fn optimize_velocities_near_cancellable(
+    p: &WaypointProblem,
+    init: &[Vec3],
+    near: Option<&[Segment]>,
+    settings: &OptimizerSettings,
+    cancel: &AtomicBool,
+) -> Option<Result<OptimizedPlan, Error>> {
     if let Err(e) = p
         .validate()
         .and_then(|()| check_settings(settings))
         .and_then(|()| check_init(p, init))
+        .and_then(|()| check_near(p, near))
     {
         return Some(Err(e));
     }
     let halt = Halt::caller(cancel);
-    let result = Newton::start(p, init, halt).map(|run| run.run(p, settings, halt));
+    let result = Newton::start_near(p, init, near, halt).map(|run| run.run(p, settings, halt));
     // The flag only ever goes from false to true: set now means it was set during the run,
     // and whatever the run returned may be cut short.
     (!cancelled(cancel)).then_some(result)

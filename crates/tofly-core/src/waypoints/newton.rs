@@ -50,6 +50,15 @@ const SAME_TIME: f64 = 1e-12;
 /// Newton's).
 const TRIALS_BEFORE_POLISH: usize = 10;
 
+/// Whether [`WaypointProblem::solve_all`] may take a segment of `near` as the solve of an
+/// identical problem: only where `near` holds certified solves (a previous plan's), never the
+/// polish's extremals, which the certified solver must check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reuse {
+    Identical,
+    Never,
+}
+
 impl WaypointProblem {
     /// Segments and total time for the full velocity list, each segment warm-started from
     /// the matching segment of `near` if given ([`steer_with_hint`]: still certified).
@@ -65,7 +74,7 @@ impl WaypointProblem {
         near: Option<&[Segment]>,
         halt: Halt<'_>,
     ) -> Result<(f64, Vec<Segment>), Error> {
-        let (total, segments) = self.solve_all(v, near, halt)?;
+        let (total, segments) = self.solve_all(v, near, Reuse::Never, halt)?;
         if near.is_some() && !reach_their_velocities(&segments, v) {
             return Err(Error::Solver(
                 "a segment ends beyond the plan's velocity tolerance".into(),
@@ -74,11 +83,14 @@ impl WaypointProblem {
         Ok((total, segments))
     }
 
-    /// [`WaypointProblem::evaluate`] without the check of the end velocities.
+    /// [`WaypointProblem::evaluate`] without the check of the end velocities; with
+    /// [`Reuse::Identical`], a segment of `near` whose problem is exactly the one to solve is
+    /// taken as it is (`near` must then hold certified solves).
     fn solve_all(
         &self,
         v: &[Vec3],
         near: Option<&[Segment]>,
+        reuse: Reuse,
         halt: Halt<'_>,
     ) -> Result<(f64, Vec<Segment>), Error> {
         let solve = |i: usize| {
@@ -94,6 +106,10 @@ impl WaypointProblem {
                 gravity: self.gravity,
             };
             match near {
+                // The same problem, bit for bit: its certified solve is already at hand.
+                Some(segs) if reuse == Reuse::Identical && segs[i].problem == problem => {
+                    Ok(segs[i])
+                }
                 Some(segs) => steer_with_hint(&problem, &segs[i]),
                 None => steer(&problem),
             }
@@ -277,12 +293,26 @@ impl Newton {
     /// The run at `init`, with the end velocities set to the user's and the interior ones
     /// clipped to their caps.
     pub(super) fn start(p: &WaypointProblem, init: &[Vec3], halt: Halt<'_>) -> Result<Self, Error> {
+        Self::start_near(p, init, None, halt)
+    }
+
+    /// [`Newton::start`] with the first evaluation warm-started from `near`
+    /// ([`super::optimize_velocities_near_cancellable`]).
+    pub(super) fn start_near(
+        p: &WaypointProblem,
+        init: &[Vec3],
+        near: Option<&[Segment]>,
+        halt: Halt<'_>,
+    ) -> Result<Self, Error> {
         let n = p.waypoints.len();
         let mut v = init.to_vec();
         v[0] = p.start_velocity;
         v[n - 1] = p.end_velocity;
         p.project(&mut v);
-        let (f, segs) = p.evaluate(&v, None, halt)?;
+        let (f, segs) = match near {
+            Some(near) => p.solve_all(&v, Some(near), Reuse::Identical, halt)?,
+            None => p.evaluate(&v, None, halt)?,
+        };
         let m = Model::gradient(&segs);
         let pg = p.projected_gradient(&v, &m.grad);
         let measure = p.measure(&v, &segs, pg);
@@ -550,7 +580,7 @@ impl Newton {
         self.evaluations += 1;
         // Without the end-velocity check: the shooting's extremals may replace segments that
         // miss it; the plan is checked once they have.
-        let Ok((ft, st)) = p.solve_all(&v, Some(&found.hints), halt) else {
+        let Ok((ft, st)) = p.solve_all(&v, Some(&found.hints), Reuse::Never, halt) else {
             return false;
         };
         let noise = TOTAL_TIME_NOISE * self.total_time;
