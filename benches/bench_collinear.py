@@ -17,10 +17,16 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import tofly
+
+# The lawnmower of pmm_uav_planner's side-by-side harness, from the harness itself.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1].parent / "shared" / "benchmarks" / "pmm"))
+from run_side_by_side import grid  # noqa: E402
 
 PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}
 ZERO_G = {"accel_max": 5.0, "gravity": (0.0, 0.0, 0.0)}
@@ -28,17 +34,6 @@ ZERO_G = {"accel_max": 5.0, "gravity": (0.0, 0.0, 0.0)}
 
 def row(points: int) -> np.ndarray:
     return np.array([[10.0 * i, 0.0, 20.0] for i in range(points)])
-
-
-def grid(n: int) -> np.ndarray:
-    """pmm's side-by-side lawnmower: the most rows that divide ``n``, 10 m apart both ways."""
-    rows = max(d for d in range(1, math.isqrt(n) + 1) if n % d == 0)
-    per_row = n // rows
-    pts = []
-    for j in range(rows):
-        xs = range(per_row) if j % 2 == 0 else range(per_row - 1, -1, -1)
-        pts += [(10.0 * i, 10.0 * j, 20.0) for i in xs]
-    return np.array(pts)
 
 
 def main() -> None:

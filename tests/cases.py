@@ -86,3 +86,16 @@ def steepest_one_sided_decrease(wp: np.ndarray, v: np.ndarray, kw: dict, seed: i
         d /= np.linalg.norm(d)
         worst = max(worst, -(total_time(wp, v + h * d, **kw) - f0) / h)
     return worst
+
+
+def assert_no_slower_than_nlp_and_pmp(wp: np.ndarray, kw: dict) -> None:
+    """``tofly.plan`` (the optimal method) is no slower than the NLP with five switching points and than the
+    PMP extension on ``wp``. 1e-12 relative is the rounding of the certified sum; the NLP flies 1e-6 below
+    the thrust bound (``NLP_MARGIN``), which only slows it."""
+    import tofly
+
+    optimal = tofly.plan(wp, **kw)
+    nlp = tofly.plan(wp, method="nlp", switching_points=5, **kw)
+    pmp = tofly.plan(wp, method="pmp", **kw)
+    assert optimal.duration <= nlp.duration * (1 + 1e-12), (optimal.duration, nlp.duration)
+    assert optimal.duration <= pmp.duration * (1 + 1e-12), (optimal.duration, pmp.duration)

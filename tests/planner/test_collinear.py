@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import tofly
-from cases import PMM, steepest_one_sided_decrease
+from cases import PMM, assert_no_slower_than_nlp_and_pmp, steepest_one_sided_decrease
 from tofly import _core
 
 ZERO_G = {"accel_max": 5.0, "gravity": (0.0, 0.0, 0.0)}
@@ -57,14 +57,7 @@ def test_no_direction_descends_at_the_certified_row(points):
 
 
 def test_the_row_is_no_slower_than_the_fine_nlp_and_the_pmp_extension():
-    wp = row(11)
-    optimal = tofly.plan(wp, **PMM)
-    nlp = tofly.plan(wp, method="nlp", switching_points=5, **PMM)
-    pmp = tofly.plan(wp, method="pmp", **PMM)
-    # The NLP flies 1e-6 below the thrust bound (NLP_MARGIN), which only lengthens its flight; 1e-12
-    # relative is the rounding of the certified sum.
-    assert optimal.duration <= nlp.duration * (1 + 1e-12)
-    assert optimal.duration <= pmp.duration * (1 + 1e-12)
+    assert_no_slower_than_nlp_and_pmp(row(11), PMM)
 
 
 def test_a_corner_that_is_not_the_optimum_is_not_certified():

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import tofly
-from cases import PMM, grid, steepest_one_sided_decrease, total_time
+from cases import PMM, assert_no_slower_than_nlp_and_pmp, grid, steepest_one_sided_decrease, total_time
 from reference import integrate_thrust
 
 
@@ -30,14 +30,8 @@ def test_a_grid_converges_from_the_cheap_start(n, cap):
 
 
 def test_the_grid_is_no_slower_than_the_fine_nlp_and_the_pmp_extension():
-    wp = grid(22)
-    optimal = tofly.plan(wp, **PMM)
-    nlp = tofly.plan(wp, method="nlp", switching_points=5, **PMM)
-    pmp = tofly.plan(wp, method="pmp", **PMM)
-    # Before the polish the plan took 7.32875 s, above the PMP extension's 7.32826 s. 1e-12 relative is
-    # the rounding of the certified sum; the NLP flies 1e-6 below the thrust bound, which only slows it.
-    assert optimal.duration <= nlp.duration * (1 + 1e-12)
-    assert optimal.duration <= pmp.duration * (1 + 1e-12)
+    # Before the polish the plan took 7.32875 s, above the PMP extension's 7.32826 s.
+    assert_no_slower_than_nlp_and_pmp(grid(22), PMM)
 
 
 def test_no_direction_descends_at_the_polished_grid():
