@@ -108,6 +108,13 @@ def as_float_array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np
     Complex and boolean arrays are refused: numpy would drop the imaginary part with only a warning,
     and take ``True`` for 1.0.
     """
+    if isinstance(x, (tuple, list)) and all(type(v) is float or type(v) is int for v in x):
+        # A flat sequence of plain numbers (bools excluded by the exact types): the common vector.
+        try:
+            raw = np.array(x, dtype=float)
+        except OverflowError:
+            raise InvalidInputError(f"{name} holds a number beyond the float range (±1.8e308)") from None
+        return _of_shape(raw, name, shape)
     try:
         raw = np.asarray(x)
     except (TypeError, ValueError, OverflowError) as exc:
@@ -131,6 +138,11 @@ def as_float_array(x: ArrayLike, name: str, shape: tuple[int | None, ...]) -> np
         raise InvalidInputError(
             f"{name} must hold real numbers, got {what.get(kind, str(raw.dtype))} values ({show(x)})"
         )
+    return _of_shape(a, name, shape)
+
+
+def _of_shape(a: np.ndarray, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """``a`` if it has ``shape`` (None for any length), else InvalidInputError naming ``name``."""
     if a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape, strict=True)):
         dims = ["N" if s is None else str(s) for s in shape]
         want = f"({dims[0]},)" if len(dims) == 1 else "(" + ", ".join(dims) + ")"
@@ -172,11 +184,12 @@ def waypoint_problem(
     n = w.shape[0]
     if n < 2:
         raise InvalidInputError(f"need at least 2 waypoints, got {n}")
-    if not np.all(np.isfinite(w)):
+    largest = float(np.abs(w).max())  # NaN if any is NaN, inf if any is infinite
+    if not math.isfinite(largest):
         raise InvalidInputError("waypoints contain NaN or inf")
-    if np.any(np.abs(w) > MAX_MAGNITUDE):
+    if largest > MAX_MAGNITUDE:
         raise InvalidInputError(
-            f"waypoint coordinates must be within ±{MAX_MAGNITUDE:.0e} m, got {show(np.abs(w).max())}"
+            f"waypoint coordinates must be within ±{MAX_MAGNITUDE:.0e} m, got {show(largest)}"
         )
     amax = as_scalar(accel_max)
     if amax is None or not np.isfinite(amax) or not 0 < amax <= MAX_MAGNITUDE:
@@ -211,12 +224,11 @@ def waypoint_problem(
         raise InvalidInputError(
             f"end_velocity has speed {show(sf)} above the speed cap {show(cap[-1])} at waypoint {n - 1}"
         )
-    d = np.diff(w, axis=0)
+    d = w[1:] - w[:-1]
     seg = np.sqrt(np.einsum("ij,ij->i", d, d))
-    extent = float(np.max(np.abs(w - w[0])))
-    close = np.flatnonzero(seg < MIN_SEPARATION * extent) if extent > 0 else np.arange(n - 1)
-    if close.size:
-        i = int(close[0])
+    extent = float(np.abs(w - w[0]).max())
+    if extent == 0.0 or float(seg.min()) < MIN_SEPARATION * extent:
+        i = int(np.flatnonzero(seg < MIN_SEPARATION * extent)[0]) if extent > 0 else 0
         if seg[i] == 0.0 or extent == 0.0:
             raise InvalidInputError(
                 f"waypoints {i} and {i + 1} coincide ({show(w[i])}); remove consecutive duplicates "

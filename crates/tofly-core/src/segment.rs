@@ -101,6 +101,15 @@ impl Segment {
         }
     }
 
+    /// The specific thrust at `t` ∈ [0, T], m/s²: [`Segment::sample`]'s, without the states.
+    pub fn thrust(&self, t: f64) -> Vec3 {
+        if self.duration <= 0.0 {
+            Vec3::zeros()
+        } else {
+            self.direction(t) * self.problem.accel_max
+        }
+    }
+
     /// Position, velocity, acceleration and thrust at time `t`, in closed form.
     ///
     /// Meant for `0 ≤ t ≤ duration`; outside, it extends the same extremal.
@@ -117,7 +126,7 @@ impl Segment {
         }
         let w0 = self.b + self.a * (self.duration - t);
         let m = line_moments(&w0, &self.a, t);
-        let thrust = self.direction(t) * p.accel_max;
+        let thrust = self.thrust(t);
         Sample {
             position: p.start_position
                 + p.start_velocity * t

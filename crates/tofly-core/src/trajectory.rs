@@ -153,7 +153,7 @@ impl Trajectory {
         for seg in &self.segments {
             for j in 0..tol.samples {
                 let t = seg.duration() * (j as f64 / last);
-                let excess = seg.sample(t).thrust.norm() / accel_max - 1.0;
+                let excess = seg.thrust(t).norm() / accel_max - 1.0;
                 // A NaN thrust is the worst of all (`f64::max` would drop it).
                 worst = if excess.is_nan() {
                     excess

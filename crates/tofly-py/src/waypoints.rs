@@ -1,7 +1,7 @@
 //! `optimize_velocities`: the costate-continuous waypoint-velocity optimiser, and its result
 //! `OptimizedPlan`.
 //!
-//! The optimiser runs on a thread of its own while the calling thread, without the GIL,
+//! The optimiser runs on rayon's pool while the calling thread, without the GIL,
 //! wakes every [`SIGNAL_POLL`] to let Python handle signals: Ctrl-C (or any handler that
 //! raises) sets the core's cancellation flag, the run stops within a segment solve, and
 //! the exception propagates with no result.
@@ -10,9 +10,10 @@ use crate::convert::{rows, to_py_err, vec3, vec3_rows, InvalidInputError, Solver
 use crate::segment::Segment;
 use numpy::{AllowTypeChange, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
+use std::panic::AssertUnwindSafe;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
-use std::time::Duration;
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
 use tofly_core::waypoints::{
     optimize_velocities_from_cheap_starts_cancellable, optimize_velocities_near_cancellable,
 };
@@ -22,54 +23,72 @@ use tofly_core::{OptimizerSettings, WaypointProblem};
 /// of Ctrl-C, with the core's own (one segment solve, microseconds).
 const SIGNAL_POLL: Duration = Duration::from_millis(10);
 
-/// Runs `work` on a scoped thread and polls Python's signal handlers every [`SIGNAL_POLL`]
-/// until it ends. If a handler raises (KeyboardInterrupt for Ctrl-C), the flag passed to
-/// `work` is set, `work` is waited for, and its result is dropped: the exception is
-/// returned instead.
-fn interruptible<R: Send>(
+/// How long the calling thread spins for the result before it sleeps: small plans end
+/// within it, and so save the wake-up of a sleeping thread.
+const SPIN: Duration = Duration::from_micros(100);
+
+/// Runs `work` on rayon's global pool and polls Python's signal handlers every
+/// [`SIGNAL_POLL`] until it ends. If a handler raises (KeyboardInterrupt for Ctrl-C), the
+/// flag passed to `work` is set, `work` is waited for, and its result is dropped: the
+/// exception is returned instead. A panic in `work` is resumed on the calling thread.
+///
+/// The pool's threads persist, so a call costs a hand-over rather than a thread's start
+/// (about 40 µs, which was most of a small plan's time).
+fn interruptible<R: Send + 'static>(
     py: Python<'_>,
-    work: impl FnOnce(&AtomicBool) -> R + Send,
+    work: impl FnOnce(&AtomicBool) -> R + Send + 'static,
 ) -> PyResult<R> {
-    let cancel = AtomicBool::new(false);
-    std::thread::scope(|scope| {
-        // The worker drops its sender when it ends, normally or by a panic: that
-        // disconnection is the "done" signal.
-        let (done, finished) = mpsc::channel::<()>();
-        let cancel = &cancel;
-        let worker = std::thread::Builder::new()
-            .name("tofly-optimiser".into())
-            .spawn_scoped(scope, move || {
-                let _done = done;
-                work(cancel)
-            })
-            .map_err(|e| {
-                SolverError::new_err(format!("could not start the optimiser's thread: {e}"))
-            })?;
-        let mut finished = finished;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let (done, finished) = mpsc::sync_channel::<std::thread::Result<R>>(1);
+    let flag = Arc::clone(&cancel);
+    rayon::spawn(move || {
+        let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| work(&flag)));
+        // The receiver outlives the wait below; a failed send means it has gone already.
+        let _ = done.send(outcome);
+    });
+    let (mut finished, early) = py.detach(move || {
+        let began = Instant::now();
         loop {
-            let (rx, ended) = py.detach(move || {
-                let ended = matches!(
-                    finished.recv_timeout(SIGNAL_POLL),
-                    Err(mpsc::RecvTimeoutError::Disconnected)
-                );
-                (finished, ended)
-            });
-            finished = rx;
-            if ended {
-                break;
-            }
-            if let Err(e) = py.check_signals() {
-                cancel.store(true, Ordering::Relaxed);
-                // Ignore the (discarded) outcome, a panic included: the signal wins.
-                let _ = py.detach(move || worker.join());
-                return Err(e);
+            match finished.try_recv() {
+                Err(mpsc::TryRecvError::Empty) if began.elapsed() < SPIN => {
+                    std::thread::yield_now()
+                }
+                got => return (finished, got.ok()),
             }
         }
-        match py.detach(move || worker.join()) {
+    });
+    if let Some(outcome) = early {
+        return match outcome {
             Ok(r) => Ok(r),
             Err(panic) => std::panic::resume_unwind(panic),
+        };
+    }
+    let outcome = loop {
+        let (rx, got) = py.detach(move || {
+            let got = finished.recv_timeout(SIGNAL_POLL);
+            (finished, got)
+        });
+        finished = rx;
+        match got {
+            Ok(outcome) => break outcome,
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(SolverError::new_err(
+                    "the optimiser's task ended without a result",
+                ))
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
-    })
+        if let Err(e) = py.check_signals() {
+            cancel.store(true, Ordering::Relaxed);
+            // Ignore the (discarded) outcome, a panic included: the signal wins.
+            let _ = py.detach(move || finished.recv());
+            return Err(e);
+        }
+    };
+    match outcome {
+        Ok(r) => Ok(r),
+        Err(panic) => std::panic::resume_unwind(panic),
+    }
 }
 
 /// The result of `optimize_velocities`: the plan and how the optimiser got there.
@@ -202,7 +221,7 @@ pub fn optimize_velocities<'py>(
             "hint_segments need init: the velocities they were solved for",
         ));
     }
-    let run = interruptible(py, |cancel| match &start {
+    let run = interruptible(py, move |cancel| match &start {
         Some(v) => {
             optimize_velocities_near_cancellable(&problem, v, near.as_deref(), &settings, cancel)
         }
