@@ -201,10 +201,11 @@ def test_caps_hold_and_are_active_with_kkt_signs(plans):
 
 
 def _tilted_row() -> np.ndarray:
-    """Eleven waypoints 10 m apart on a line climbing at 20°: the cheap starts stall there (no descent,
-    and the polish from their stall does not converge), the NLP's start does not."""
-    a = np.radians(20.0)
-    return np.array([[10.0 * i * np.cos(a), 0.0, 5.0 + 10.0 * i * np.sin(a)] for i in range(11)])
+    """21 waypoints 10 m apart on a line climbing at 10°: the cheap starts stall there (no descent,
+    and the polish from their stall does not converge), the NLP's start does not. (Eleven at 20° stalled
+    too, until the polish's damped steps were cut back before more damping.)"""
+    a = np.radians(10.0)
+    return np.array([[10.0 * i * np.cos(a), 0.0, 5.0 + 10.0 * i * np.sin(a)] for i in range(21)])
 
 
 PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}

@@ -22,6 +22,7 @@
 //! it verifies and does not raise the total.
 
 use super::{Halt, WaypointProblem};
+use crate::line_integrals::{line_moments, LineMoments};
 use crate::parallel::MIN_PER_TASK;
 use crate::{Problem, Segment, Vec3};
 use rayon::prelude::*;
@@ -40,18 +41,27 @@ const SPAN: usize = 18;
 const BAND: usize = SPAN - 1;
 /// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps): from a
 /// stall far from the optimum it converges only linearly at first (a 402-waypoint grid from
-/// its cheap start's stall, 15 s slower than the optimum, takes about 120).
+/// its cheap start's stall, 15 s slower than the optimum, takes about 30).
 const MAX_STEPS: usize = 300;
 /// Trial steps per iteration at most, the damping raised fourfold after each.
 const MAX_TRIALS: usize = 12;
+/// Fractions of a damped step tried in turn before the damping grows (measured on the
+/// lawnmower grids of 22 to 402 waypoints: 120 → 28 steps at 402; a fourth halving was mixed).
+const STEP_FRACTIONS: [f64; 3] = [1.0, 0.5, 0.25];
 /// The system is solved when every scaled residual is below this: the end states then miss
 /// by 1e-12 of each leg and the costates jump by 1e-12 of `1/accel_max`, three orders below
 /// the segments' verification and the optimiser's tolerance.
 const RESIDUAL_TOL: f64 = 1e-12;
 /// Central-difference step, relative to each unknown's scale: the closed forms are accurate
 /// to about 1e-15 of their terms, so the derivatives are to about 1e-9, which keeps
-/// Levenberg–Marquardt converging fast to `RESIDUAL_TOL`.
+/// Levenberg–Marquardt converging fast to `RESIDUAL_TOL`. For the columns that leave the
+/// thrust's moments alone (velocities, multipliers, the next costate), which cost little.
 const FD_STEP: f64 = 1e-6;
+/// Forward-difference step of the costates and the time, which move the moments (one
+/// evaluation a column instead of two): about √ε, so truncation and rounding each err by
+/// about 1e-8 of a derivative. Levenberg–Marquardt then converges linearly at about that rate
+/// near the root, which costs no step on the way to `RESIDUAL_TOL` in the grids measured.
+const FORWARD_STEP: f64 = 1e-8;
 /// A segment flies one constant full thrust (the tip of its reachable set) when its mean
 /// acceleration is within this fraction of `accel_max`; its costate from the certified solve
 /// is then one member of a family, often a degenerate one, and the start takes the constant
@@ -213,6 +223,19 @@ impl<'a> Shooting<'a> {
         }
     }
 
+    /// The thrust's moments over segment `i` (`∫ u/A dτ` and `∫ τ u/A dτ`, as in
+    /// [`Segment::sample`] at its end): the costly part of [`Shooting::block`], and a function
+    /// of the costates and the time alone (local columns 4 to 10). `None` if the time is not
+    /// positive.
+    fn moments(&self, local: &[f64; SPAN]) -> Option<LineMoments<3>> {
+        let (q0, pc, t) = (vec3(local, 4), vec3(local, 7), local[10]);
+        if !(t > 0.0 && t.is_finite()) {
+            return None;
+        }
+        // The navigation vector at the end, b = −(q₀ − p t), along a = −p ([`Shooting::segment`]).
+        Some(line_moments(&-(q0 - pc * t), &-pc, t))
+    }
+
     /// The scaled residuals of segment `i` from its local unknowns (`local`, [`SPAN`] values
     /// from `BLOCK·i − OFFSET`, the missing ones of the first and last segments ignored): end
     /// position and velocity, Hamiltonian, the jump of `accel_max q` to the next segment (less
@@ -220,7 +243,13 @@ impl<'a> Shooting<'a> {
     /// the KKT condition on the sphere), and the cap (`‖v‖ = c`, or else `μ = 0`). `None` if
     /// its time is not positive.
     fn block(&self, i: usize, local: &[f64; SPAN]) -> Option<[f64; BLOCK]> {
+        Some(self.assemble(i, local, &self.moments(local)?))
+    }
+
+    /// [`Shooting::block`] with the segment's [`Shooting::moments`] `m` given.
+    fn assemble(&self, i: usize, local: &[f64; SPAN], m: &LineMoments<3>) -> [f64; BLOCK] {
         let am = self.p.accel_max;
+        let g = self.p.gravity;
         let v0 = if i == 0 {
             self.p.start_velocity
         } else {
@@ -233,14 +262,13 @@ impl<'a> Shooting<'a> {
         } else {
             vec3(local, 11)
         };
-        if !(t > 0.0 && t.is_finite()) {
-            return None;
-        }
-        let end = self.segment(i, v0, v1, q0, pc, t).sample(t);
+        // The end state as [`Segment::sample`] forms it.
+        let end_position = self.p.waypoints[i] + v0 * t + g * (0.5 * t * t) + m.m1 * am;
+        let end_velocity = v0 + g * t + m.m0 * am;
         let (leg, speed) = self.scales[i];
-        let dr = (end.position - self.p.waypoints[i + 1]) / leg;
-        let dv = (end.velocity - v1) / speed;
-        let h = 1.0 + pc.dot(&v0) - am * q0.norm() + q0.dot(&self.p.gravity);
+        let dr = (end_position - self.p.waypoints[i + 1]) / leg;
+        let dv = (end_velocity - v1) / speed;
+        let h = 1.0 + pc.dot(&v0) - am * q0.norm() + q0.dot(&g);
         let mut r = [0.0; BLOCK];
         r[0..3].copy_from_slice(dr.as_slice());
         r[3..6].copy_from_slice(dv.as_slice());
@@ -263,7 +291,7 @@ impl<'a> Shooting<'a> {
             }
             r[7..10].copy_from_slice(jump.as_slice());
         }
-        Some(r)
+        r
     }
 
     /// The local unknowns of segment `i` ([`Shooting::block`]).
@@ -288,11 +316,12 @@ impl<'a> Shooting<'a> {
         }
     }
 
-    /// Whether local column `c` of segment `i` is an unknown of the system.
-    fn is_unknown(&self, i: usize, c: usize) -> bool {
-        (BLOCK * i + c)
-            .checked_sub(OFFSET)
-            .is_some_and(|g| g < self.size())
+    /// The local columns of segment `i` that are unknowns of the system (those whose global
+    /// index `BLOCK·i + c − OFFSET` lies in `0..size`): a contiguous range.
+    fn unknown_columns(&self, i: usize) -> std::ops::Range<usize> {
+        let lo = OFFSET.saturating_sub(BLOCK * i);
+        let hi = (self.size() + OFFSET - BLOCK * i).min(SPAN);
+        lo..hi
     }
 
     fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
@@ -334,19 +363,16 @@ impl<'a> Shooting<'a> {
         let mut jtf = vec![0.0; n];
         for (i, jb) in jac.into_iter().enumerate() {
             let jb = jb?;
-            let base = (BLOCK * i) as isize - OFFSET as isize;
+            // The local columns that are unknowns: a contiguous range (cut at both ends).
+            let cols = self.unknown_columns(i);
             for (r, row) in jb.iter().enumerate().take(self.rows(i)) {
                 let fr = f[BLOCK * i + r];
-                for c1 in 0..SPAN {
-                    if !self.is_unknown(i, c1) {
-                        continue;
-                    }
-                    let g1 = (base + c1 as isize) as usize;
+                for c1 in cols.clone() {
+                    let g1 = BLOCK * i + c1 - OFFSET;
                     jtf[g1] += row[c1] * fr;
-                    for c2 in 0..=c1 {
-                        if self.is_unknown(i, c2) {
-                            jtj[g1][c1 - c2] += row[c1] * row[c2];
-                        }
+                    let out = &mut jtj[g1];
+                    for c2 in cols.start..=c1 {
+                        out[c1 - c2] += row[c1] * row[c2];
                     }
                 }
             }
@@ -357,19 +383,32 @@ impl<'a> Shooting<'a> {
     /// The rows of segment `i` differentiated by its local unknowns (`[row][column]`).
     fn jacobian_block(&self, x: &[f64], i: usize) -> Option<[[f64; SPAN]; BLOCK]> {
         let local = self.local(x, i);
+        // The other columns leave the moments as they are: theirs are reused.
+        let base = self.moments(&local)?;
+        let block = |l: &[f64; SPAN], c: usize| match c {
+            4..=10 => self.block(i, l),
+            _ => Some(self.assemble(i, l, &base)),
+        };
         let mut jb = [[0.0; SPAN]; BLOCK];
-        for c in 0..SPAN {
-            if !self.is_unknown(i, c) {
-                continue;
-            }
-            let h =
-                FD_STEP * (local[c].abs() + self.step_scale(i, c, &local)).max(f64::MIN_POSITIVE);
-            let (mut up, mut dn) = (local, local);
+        let at = self.assemble(i, &local, &base);
+        for c in self.unknown_columns(i) {
+            let costly = (4..=10).contains(&c);
+            let step = if costly { FORWARD_STEP } else { FD_STEP };
+            let h = step * (local[c].abs() + self.step_scale(i, c, &local)).max(f64::MIN_POSITIVE);
+            let mut up = local;
             up[c] += h;
-            dn[c] -= h;
-            let (ru, rd) = (self.block(i, &up)?, self.block(i, &dn)?);
-            for r in 0..self.rows(i) {
-                jb[r][c] = (ru[r] - rd[r]) / (2.0 * h);
+            let ru = block(&up, c)?;
+            if costly {
+                for r in 0..self.rows(i) {
+                    jb[r][c] = (ru[r] - at[r]) / h;
+                }
+            } else {
+                let mut dn = local;
+                dn[c] -= h;
+                let rd = block(&dn, c)?;
+                for r in 0..self.rows(i) {
+                    jb[r][c] = (ru[r] - rd[r]) / (2.0 * h);
+                }
             }
         }
         Some(jb)
@@ -395,15 +434,20 @@ impl<'a> Shooting<'a> {
                     damping *= 4.0;
                     continue;
                 };
-                let trial: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + d).collect();
-                if let Some(ft) = self.residuals(&trial) {
+                // The step, else a fraction of it, before more damping (which costs a
+                // factorisation): on the long grids the full step overshoots every other time
+                // while its direction is good, and the damping then cycled without falling.
+                let lower = STEP_FRACTIONS.iter().find_map(|&frac| {
+                    let trial: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + frac * d).collect();
+                    let ft = self.residuals(&trial)?;
                     let ct = norm2(&ft);
-                    if ct < cost {
-                        (*x, f, cost) = (trial, ft, ct);
-                        damping = (damping / 3.0).max(1e-12);
-                        accepted = true;
-                        break;
-                    }
+                    (ct < cost).then_some((trial, ft, ct))
+                });
+                if let Some(lower) = lower {
+                    (*x, f, cost) = lower;
+                    damping = (damping / 3.0).max(1e-12);
+                    accepted = true;
+                    break;
                 }
                 damping *= 4.0;
             }
@@ -456,22 +500,22 @@ fn damped_step(jtj: &[[f64; BAND + 1]], jtf: &[f64], damping: f64) -> Option<Vec
 fn banded_cholesky_solve(band: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Option<Vec<f64>> {
     let n = band.len();
     for j in 0..n {
-        let lo = j.saturating_sub(BAND);
-        let mut d = band[j][0];
-        for k in lo..j {
-            d -= band[j][j - k] * band[j][j - k];
-        }
+        // Row j's band to the left of the diagonal: L[j][j − e] for e in 1..=w.
+        let w = j.min(BAND);
+        let d = band[j][0] - dot(&band[j][1..=w], &band[j][1..=w]);
         if d.is_nan() || d <= 0.0 {
             return None;
         }
         let d = d.sqrt();
         band[j][0] = d;
-        for i in j + 1..n.min(j + BAND + 1) {
-            let mut s = band[i][i - j];
-            for k in i.saturating_sub(BAND)..j {
-                s -= band[i][i - k] * band[j][j - k];
-            }
-            band[i][i - j] = s / d;
+        let (head, tail) = band.split_at_mut(j + 1);
+        let lj = &head[j];
+        for (off, row) in tail.iter_mut().take(BAND).enumerate() {
+            // Row i = j + 1 + off: L[i][j] = (M[i][j] − Σ_k L[i][k] L[j][k]) / L[j][j], the sum
+            // over the columns k < j within both bands.
+            let s = off + 1; // i − j
+            let shared = w.min(BAND - s);
+            row[s] = (row[s] - dot(&row[s + 1..=s + shared], &lj[1..=shared])) / d;
         }
     }
     for i in 0..n {
@@ -489,6 +533,10 @@ fn banded_cholesky_solve(band: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Opt
         rhs[i] = s / band[i][0];
     }
     Some(rhs)
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 fn vec3(x: &[f64], o: usize) -> Vec3 {
