@@ -436,6 +436,51 @@ def test_a_goal_that_one_constant_full_thrust_reaches_is_never_solved_slower(gra
             _assert_flies_to(seg, r0, v0, r1, v1, g, t, a, tol=1e-8)
 
 
+def test_a_hint_never_lifts_a_goal_on_the_tip_past_its_minimum():
+    # A hint's costate lifts the solver's lower bound to the first root of its certificate φ_λ. On a
+    # goal that one constant full thrust reaches (as on a survey row flown at 60 m/s), φ_λ touches zero
+    # there only tangentially, and its rounding kept it a hair above: the bound went on to the next
+    # root, and the answer was a verified but far slower extremal (490 of 20,000 seeded tip goals,
+    # hinted with their own cold answers, came out slower, one 3,000 times; the optimiser's polish hints
+    # every segment so). The constant thrust is a trajectory of duration t, so the minimum is ≤ t.
+    rng = np.random.default_rng(20261226)
+    g = np.array([0.0, 0.0, -9.8])
+    for k in range(3000):
+        a = float(rng.choice([10.5, 20.0, 34.32]))
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        v0 = rng.normal(size=3) * rng.choice([1.0, 10.0, 60.0])
+        t = rng.uniform(0.05, 2.0)
+        r0 = rng.normal(size=3) * 100.0
+        acc = a * d + g
+        r1, v1 = r0 + v0 * t + 0.5 * acc * t * t, v0 + acc * t
+        cold = tofly.steer(r0, v0, r1, v1, accel_max=a, gravity=g)
+        warm = tofly.steer(r0, v0, r1, v1, accel_max=a, gravity=g, hint=cold)
+        # 1e-9: the solver's end-state tolerance; a slower extremal is longer by factors.
+        assert cold.duration <= t * (1 + 1e-9), (k, cold.duration, t)
+        assert warm.duration <= t * (1 + 1e-9), (k, warm.duration, t)
+        if k % 100 == 0:
+            _assert_flies_to(warm, r0, v0, r1, v1, g, t, a, tol=1e-8)
+
+
+def test_a_hint_never_leaves_the_sliver_of_times_a_goal_beside_the_tip_is_reachable_in():
+    # Leg 14 of a 39-waypoint row climbing at 12° (benches/bench_random_plans.py, plan 84), flown at
+    # 65 m/s: its goal is 4e-7 m off the tip, reachable within about 1e-11 of T* = 0.149 s and then
+    # not before 14.66 s. Hinted with its own answer, the lifted bound rounded past that sliver and
+    # the answer was 14.66 s; the optimiser's polish then refused the plan's minimum. The cold answer,
+    # checked here by DOP853, is a trajectory of its duration, so no minimum is longer.
+    r0 = np.array([136.8975017097033, 0.0, 79.30996461345156])
+    r1 = np.array([146.67589468896784, 0.0, 81.40353351441237])
+    v0 = np.array([64.42511233569459, -1.211267104687638e-18, 13.793517695957348])
+    v1 = np.array([66.68633606405668, 2.0274019931128255e-18, 14.27763645549385])
+    g = np.array([0.0, 0.0, -9.8])
+    cold = tofly.steer(r0, v0, r1, v1, accel_max=20.0, gravity=g)
+    _assert_flies_to(cold, r0, v0, r1, v1, g, cold.duration, 20.0, tol=1e-8)
+    warm = tofly.steer(r0, v0, r1, v1, accel_max=20.0, gravity=g, hint=cold)
+    # 1e-9: the solver's end-state tolerance; the slower extremal is 98 times longer.
+    assert warm.duration <= cold.duration * (1 + 1e-9)
+
+
 def _constant_thrust_goal(rng: np.random.Generator, a: float, g: np.ndarray, extent: float) -> tuple:
     """A random goal that one constant full thrust ``a`` reaches in ``t``: (t, r0, v0, r1, v1)."""
     d = rng.normal(size=3)

@@ -18,6 +18,10 @@ pub(super) const T_HORIZON: f64 = 1e7;
 const MAX_SAFE_STEPS: usize = 200;
 /// `φ_λ` at or below this fraction of its size `(‖a‖ (T + 1) + ‖b‖) (T + 1)` is at its root.
 const ROOT_TOL: f64 = 1e-15;
+/// `φ_λ` within this fraction of its size while not falling has touched zero
+/// ([`Scaled::certified_from`]); as loose as the outer iteration's tangent test
+/// (`TANGENT_GAUGE_TOL`), and far above the rounding of `φ_λ`.
+const TOUCH_TOL: f64 = 1e-9;
 /// A safe step below this fraction of `T` is lost to rounding: the root is reached.
 const STEP_TOL: f64 = 1e-16;
 
@@ -50,8 +54,23 @@ impl Scaled {
         &self,
         a: &Vec3,
         b: &Vec3,
+        t: f64,
+        value: Option<f64>,
+    ) -> Result<f64, Error> {
+        self.first_root_or_touch(a, b, t, value, 0.0)
+    }
+
+    /// [`Scaled::first_root`], stopping also where `φ_λ` is within `touch` of zero (relative
+    /// to its size) and not falling: there it has touched zero, tangentially, at or just before
+    /// this time, and the next root may be far beyond `T*` (the result is then the time before
+    /// the touch, still a proven bound).
+    fn first_root_or_touch(
+        &self,
+        a: &Vec3,
+        b: &Vec3,
         mut t: f64,
         value: Option<f64>,
+        touch: f64,
     ) -> Result<f64, Error> {
         let (ag, na) = (a.dot(&self.g), a.norm());
         let curv = ag + na;
@@ -60,9 +79,13 @@ impl Scaled {
             None => self.phi(a, b, t),
         };
         let size = na * (t + 1.0) + b.norm();
+        let mut before = None;
         for _ in 0..MAX_SAFE_STEPS {
             if f <= ROOT_TOL * size * (t + 1.0) {
                 return Ok(t);
+            }
+            if f <= touch * size * (t + 1.0) && df >= 0.0 {
+                return Ok(before.unwrap_or(t));
             }
             let step = if curv > 0.0 {
                 quadratic_root(f, df, curv)
@@ -77,6 +100,7 @@ impl Scaled {
             if step.is_nan() || step <= STEP_TOL * t || t > T_HORIZON {
                 return Ok(t);
             }
+            before = Some(t);
             t += step;
             (f, df) = self.phi(a, b, t);
         }
@@ -85,8 +109,13 @@ impl Scaled {
 
     /// `t` lifted to the first root of `φ_λ` for `λ = (a, b)` when that root is a finite
     /// time within [`T_HORIZON`]: any normal certifies, a hint's included.
+    ///
+    /// A hint's `φ_λ` can touch zero tangentially, on a goal at the tip of the reachable set
+    /// (one constant full thrust), and its rounding there keep it a hair above zero: the safe
+    /// steps then went on to the next root, 18 times `T*` for a seeded tip goal. So the lift
+    /// stops at such a touch ([`TOUCH_TOL`]), and the outer iteration goes on from there.
     pub(super) fn certified_from(&self, a: &Vec3, b: &Vec3, t: f64) -> f64 {
-        match self.first_root(a, b, t, None) {
+        match self.first_root_or_touch(a, b, t, None, TOUCH_TOL) {
             Ok(th) if th.is_finite() && th <= T_HORIZON => th,
             _ => t,
         }

@@ -250,11 +250,29 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, ts: f64) -> Result<Segm
     };
     let tangent = run.tangent.take();
     let result = run.finish(p, &s, converged);
-    match (tangent, &result) {
-        (Some(c), Ok(seg)) if seg.duration > c.t * s.ts * (1.0 + TANGENT_JUMP) => {
-            tangent_segment(p, &s, &c).map_or(result, Ok)
-        }
-        (Some(c), Err(Error::Solver(_))) => tangent_segment(p, &s, &c).map_or(result, Ok),
+    let far_behind = match (&tangent, &result) {
+        (Some(c), Ok(seg)) => seg.duration > c.t * s.ts * (1.0 + TANGENT_JUMP),
+        (Some(_), Err(Error::Solver(_))) => true,
+        _ => false,
+    };
+    if !far_behind {
+        return result;
+    }
+    if let Some(seg) = tangent.and_then(|c| tangent_segment(p, &s, &c)) {
+        return Ok(seg);
+    }
+    // A hint's lower bound can overshoot, by its root's rounding, the sliver of times at
+    // which a goal a hair off the tip is reachable (a 10 m leg flown at 65 m/s: reachable
+    // within about 1e-11 of T* = 0.149 s, and then not before 14.66 s, where the hinted
+    // iteration went). The cold start, from the data's own bounds, is tried too, and the
+    // sooner of the two verified answers kept: a trajectory that reaches the goal sooner
+    // proves the other no minimum.
+    match (hint.is_some(), &result) {
+        (true, Ok(seg)) => match solve_scaled(p, None, ts) {
+            Ok(cold) if cold.duration < seg.duration => Ok(cold),
+            _ => result,
+        },
+        (true, Err(_)) => solve_scaled(p, None, ts).or(result),
         _ => result,
     }
 }

@@ -48,6 +48,8 @@ const MAX_TRIALS: usize = 12;
 /// Fractions of a damped step tried in turn before the damping grows (measured on the
 /// lawnmower grids of 22 to 402 waypoints: 120 → 28 steps at 402; a fourth halving was mixed).
 const STEP_FRACTIONS: [f64; 3] = [1.0, 0.5, 0.25];
+/// A trial step may change a segment's time by this factor at most ([`Shooting::times_near`]).
+const TIME_STEP: f64 = 2.0;
 /// The system is solved when every scaled residual is below this: the end states then miss
 /// by 1e-12 of each leg and the costates jump by 1e-12 of `1/accel_max`, three orders below
 /// the segments' verification and the optimiser's tolerance.
@@ -439,6 +441,9 @@ impl<'a> Shooting<'a> {
                 // while its direction is good, and the damping then cycled without falling.
                 let lower = STEP_FRACTIONS.iter().find_map(|&frac| {
                     let trial: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + frac * d).collect();
+                    if !self.times_near(x, &trial) {
+                        return None;
+                    }
                     let ft = self.residuals(&trial)?;
                     let ct = norm2(&ft);
                     (ct < cost).then_some((trial, ft, ct))
@@ -456,6 +461,17 @@ impl<'a> Shooting<'a> {
             }
         }
         Some(max_abs(&f))
+    }
+
+    /// Whether every segment's time at `trial` is within a factor [`TIME_STEP`] of its time at
+    /// `x`. The system has other roots, extremals far slower than the plan's, and a step that
+    /// long is a jump towards one: from a 12-waypoint climb's stall at 15.43 s the cut-back
+    /// steps reached one of 54.5 s, where the damped steps alone had found the minimum.
+    fn times_near(&self, x: &[f64], trial: &[f64]) -> bool {
+        (0..self.m).all(|i| {
+            let (t, u) = (x[BLOCK * i + 6], trial[BLOCK * i + 6]);
+            u <= t * TIME_STEP && u * TIME_STEP >= t
+        })
     }
 
     /// The velocities and the segments' extremals at `x`.
