@@ -481,6 +481,33 @@ def test_a_hint_never_leaves_the_sliver_of_times_a_goal_beside_the_tip_is_reacha
     assert warm.duration <= cold.duration * (1 + 1e-9)
 
 
+def test_a_goal_just_inside_the_tip_is_solved_at_its_minimum_not_a_loop_later():
+    # A braking leg of a 42-waypoint row at 99 m/s (the pmm drone): 4e-9 inside the tip, reachable at
+    # T* = 0.1024 s. The gauge stayed 1e-11 above one through T* (its rounding there), the iteration
+    # went on to a loop at 11.54 s, and its tangent candidate at T* was tried with an unconverged
+    # normal only. The witness: the extremal thrust A (b + a (T − t)) / ‖…‖, integrated here by DOP853,
+    # reaches the goal at T.
+    r0, r1 = np.array([260.0, 0.0, 20.0]), np.array([270.0, 0.0, 20.0])
+    v0 = np.array([99.33140397893982, 4.625327752239824e-17, -4.4377642685888515e-5])
+    v1 = np.array([95.96326927270196, -3.0527726655799556e-17, 1.1075807782981064e-5])
+    a = np.array([0.008611631263795555, 2.770934370029637e-17, -0.0025648547109535383])
+    b = np.array([-0.005278336309462924, -1.8496278668441437e-18, 0.00157378460821522])
+    t, accel, g = 0.10240934199607331, 34.32, np.array([0.0, 0.0, -9.8066])
+
+    def witness(s: float) -> np.ndarray:
+        w = b + a * (t - s)
+        return accel * w / np.linalg.norm(w)
+
+    r, v = integrate_thrust(witness, r0, v0, g, t)
+    # DOP853 at its tolerances: ~1e-12 m; 1e-9 of the leg and of the speed is the solver's own.
+    assert np.linalg.norm(r - r1) <= 1e-9 * 10.0 and np.linalg.norm(v - v1) <= 1e-9 * 100.0
+    for hint in (None, tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g)):
+        seg = tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g, hint=hint)
+        # 1e-9: the solver's end-state tolerance; the loop is 113 times longer.
+        assert seg.duration <= t * (1 + 1e-9), seg.duration
+        _assert_flies_to(seg, r0, v0, r1, v1, g, t, accel, tol=1e-8)
+
+
 def _constant_thrust_goal(rng: np.random.Generator, a: float, g: np.ndarray, extent: float) -> tuple:
     """A random goal that one constant full thrust ``a`` reaches in ``t``: (t, r0, v0, r1, v1)."""
     d = rng.normal(size=3)

@@ -258,22 +258,27 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, ts: f64) -> Result<Segm
     if !far_behind {
         return result;
     }
-    if let Some(seg) = tangent.and_then(|c| tangent_segment(p, &s, &c)) {
-        return Ok(seg);
+    let rescued = match tangent.and_then(|c| tangent_segment(p, &s, &c)) {
+        Some(seg) => Ok(seg),
+        None => result,
+    };
+    if hint.is_none() {
+        return rescued;
     }
     // A hint's lower bound can overshoot, by its root's rounding, the sliver of times at
     // which a goal a hair off the tip is reachable (a 10 m leg flown at 65 m/s: reachable
     // within about 1e-11 of T* = 0.149 s, and then not before 14.66 s, where the hinted
-    // iteration went). The cold start, from the data's own bounds, is tried too, and the
-    // sooner of the two verified answers kept: a trajectory that reaches the goal sooner
-    // proves the other no minimum.
-    match (hint.is_some(), &result) {
-        (true, Ok(seg)) => match solve_scaled(p, None, ts) {
-            Ok(cold) if cold.duration < seg.duration => Ok(cold),
-            _ => result,
-        },
-        (true, Err(_)) => solve_scaled(p, None, ts).or(result),
-        _ => result,
+    // iteration went), and then its later iterates are no bounds. The cold start, from the
+    // data's own bounds, is solved too, and the sooner of the verified answers kept: a
+    // trajectory that reaches the goal sooner proves the other no minimum.
+    match (rescued, solve_scaled(p, None, ts)) {
+        (Ok(warm), Ok(cold)) => Ok(if cold.duration < warm.duration {
+            cold
+        } else {
+            warm
+        }),
+        (Ok(seg), Err(_)) | (Err(_), Ok(seg)) => Ok(seg),
+        (Err(e), Err(_)) => Err(e),
     }
 }
 
@@ -295,19 +300,29 @@ struct Tangent {
 /// `c.t` is a proven lower bound on `T*` (every outer iterate is), so a trajectory that
 /// reaches the goal at `c.t` makes it the minimum time.
 fn tangent_segment(p: &Problem, s: &Scaled, c: &Tangent) -> Option<Segment> {
-    let (ts, (a, b)) = (s.ts, c.normal);
-    let duration = c.t * ts;
-    let gauge = Segment {
+    let (ts, duration) = (s.ts, c.t * s.ts);
+    let of = |(a, b): (Vec3, Vec3)| Segment {
         problem: *p,
         duration,
         a: a / ts,
         b,
         iterations: c.iterations,
     };
-    if verify(&gauge).is_ok() {
-        return Some(gauge);
+    let segment = of(c.normal);
+    if verify(&segment).is_ok() {
+        return Some(segment);
     }
-    constant_thrust(p, duration, c.iterations)
+    // The iteration's gauge normal there took a couple of Newton steps only (the gauge was
+    // above one): converged, its extremal can reach the goal where the first did not (a
+    // braking leg of a 42-waypoint row at 99 m/s, 4e-9 inside the tip, whose gauge stayed
+    // 1e-11 above one through T*).
+    let (dr, dv) = s.delta(c.t);
+    let plane = Plane::of(&dr, &dv);
+    let start = plane.coordinates(&c.normal.0, &c.normal.1);
+    let converged = gauge(&plane.delta, c.t, &start, GAUGE_STEPS_TO_CONVERGE)
+        .map(|g| of(plane.embed(&g.normal)))
+        .filter(|seg| verify(seg).is_ok());
+    converged.or_else(|| constant_thrust(p, duration, c.iterations))
 }
 
 /// The scaled problem and its proven lower bound on `T*`, with the tightest 1D relaxation.

@@ -44,8 +44,10 @@ const MAX_SNAPS: usize = 8;
 /// Jacobians of the whole plan, and one from a plan it did not improve rarely succeeds later.
 const MAX_POLISHES: usize = 2;
 /// A polished segment is the certified one when their times agree to this fraction: the
-/// shooting system is solved to 1e-12, and the certified time to a gauge of 1e-13.
-const SAME_TIME: f64 = 1e-12;
+/// shooting system is solved to 1e-12, and the certified time to a gauge of 1e-13, which at a
+/// segment flown at one constant full thrust (flat in `T` there) moved it by up to 7e-12 on the
+/// collinear rows of 2 to 50 waypoints (with 1e-12, 14 of their 147 plans stopped uncertified).
+const SAME_TIME: f64 = 1e-10;
 /// Halvings of a line search before a polish is tried, while one remains (a step of 1/1024 of
 /// Newton's).
 const TRIALS_BEFORE_POLISH: usize = 10;
