@@ -99,6 +99,29 @@ def test_plan_stops_on_ctrl_c_in_the_rust_optimiser():
     assert tofly.plan(random_walk(12, 1), accel_max=20.0).optimizer.converged
 
 
+def test_ctrl_c_is_not_held_up_by_another_threads_plan():
+    # Another Python thread plans 10,000 waypoints (~8 s here) from 0.2 s on; SIGINT comes at 0.5 s.
+    # When the runs were rayon jobs, the main thread's could be buried under the other's on a rayon
+    # worker (taken while it waited in a join) and end only with it: KeyboardInterrupt 5-12 s late.
+    other_done: list[float] = []
+
+    def other() -> None:
+        time.sleep(0.2)
+        tofly.plan(random_walk(10_000, 2), accel_max=20.0)
+        other_done.append(time.perf_counter())
+
+    thread = threading.Thread(target=other)
+    thread.start()
+    try:
+        with sigint_after(0.5) as sig, pytest.raises(KeyboardInterrupt):
+            tofly.plan(random_walk(10_000, 10_000), accel_max=20.0)
+        latency = sig.latency()
+    finally:
+        thread.join()
+    assert latency < LATENCY, f"KeyboardInterrupt {latency:.2f} s after SIGINT"
+    assert other_done, "the other thread's plan did not finish"
+
+
 def test_plan_nlp_stops_on_ctrl_c_and_restores_the_handler():
     # 1,000 waypoints at K = 1 (1,998 pieces, at the NLP's bound): ~1 s of CasADi build, then ~140
     # IPOPT iterations of ~0.07 s. The signal comes 0.3 s into IPOPT's iterations, which the first

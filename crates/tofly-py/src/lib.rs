@@ -14,6 +14,7 @@
 //! | `segment.rs` | `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments`, `check_segments` |
 //! | `batch.rs` | `steer_many` and `BatchResult` |
 //! | `waypoints.rs` | `optimize_velocities` and `OptimizedPlan` |
+//! | `workers.rs` | the threads the optimiser runs on, kept between calls |
 //! | `status.rs` | `BATCH_STATUS` and `STOP_REASONS`, the core's enums variant for variant |
 
 mod batch;
@@ -21,6 +22,7 @@ mod convert;
 mod segment;
 mod status;
 mod waypoints;
+mod workers;
 
 use pyo3::prelude::*;
 

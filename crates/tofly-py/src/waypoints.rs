@@ -1,13 +1,14 @@
 //! `optimize_velocities`: the costate-continuous waypoint-velocity optimiser, and its result
 //! `OptimizedPlan`.
 //!
-//! The optimiser runs on rayon's pool while the calling thread, without the GIL,
+//! The optimiser runs on a thread of its own while the calling thread, without the GIL,
 //! wakes every [`SIGNAL_POLL`] to let Python handle signals: Ctrl-C (or any handler that
 //! raises) sets the core's cancellation flag, the run stops within a segment solve, and
 //! the exception propagates with no result.
 
 use crate::convert::{rows, to_py_err, vec3, vec3_rows, InvalidInputError, SolverError};
 use crate::segment::Segment;
+use crate::workers;
 use numpy::{AllowTypeChange, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
 use std::panic::AssertUnwindSafe;
@@ -27,13 +28,11 @@ const SIGNAL_POLL: Duration = Duration::from_millis(10);
 /// within it, and so save the wake-up of a sleeping thread.
 const SPIN: Duration = Duration::from_micros(100);
 
-/// Runs `work` on rayon's global pool and polls Python's signal handlers every
+/// Runs `work` on a thread of its own ([`workers::run`]: an idle one if any, so a call costs
+/// a hand-over rather than a thread's start) and polls Python's signal handlers every
 /// [`SIGNAL_POLL`] until it ends. If a handler raises (KeyboardInterrupt for Ctrl-C), the
 /// flag passed to `work` is set, `work` is waited for, and its result is dropped: the
 /// exception is returned instead. A panic in `work` is resumed on the calling thread.
-///
-/// The pool's threads persist, so a call costs a hand-over rather than a thread's start
-/// (about 40 µs, which was most of a small plan's time).
 fn interruptible<R: Send + 'static>(
     py: Python<'_>,
     work: impl FnOnce(&AtomicBool) -> R + Send + 'static,
@@ -41,11 +40,12 @@ fn interruptible<R: Send + 'static>(
     let cancel = Arc::new(AtomicBool::new(false));
     let (done, finished) = mpsc::sync_channel::<std::thread::Result<R>>(1);
     let flag = Arc::clone(&cancel);
-    rayon::spawn(move || {
+    workers::run(Box::new(move || {
         let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| work(&flag)));
         // The receiver outlives the wait below; a failed send means it has gone already.
         let _ = done.send(outcome);
-    });
+    }))
+    .map_err(|e| SolverError::new_err(format!("could not start the optimiser's thread: {e}")))?;
     let (mut finished, early) = py.detach(move || {
         let began = Instant::now();
         loop {

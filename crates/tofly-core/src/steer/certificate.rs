@@ -108,7 +108,8 @@ impl Scaled {
     }
 
     /// `t` lifted to the first root of `φ_λ` for `λ = (a, b)` when that root is a finite
-    /// time within [`T_HORIZON`]: any normal certifies, a hint's included.
+    /// time within [`T_HORIZON`]: any normal certifies, a hint's included (up to the rounding
+    /// at the tip that [`crate::steer_with_hint`] describes).
     ///
     /// A hint's `φ_λ` can touch zero tangentially, on a goal at the tip of the reachable set
     /// (one constant full thrust), and its rounding there keep it a hair above zero: the safe

@@ -95,6 +95,16 @@ pub fn steer(problem: &Problem) -> Result<Segment, Error> {
 /// tolerance is a small fraction of `T` for a drone with thrust to spare, but near hover
 /// (`accel_max → ‖g‖`) the gauge is flat in `T` and it widens (measured in
 /// docs/benchmarks.md, "Layout of the core").
+///
+/// That holds in exact arithmetic. In floating point, at a goal on or a hair inside the tip
+/// of the reachable set (one constant full thrust, as on the legs of a survey row), the
+/// hint's `φ_λ` touches zero tangentially or is reachable only in a sliver of times narrower
+/// than the root's rounding, and its first root could round past `T*` to a far slower
+/// extremal (490 of 20,000 seeded tip goals, hinted with their own answers). So the lift
+/// stops where `φ_λ` touches zero, and a hinted run that ends far behind its tangent
+/// candidate is compared with the cold start: the sooner verified answer is returned. On the
+/// seeded sweeps (docs/benchmarks.md, "Hints at the tip") 2 of 20,000 near-tip goals still
+/// come out slower than cold, by about 2e-6 of `T`.
 pub fn steer_with_hint(problem: &Problem, hint: &Segment) -> Result<Segment, Error> {
     let usable = hint.duration > 0.0
         && hint.a.iter().chain(hint.b.iter()).all(|x| x.is_finite())
@@ -221,7 +231,8 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, ts: f64) -> Result<Segm
     let (s, t, tightest) = scaled_with_bound(p, ts)?;
     // A hint in scaled units: `a` is per unit of time, so it scales with `ts`.
     let hint = hint.map(|(a, b)| (a * s.ts, b));
-    // Any normal certifies: a hint's first root is a lower bound too (see `steer_with_hint`).
+    // Any normal certifies: a hint's first root is a lower bound too, up to its rounding at
+    // the tip (see `steer_with_hint`).
     let t = hint.as_ref().map_or(t, |(a, b)| s.certified_from(a, b, t));
     // Without a hint, the tightest 1D relaxation's costate: the paper's drone often flies
     // nearly bang-bang along one line, where the minimum-energy normal (the gauge's
@@ -297,8 +308,9 @@ struct Tangent {
 /// (the tip's own trajectory, which the whole family of maximising normals describes; the
 /// gauge's Newton solve need not settle on one of them closely enough).
 ///
-/// `c.t` is a proven lower bound on `T*` (every outer iterate is), so a trajectory that
-/// reaches the goal at `c.t` makes it the minimum time.
+/// `c.t` is a proven lower bound on `T*` (every outer iterate is, up to the rounding
+/// of a hint's lift: [`steer_with_hint`]), so a trajectory that reaches the goal at `c.t`
+/// makes it the minimum time.
 fn tangent_segment(p: &Problem, s: &Scaled, c: &Tangent) -> Option<Segment> {
     let (ts, duration) = (s.ts, c.t * s.ts);
     let of = |(a, b): (Vec3, Vec3)| Segment {

@@ -353,7 +353,8 @@ impl<'a> Shooting<'a> {
     }
 
     /// `JᵀJ` (band, lower: `jtj[k][d] = (JᵀJ)[k][k − d]`) and `JᵀF`, with the Jacobian by
-    /// central differences, block by block.
+    /// differences, block by block (forward in the costates and the time, central in the
+    /// rest: [`FORWARD_STEP`], [`FD_STEP`]).
     fn normal_equations(&self, x: &[f64], f: &[f64]) -> Option<(Vec<[f64; BAND + 1]>, Vec<f64>)> {
         let jac: Vec<Option<[[f64; SPAN]; BLOCK]>> = (0..self.m)
             .into_par_iter()
