@@ -64,7 +64,7 @@ def tip(n: int, seed: int) -> None:
             worst = max(worst, warm.duration / cold.duration)
     print(
         f"tip: {n} goals, cold slower than T {cold_slow}, hinted slower than cold {hinted_slow} "
-        f"(worst {worst:.6g}x), typed errors {errors}"
+        f"(worst by {max(worst - 1.0, 0.0):.2g} of T), typed errors {errors}"
     )
 
 
@@ -107,7 +107,7 @@ def turning(n: int, seed: int) -> None:
             worst = max(worst, warm.duration / t)
     print(
         f"turning: {n} goals, cold slower than T {cold_slow}, hinted slower than T {hinted_slow} "
-        f"(worst {worst:.6g}x), typed errors {errors}"
+        f"(worst by {max(worst - 1.0, 0.0):.2g} of T), typed errors {errors}"
     )
 
 
