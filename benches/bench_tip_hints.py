@@ -6,9 +6,10 @@
 Two seeded sweeps, each goal solved cold and then hinted with its own cold answer (what a replanning loop
 and the optimiser's polish pass):
 - "tip": one constant full thrust d reaches the goal in T (so T* <= T), then moved off the tip by 0, 1e-9,
-  1e-7 or 1e-5 of the leg in a random direction; it counts cold answers slower than T (exact tips only)
-  and hinted answers slower than the cold ones (a verified trajectory that reaches the goal sooner proves
-  the slower one no minimum);
+  1e-7 or 1e-5 of the leg in a random direction; it counts cold answers slower than T (exact tips only),
+  hinted answers slower than the cold ones (a verified trajectory that reaches the goal sooner proves
+  the slower one no minimum, to the verification's tolerance) and hinted answers faster than the cold ones
+  (the same, the other way);
 - "turning": the extremal thrust A (b + a (T − t)) / ‖…‖ with a small costate a (1e-8 to 1e-2), integrated
   by DOP853, reaches a goal just inside the tip in T; it counts cold and hinted answers slower than T.
 Speeds of 1 to 100 m/s, T of 0.05 to 2 s, accel_max 10.5, 20 or 34.32 m/s², gravity 9.8 m/s².
@@ -42,7 +43,7 @@ def _solve(r0: np.ndarray, v0: np.ndarray, r1: np.ndarray, v1: np.ndarray, a: fl
 
 def tip(n: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
-    cold_slow = hinted_slow = errors = 0
+    cold_slow = hinted_slow = hinted_fast = errors = 0
     worst = 0.0
     for _ in range(n):
         a = float(rng.choice([10.5, 20.0, 34.32]))
@@ -62,9 +63,13 @@ def tip(n: int, seed: int) -> None:
         if warm.duration > cold.duration * (1 + SLOWER):
             hinted_slow += 1
             worst = max(worst, warm.duration / cold.duration)
+        # The other way: within the verification's tolerance of the tip, the hinted answer can be the
+        # tip's constant thrust (ending within 1e-9 of the goal's scales) where the cold one loops.
+        hinted_fast += warm.duration < cold.duration * (1 - SLOWER)
     print(
         f"tip: {n} goals, cold slower than T {cold_slow}, hinted slower than cold {hinted_slow} "
-        f"(worst by {max(worst - 1.0, 0.0):.2g} of T), typed errors {errors}"
+        f"(worst by {max(worst - 1.0, 0.0):.2g} of T), hinted faster than cold {hinted_fast}, "
+        f"typed errors {errors}"
     )
 
 

@@ -474,11 +474,19 @@ def test_a_hint_never_leaves_the_sliver_of_times_a_goal_beside_the_tip_is_reacha
     v0 = np.array([64.42511233569459, -1.211267104687638e-18, 13.793517695957348])
     v1 = np.array([66.68633606405668, 2.0274019931128255e-18, 14.27763645549385])
     g = np.array([0.0, 0.0, -9.8])
+    # The velocity bound: no time below the smallest root of ‖Δv − g T‖ = A T matches the end velocity.
+    dv = v1 - v0
+    quad = np.polynomial.Polynomial([dv @ dv, -2.0 * (dv @ g), g @ g - 20.0**2])
+    lower = min(r.real for r in quad.roots() if r.real > 0)
     cold = tofly.steer(r0, v0, r1, v1, accel_max=20.0, gravity=g)
     _assert_flies_to(cold, r0, v0, r1, v1, g, cold.duration, 20.0, tol=1e-8)
     warm = tofly.steer(r0, v0, r1, v1, accel_max=20.0, gravity=g, hint=cold)
-    # 1e-9: the solver's end-state tolerance; the slower extremal is 98 times longer.
-    assert warm.duration <= cold.duration * (1 + 1e-9)
+    # Both within 1e-6 of the bound, which the flown cold answer shows to be within that of T*: the
+    # slower extremal is 98 times longer. (1e-6: the goal sits 4e-7 m off the tip, and the time to
+    # reach it is that far from the bound at most; the solver's own tolerance is 1e-9.)
+    # (1e-12 below: the rounding of the bound's root.)
+    assert lower * (1 - 1e-12) <= cold.duration <= lower * (1 + 1e-6), (lower, cold.duration)
+    assert warm.duration <= lower * (1 + 1e-6), (lower, warm.duration)
 
 
 def test_a_goal_just_inside_the_tip_is_solved_at_its_minimum_not_a_loop_later():

@@ -23,16 +23,17 @@ const IDLE_SPIN: Duration = Duration::from_micros(200);
 static IDLE: Mutex<Vec<Sender<Job>>> = Mutex::new(Vec::new());
 
 /// Runs `job` on an idle worker, or on a new thread if none is idle.
-pub fn run(mut job: Job) -> std::io::Result<()> {
-    loop {
-        let idle = IDLE.lock().unwrap_or_else(PoisonError::into_inner).pop();
-        let Some(worker) = idle else { break };
-        match worker.send(job) {
+pub fn run(job: Job) -> std::io::Result<()> {
+    let idle = IDLE.lock().unwrap_or_else(PoisonError::into_inner).pop();
+    // An idle worker waits on its own queue, whose sender it keeps: the send goes through (and
+    // were it refused, the job would come back to a new thread).
+    let job = match idle {
+        Some(worker) => match worker.send(job) {
             Ok(()) => return Ok(()),
-            // That worker has left; try the next.
-            Err(mpsc::SendError(back)) => job = back,
-        }
-    }
+            Err(mpsc::SendError(back)) => back,
+        },
+        None => job,
+    };
     let (queue, jobs) = mpsc::channel::<Job>();
     // The receiver is alive: this cannot fail.
     let _ = queue.send(job);

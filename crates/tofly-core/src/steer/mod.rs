@@ -103,8 +103,10 @@ pub fn steer(problem: &Problem) -> Result<Segment, Error> {
 /// extremal (490 of 20,000 seeded tip goals, hinted with their own answers). So the lift
 /// stops where `φ_λ` touches zero, and a hinted run that ends far behind its tangent
 /// candidate is compared with the cold start: the sooner verified answer is returned. On the
-/// seeded sweeps (docs/benchmarks.md, "Hints at the tip") 2 of 20,000 near-tip goals still
-/// come out slower than cold, by about 2e-6 of `T`.
+/// seeded sweep of `benches/bench_tip_hints.py` 2 of 20,000 near-tip goals still come out
+/// slower than cold, by about 2e-6 of `T`; 7 come out faster, flying the tip's constant thrust
+/// to within the verification's tolerance (1e-9 of the goal's scales) where the cold answer
+/// loops to reach the goal exactly.
 pub fn steer_with_hint(problem: &Problem, hint: &Segment) -> Result<Segment, Error> {
     let usable = hint.duration > 0.0
         && hint.a.iter().chain(hint.b.iter()).all(|x| x.is_finite())
@@ -304,7 +306,8 @@ struct Tangent {
 }
 
 /// The segment at the tangent candidate `c`, if one reaches the goal ([`verify`]): with the
-/// gauge normal there, or else with one constant full thrust, `A (Δv / T − g) / ‖Δv / T − g‖`
+/// gauge normal there, or that normal converged, or else with one constant full thrust,
+/// `A (Δv / T − g) / ‖Δv / T − g‖`
 /// (the tip's own trajectory, which the whole family of maximising normals describes; the
 /// gauge's Newton solve need not settle on one of them closely enough).
 ///

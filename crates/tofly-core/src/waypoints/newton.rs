@@ -621,7 +621,8 @@ impl Newton {
             return false;
         }
         // The total of the segments kept (the shooting's times agree with the certified ones to
-        // SAME_TIME).
+        // SAME_TIME, either way: so this total can exceed the certified segments' by that fraction,
+        // beyond the noise the check above allowed).
         let ft: f64 = st.iter().map(|s| s.duration()).sum();
         let grad = Model::gradient(&st);
         self.projected_gradient = p.projected_gradient(&v, &grad.grad);
