@@ -173,7 +173,7 @@ def test_a_failed_fallback_keeps_the_verified_plan(monkeypatch):
         raise tofly.SolverError("IPOPT failed (simulated)")
 
     monkeypatch.setattr(plan_module, "_nlp", failing_nlp)
-    traj = tofly.plan(_tilted_row(), **PMM)  # the cheap starts stall here (previous test)
+    traj = tofly.plan(_tilted_row(), **PAPER)  # the cheap starts stall here (next test)
     assert traj.optimizer.init == "heuristic" and not traj.optimizer.converged
     assert traj.duration > 0
 
@@ -201,11 +201,12 @@ def test_caps_hold_and_are_active_with_kkt_signs(plans):
 
 
 def _tilted_row() -> np.ndarray:
-    """21 waypoints 10 m apart on a line climbing at 10°: the cheap starts stall there (no descent,
-    and the polish from their stall does not converge), the NLP's start does not. (Eleven at 20° stalled
-    too, until the polish's damped steps were cut back before more damping.)"""
-    a = np.radians(10.0)
-    return np.array([[10.0 * i * np.cos(a), 0.0, 5.0 + 10.0 * i * np.sin(a)] for i in range(21)])
+    """16 waypoints 10 m apart on a line climbing at 60°, for the paper's drone (which barely hovers): the
+    cheap starts stall there (no descent, and the polish from their stall does not converge), the NLP's
+    start does not. (Rows for pmm's drone climbing at 10° and 20° stalled too, until the polish's damped
+    steps were cut back before more damping, and it came after fewer halvings.)"""
+    a = np.radians(60.0)
+    return np.array([[10.0 * i * np.cos(a), 0.0, 20.0 + 10.0 * i * np.sin(a)] for i in range(16)])
 
 
 PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}
@@ -215,7 +216,7 @@ def test_a_start_that_does_not_converge_falls_back_to_the_nlp():
     # (Collinear waypoints across gravity with the paper's weak drone used to stall at a corner of the
     # total time, 5.6292 s against the optimum's 5.6219 s; the polish now reaches it from the cheap start,
     # tests/planner/test_collinear.py.) plan() retries from the NLP's velocities and converges.
-    traj = tofly.plan(_tilted_row(), **PMM)
+    traj = tofly.plan(_tilted_row(), **PAPER)
     assert traj.optimizer.init == "nlp (fallback)" and traj.optimizer.converged
     assert np.all(_jumps(traj) <= JUMP_TOL)
 

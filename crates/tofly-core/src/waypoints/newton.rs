@@ -48,9 +48,11 @@ const MAX_POLISHES: usize = 2;
 /// segment flown at one constant full thrust (flat in `T` there) moved it by up to 7e-12 on the
 /// collinear rows of 2 to 50 waypoints (with 1e-12, 14 of their 147 plans stopped uncertified).
 const SAME_TIME: f64 = 1e-10;
-/// Halvings of a line search before a polish is tried, while one remains (a step of 1/1024 of
-/// Newton's).
-const TRIALS_BEFORE_POLISH: usize = 10;
+/// Halvings of a line search before a polish is tried, while one remains (a step of 1/16 of
+/// Newton's). With 10, as before, the first iteration on a grid spent ten evaluations before its
+/// polish, and the climbing rows of `benches/bench_rows.py` needed the NLP fallback 27 times in
+/// 72 (now 2); the pmm tracks take the same iterations either way (their steps need fewer).
+const TRIALS_BEFORE_POLISH: usize = 4;
 
 /// Whether [`WaypointProblem::solve_all`] may take a segment of `near` as the solve of an
 /// identical problem: only where `near` holds certified solves (a previous plan's), never the
