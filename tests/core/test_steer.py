@@ -516,6 +516,35 @@ def test_a_goal_just_inside_the_tip_is_solved_at_its_minimum_not_a_loop_later():
         _assert_flies_to(seg, r0, v0, r1, v1, g, t, accel, tol=1e-8)
 
 
+def test_a_hinted_solve_that_fails_verification_gets_the_cold_answer():
+    # A goal just inside the tip (a turning extremal, benches/bench_tip_hints.py's kind): hinted with its
+    # own cold answer, the run converged at the same time with a normal a hair less accurate, whose end
+    # velocity missed by 2.6e-8 m/s against 2.1e-8 allowed: a SolverError for a goal the cold solve
+    # answers. The witness, integrated here by DOP853, reaches the goal at t.
+    r0 = np.array([-56.07978336217818, 118.74595809019605, -47.382595968952536])
+    v0 = np.array([0.8804974910147185, 0.9818411614533733, 0.7133981060430145])
+    a = np.array([-7.187112811130469e-07, -1.7637405721757617e-07, 1.3519801521373256e-07])
+    b = np.array([0.6090440228728989, 0.7355324488796597, 0.2967446627117102])
+    t, accel, g = 0.5311492178392357, 20.0, np.array([0.0, 0.0, -9.8])
+
+    def witness(s: float) -> np.ndarray:
+        w = b + a * (t - s)
+        return accel * w / np.linalg.norm(w)
+
+    # The goal as the sweep drew it (its own DOP853 run, at rtol 1e-13): the failure hangs on its last bits.
+    r1 = np.array([-53.893876304634986, 121.3425428718433, -47.54888580660323])
+    v1 = np.array([7.3503614970480085, 8.79539145648932, -1.3395494959430052])
+    r, v = integrate_thrust(witness, r0, v0, g, t)
+    # DOP853 here against the sweep's: both ~1e-12; 1e-9 of the leg and the speed is the solver's own.
+    assert np.linalg.norm(r - r1) <= 1e-9 * 3.4 and np.linalg.norm(v - v1) <= 1e-9 * 11.5
+    cold = tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g)
+    warm = tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g, hint=cold)
+    for seg in (cold, warm):
+        # 1e-9: the solver's end-state tolerance, and DOP853's error is far below it.
+        assert seg.duration <= t * (1 + 1e-9), seg.duration
+        _assert_flies_to(seg, r0, v0, r1, v1, g, t, accel, tol=1e-8)
+
+
 def _constant_thrust_goal(rng: np.random.Generator, a: float, g: np.ndarray, extent: float) -> tuple:
     """A random goal that one constant full thrust ``a`` reaches in ``t``: (t, r0, v0, r1, v1)."""
     d = rng.normal(size=3)

@@ -269,6 +269,12 @@ fn solve_scaled(p: &Problem, hint: Option<(Vec3, Vec3)>, ts: f64) -> Result<Segm
         _ => false,
     };
     if !far_behind {
+        // A hinted run whose answer fails verification (its normal a hair less accurate than the
+        // cold run's at the same time: an end velocity 2.6e-8 m/s off against 2.1e-8 allowed, on
+        // a goal just inside the tip) gets the cold start's answer instead, if that one verifies.
+        if hint.is_some() && matches!(result, Err(Error::Solver(_))) {
+            return solve_scaled(p, None, ts).or(result);
+        }
         return result;
     }
     let rescued = match tangent.and_then(|c| tangent_segment(p, &s, &c)) {
