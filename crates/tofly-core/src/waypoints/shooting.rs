@@ -354,29 +354,30 @@ impl<'a> Shooting<'a> {
 
     /// `JᵀJ` (band, lower: `jtj[k][d] = (JᵀJ)[k][k − d]`) and `JᵀF`, with the Jacobian by
     /// differences, block by block (forward in the costates and the time, central in the
-    /// rest: [`FORWARD_STEP`], [`FD_STEP`]).
+    /// rest: [`FORWARD_STEP`], [`FD_STEP`]). Each block's own products are formed beside its
+    /// Jacobian (dense, on contiguous rows), and only their sums are scattered into the band.
     fn normal_equations(&self, x: &[f64], f: &[f64]) -> Option<(Vec<[f64; BAND + 1]>, Vec<f64>)> {
-        let jac: Vec<Option<[[f64; SPAN]; BLOCK]>> = (0..self.m)
+        let products: Vec<Option<BlockProducts>> = (0..self.m)
             .into_par_iter()
             .with_min_len(MIN_PER_TASK)
-            .map(|i| self.jacobian_block(x, i))
+            .map(|i| {
+                let jb = self.jacobian_block(x, i)?;
+                Some(block_products(&jb, &f[BLOCK * i..BLOCK * i + self.rows(i)]))
+            })
             .collect();
         let n = self.size();
         let mut jtj = vec![[0.0; BAND + 1]; n];
         let mut jtf = vec![0.0; n];
-        for (i, jb) in jac.into_iter().enumerate() {
-            let jb = jb?;
+        for (i, pr) in products.into_iter().enumerate() {
+            let (gram, grad) = pr?;
             // The local columns that are unknowns: a contiguous range (cut at both ends).
             let cols = self.unknown_columns(i);
-            for (r, row) in jb.iter().enumerate().take(self.rows(i)) {
-                let fr = f[BLOCK * i + r];
-                for c1 in cols.clone() {
-                    let g1 = BLOCK * i + c1 - OFFSET;
-                    jtf[g1] += row[c1] * fr;
-                    let out = &mut jtj[g1];
-                    for c2 in cols.start..=c1 {
-                        out[c1 - c2] += row[c1] * row[c2];
-                    }
+            for c1 in cols.clone() {
+                let g1 = BLOCK * i + c1 - OFFSET;
+                jtf[g1] += grad[c1];
+                let out = &mut jtj[g1];
+                for c2 in cols.start..=c1 {
+                    out[c1 - c2] += gram[c1][c2];
                 }
             }
         }
@@ -424,6 +425,7 @@ impl<'a> Shooting<'a> {
         let mut f = self.residuals(x)?;
         let mut cost = norm2(&f);
         let mut damping = 1e-3;
+        let mut work = Vec::new();
         for _ in 0..MAX_STEPS {
             if max_abs(&f) <= RESIDUAL_TOL || halt.requested() {
                 break;
@@ -433,7 +435,7 @@ impl<'a> Shooting<'a> {
             };
             let mut accepted = false;
             for _ in 0..MAX_TRIALS {
-                let Some(step) = damped_step(&jtj, &jtf, damping) else {
+                let Some(step) = damped_step(&jtj, &jtf, damping, &mut work) else {
                     damping *= 4.0;
                     continue;
                 };
@@ -499,61 +501,119 @@ impl<'a> Shooting<'a> {
     }
 }
 
-/// The step of `(JᵀJ + μ diag(JᵀJ)) δ = −JᵀF` (Marquardt's scaling, the diagonal floored
-/// at `1e-30` of its largest entry), or `None` if the band is not positive definite.
-fn damped_step(jtj: &[[f64; BAND + 1]], jtf: &[f64], damping: f64) -> Option<Vec<f64>> {
-    let top = jtj.iter().map(|r| r[0]).fold(0.0, f64::max);
-    let mut band: Vec<[f64; BAND + 1]> = jtj.to_vec();
-    for r in &mut band {
-        r[0] += damping * r[0].max(1e-30 * top);
+/// A block's `JᵀJ` (full, `[column][column]`) and `JᵀF` over its local columns.
+type BlockProducts = ([[f64; SPAN]; SPAN], [f64; SPAN]);
+
+/// [`BlockProducts`] of the Jacobian rows `jb` (the first `f.len()` of them) and residuals `f`.
+fn block_products(jb: &[[f64; SPAN]; BLOCK], f: &[f64]) -> BlockProducts {
+    let mut gram = [[0.0; SPAN]; SPAN];
+    let mut grad = [0.0; SPAN];
+    for (row, &fr) in jb.iter().zip(f) {
+        for (c1, &a) in row.iter().enumerate() {
+            grad[c1] += a * fr;
+            for (g, &b) in gram[c1].iter_mut().zip(row) {
+                *g += a * b;
+            }
+        }
     }
-    let rhs: Vec<f64> = jtf.iter().map(|g| -g).collect();
-    banded_cholesky_solve(&mut band, rhs)
+    (gram, grad)
 }
 
-/// Solves `M x = rhs` for the symmetric positive definite `M` given by its lower band
-/// (`band[k][d] = M[k][k − d]`, `d ≤ BAND`), factorising it in place; `None` if a pivot is
-/// not positive.
-fn banded_cholesky_solve(band: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Option<Vec<f64>> {
+/// The step of `(JᵀJ + μ diag(JᵀJ)) δ = −JᵀF` (Marquardt's scaling, the diagonal floored
+/// at `1e-30` of its largest entry), or `None` if the band is not positive definite. `work`
+/// holds the factor (kept between calls, so that the trials of a step allocate nothing).
+fn damped_step(
+    jtj: &[[f64; BAND + 1]],
+    jtf: &[f64],
+    damping: f64,
+    work: &mut Vec<[f64; BAND + 1]>,
+) -> Option<Vec<f64>> {
+    let top = jtj.iter().map(|r| r[0]).fold(0.0, f64::max);
+    columns_of(jtj, work);
+    for c in work.iter_mut() {
+        c[0] += damping * c[0].max(1e-30 * top);
+    }
+    let rhs: Vec<f64> = jtf.iter().map(|g| -g).collect();
+    banded_cholesky_solve(work, rhs)
+}
+
+/// The lower band `band[k][d] = M[k][k − d]` by columns: `col[j][d] = M[j + d][j]` (zero
+/// past the end), into `col`.
+fn columns_of(band: &[[f64; BAND + 1]], col: &mut Vec<[f64; BAND + 1]>) {
     let n = band.len();
+    col.clear();
+    col.resize(n, [0.0; BAND + 1]);
+    for (j, c) in col.iter_mut().enumerate() {
+        for (d, slot) in c.iter_mut().enumerate().take(n - j) {
+            *slot = band[j + d][d];
+        }
+    }
+}
+
+/// Solves `M x = rhs` for the symmetric positive definite `M` given by its band's columns
+/// (`col[j][d] = M[j + d][j]`, `d ≤ BAND`, [`columns_of`]), factorising it in place (into
+/// `col[j][d] = L[j + d][j]`); `None` if a pivot is not positive.
+///
+/// Column by column: each column of the factor updates the next ones by contiguous
+/// multiply-subtracts, with no running sums to wait on.
+fn banded_cholesky_solve(col: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Option<Vec<f64>> {
+    let n = col.len();
     for j in 0..n {
-        // Row j's band to the left of the diagonal: L[j][j − e] for e in 1..=w.
-        let w = j.min(BAND);
-        let d = band[j][0] - dot(&band[j][1..=w], &band[j][1..=w]);
-        if d.is_nan() || d <= 0.0 {
+        let pivot = col[j][0];
+        if pivot.is_nan() || pivot <= 0.0 {
             return None;
         }
-        let d = d.sqrt();
-        band[j][0] = d;
-        let (head, tail) = band.split_at_mut(j + 1);
-        let lj = &head[j];
-        for (off, row) in tail.iter_mut().take(BAND).enumerate() {
-            // Row i = j + 1 + off: L[i][j] = (M[i][j] − Σ_k L[i][k] L[j][k]) / L[j][j], the sum
-            // over the columns k < j within both bands.
-            let s = off + 1; // i − j
-            let shared = w.min(BAND - s);
-            row[s] = (row[s] - dot(&row[s + 1..=s + shared], &lj[1..=shared])) / d;
+        let l = pivot.sqrt();
+        let inv = 1.0 / l;
+        let mut lj = col[j];
+        lj[0] = l;
+        for v in &mut lj[1..] {
+            *v *= inv;
+        }
+        col[j] = lj;
+        // M[j + k + d][j + k] −= L[j + k][j] L[j + k + d][j], for d ≤ BAND − k.
+        for (k, target) in col[j + 1..].iter_mut().take(BAND).enumerate() {
+            let k = k + 1;
+            let c = lj[k];
+            for (t, &b) in target.iter_mut().zip(&lj[k..]) {
+                *t -= c * b;
+            }
         }
     }
-    for i in 0..n {
-        let mut s = rhs[i];
-        for k in i.saturating_sub(BAND)..i {
-            s -= band[i][i - k] * rhs[k];
+    // L y = rhs, column by column; then Lᵀ x = y, row by row.
+    for j in 0..n {
+        let y = rhs[j] / col[j][0];
+        rhs[j] = y;
+        for (r, &c) in rhs[j + 1..].iter_mut().zip(&col[j][1..]) {
+            *r -= c * y;
         }
-        rhs[i] = s / band[i][0];
     }
-    for i in (0..n).rev() {
-        let mut s = rhs[i];
-        for k in i + 1..n.min(i + BAND + 1) {
-            s -= band[k][k - i] * rhs[k];
-        }
-        rhs[i] = s / band[i][0];
+    for j in (0..n).rev() {
+        let s = rhs[j] - dot(&col[j][1..], &rhs[j + 1..]);
+        rhs[j] = s / col[j][0];
     }
     Some(rhs)
 }
 
+/// `a·b` over the shorter of the two, summed in four interleaved parts (one running sum
+/// would wait on every addition).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 fn vec3(x: &[f64], o: usize) -> Vec3 {
@@ -604,7 +664,9 @@ mod tests {
                 }
             }
         }
-        let ours = banded_cholesky_solve(&mut band, rhs.clone()).unwrap();
+        let mut col = Vec::new();
+        columns_of(&band, &mut col);
+        let ours = banded_cholesky_solve(&mut col, rhs.clone()).unwrap();
         let dense = m
             .cholesky()
             .unwrap()
