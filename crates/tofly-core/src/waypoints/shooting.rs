@@ -22,9 +22,13 @@
 //! it verifies and does not raise the total.
 
 use super::{Halt, WaypointProblem};
-use crate::line_integrals::{line_moments, LineMoments};
+use crate::linalg::plane_basis;
+use crate::line_integrals::{line_moments, plane_support_moments, LineMoments};
 use crate::parallel::MIN_PER_TASK;
 use crate::{Problem, Segment, Vec3};
+use nalgebra::{Matrix3, Matrix3x2, Vector2};
+
+type Mat3 = Matrix3<f64>;
 use rayon::prelude::*;
 
 /// Unknowns (and residuals) per segment but the last: `q₀` (3), `p` (3), `T`, the next
@@ -37,8 +41,11 @@ const OFFSET: usize = 4;
 /// velocity and multiplier, its own segment's seven unknowns, its next velocity and multiplier
 /// and the next segment's `q₀` (3).
 const SPAN: usize = 18;
-/// Half-bandwidth of `JᵀJ`.
-const BAND: usize = SPAN - 1;
+/// Half-bandwidth of `JᵀJ`: 13, not `SPAN − 1`. A block's rows couple its columns 13 apart at
+/// most: the end state couples the previous velocity (local 0–2) with the next (11–13), and
+/// the costate's jump `q₀` (4–6) with the next segment's (15–17); no row reads both ends of
+/// the span, nor the previous multiplier (3).
+const BAND: usize = 13;
 /// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps): from a
 /// stall far from the optimum it converges only linearly at first (a 402-waypoint grid from
 /// its cheap start's stall, 15 s slower than the optimum, takes about 30).
@@ -58,11 +65,13 @@ const RESIDUAL_TOL: f64 = 1e-12;
 /// to about 1e-15 of their terms, so the derivatives are to about 1e-9, which keeps
 /// Levenberg–Marquardt converging fast to `RESIDUAL_TOL`. For the columns that leave the
 /// thrust's moments alone (velocities, multipliers, the next costate), which cost little.
+#[cfg(test)]
 const FD_STEP: f64 = 1e-6;
 /// Forward-difference step of the costates and the time, which move the moments (one
 /// evaluation a column instead of two): about √ε, so truncation and rounding each err by
 /// about 1e-8 of a derivative. Levenberg–Marquardt then converges linearly at about that rate
 /// near the root, which costs no step on the way to `RESIDUAL_TOL` in the grids measured.
+#[cfg(test)]
 const FORWARD_STEP: f64 = 1e-8;
 /// A segment flies one constant full thrust (the tip of its reachable set) when its mean
 /// acceleration is within this fraction of `accel_max`; its costate from the certified solve
@@ -340,6 +349,7 @@ impl<'a> Shooting<'a> {
     }
 
     /// The scale of unknown `c` of segment `i`'s local ones, for its difference step.
+    #[cfg(test)]
     fn step_scale(&self, i: usize, c: usize, local: &[f64; SPAN]) -> f64 {
         let speed = self.scales[i].1;
         let (q0, pc, t) = (vec3(local, 4).norm(), vec3(local, 7).norm(), local[10]);
@@ -377,15 +387,139 @@ impl<'a> Shooting<'a> {
                 jtf[g1] += grad[c1];
                 let out = &mut jtj[g1];
                 for c2 in cols.start..=c1 {
-                    out[c1 - c2] += gram[c1][c2];
+                    if c1 - c2 <= BAND {
+                        out[c1 - c2] += gram[c1][c2];
+                    } else {
+                        debug_assert!(gram[c1][c2] == 0.0, "JᵀJ wider than its band");
+                    }
                 }
             }
         }
         Some((jtj, jtf))
     }
 
-    /// The rows of segment `i` differentiated by its local unknowns (`[row][column]`).
-    fn jacobian_block(&self, x: &[f64], i: usize) -> Option<[[f64; SPAN]; BLOCK]> {
+    /// The rows of segment `i` differentiated by its local unknowns (`[row][column]`), in
+    /// closed form.
+    ///
+    /// Only the end state depends on the thrust's moments `m₀ = ∫ u/A dτ` and `m₁ = ∫ (t − τ)
+    /// u/A dτ`. Along the line `w(σ) = w₀ + σ w₁` of [`Shooting::moments`] (`σ = t − τ`,
+    /// `w₀ = p t − q₀`, `w₁ = −p`), `∂û/∂w = (I − ûûᵀ)/‖w‖`, so with
+    /// `S_k = ∫₀ᵗ σ^k (I − ûûᵀ)/‖w‖ dσ`:
+    /// `∂m₀/∂q₀ = −S₀`, `∂m₀/∂p = t S₀ − S₁`, `∂m₀/∂t = S₀ p + û(t)` and
+    /// `∂m₁/∂q₀ = −S₁`, `∂m₁/∂p = t S₁ − S₂`, `∂m₁/∂t = S₁ p + t û(t)`, with
+    /// `û(t) = −q₀/‖q₀‖` the thrust at the start. In the plane of the line, `I − ûûᵀ` is
+    /// `u⊥u⊥ᵀ` plus the plane's normal `nnᵀ`, so `S_k = B Q_k Bᵀ + nnᵀ tr Q_k` with the plane's
+    /// moments `Q_k` ([`plane_support_moments`]). The other rows are linear in the unknowns
+    /// but for `‖q₀‖` in `H` and the cap's terms. `None` if the time is not positive.
+    fn jacobian_block(&self, x: &[f64], i: usize) -> Option<JacobianBlock> {
+        let local = self.local(x, i);
+        let am = self.p.accel_max;
+        let g = self.p.gravity;
+        let (q0, pc, t) = (vec3(&local, 4), vec3(&local, 7), local[10]);
+        if !(t > 0.0 && t.is_finite()) {
+            return None;
+        }
+        let v0 = if i == 0 {
+            self.p.start_velocity
+        } else {
+            vec3(&local, 0)
+        };
+        let last = i + 1 == self.m;
+        let (leg, speed) = self.scales[i];
+        // The moments' derivatives, in the plane of the line.
+        let (w0, w1) = (pc * t - q0, -pc);
+        let (e1, e2) = plane_basis(&w0, &w1);
+        let normal = e1.cross(&e2);
+        let to_plane = |w: &Vec3| Vector2::new(w.dot(&e1), w.dot(&e2));
+        let (_, q) = plane_support_moments(&to_plane(&w0), &to_plane(&w1), t);
+        let s: [Mat3; 3] = std::array::from_fn(|k| {
+            let b = Matrix3x2::from_columns(&[e1, e2]);
+            b * q[k] * b.transpose() + normal * normal.transpose() * q[k].trace()
+        });
+        let q0n = q0.norm();
+        let u_start = if q0n > 0.0 { -q0 / q0n } else { Vec3::zeros() };
+        let dm0 = [-s[0], s[0] * t - s[1]];
+        let dm1 = [-s[1], s[1] * t - s[2]];
+        let dm0_dt = s[0] * pc + u_start;
+        let dm1_dt = s[1] * pc + u_start * t;
+
+        let mut jb = [[0.0; SPAN]; BLOCK];
+        // End position (rows 0–2) and velocity (3–5).
+        let eye = Mat3::identity();
+        put(&mut jb, 0, 0, &eye, t / leg);
+        put(&mut jb, 3, 0, &eye, 1.0 / speed);
+        for (k, c0) in [4, 7].into_iter().enumerate() {
+            put(&mut jb, 0, c0, &dm1[k], am / leg);
+            put(&mut jb, 3, c0, &dm0[k], am / speed);
+        }
+        if !last {
+            put(&mut jb, 3, 11, &eye, -1.0 / speed);
+        }
+        let dr_dt = (v0 + g * t + dm1_dt * am) / leg;
+        let dv_dt = (g + dm0_dt * am) / speed;
+        for r in 0..3 {
+            jb[r][10] = dr_dt[r];
+            jb[3 + r][10] = dv_dt[r];
+        }
+        // H = 1 + p·v₀ − A ‖q₀‖ + q₀·g.
+        let dh_dq0 = u_start * am + g;
+        for c in 0..3 {
+            jb[6][c] = pc[c];
+            jb[6][4 + c] = dh_dq0[c];
+            jb[6][7 + c] = v0[c];
+        }
+        if !last {
+            // The jump A (q₀ − p t − q₀') − μ v/‖v‖ (capped), and the cap's row.
+            put(&mut jb, 7, 4, &eye, am);
+            put(&mut jb, 7, 7, &eye, -am * t);
+            put(&mut jb, 7, 15, &eye, -am);
+            for r in 0..3 {
+                jb[7 + r][10] = -am * pc[r];
+            }
+            if self.capped[i + 1] {
+                let (mu, v1) = (local[14], vec3(&local, 11));
+                let (cap, vn) = (self.p.speed_caps[i + 1], v1.norm());
+                let dir = if vn > 0.0 { v1 / vn } else { Vec3::zeros() };
+                if vn > 0.0 {
+                    put(
+                        &mut jb,
+                        7,
+                        11,
+                        &((eye - dir * dir.transpose()) * (mu / vn)),
+                        -1.0,
+                    );
+                    for r in 0..3 {
+                        jb[7 + r][14] = -dir[r];
+                    }
+                }
+                // Fischer–Burmeister's μ + s − ‖(μ, s)‖ with s = (c − ‖v‖)/c; at its kink
+                // (μ = s = 0) the element of its generalised Jacobian along (1, 1)/√2.
+                let slack = (cap - vn) / cap;
+                let root = mu.hypot(slack);
+                let (a, b) = if root > 0.0 {
+                    (mu / root, slack / root)
+                } else {
+                    (
+                        std::f64::consts::FRAC_1_SQRT_2,
+                        std::f64::consts::FRAC_1_SQRT_2,
+                    )
+                };
+                jb[10][14] = 1.0 - a;
+                let ds = -dir * ((1.0 - b) / cap);
+                for c in 0..3 {
+                    jb[10][11 + c] = ds[c];
+                }
+            } else {
+                jb[10][14] = 1.0;
+            }
+        }
+        Some(jb)
+    }
+
+    /// [`Shooting::jacobian_block`] by differences of [`Shooting::block`] (forward in the
+    /// costates and the time, central in the rest): the tests' reference.
+    #[cfg(test)]
+    fn jacobian_by_differences(&self, x: &[f64], i: usize) -> Option<JacobianBlock> {
         let local = self.local(x, i);
         // The other columns leave the moments as they are: theirs are reused.
         let base = self.moments(&local)?;
@@ -501,11 +635,23 @@ impl<'a> Shooting<'a> {
     }
 }
 
+/// Segment `i`'s rows differentiated by its local unknowns (`[row][column]`).
+type JacobianBlock = [[f64; SPAN]; BLOCK];
+
+/// Writes `scale · m` into rows `r0..r0 + 3` and columns `c0..c0 + 3` of `jb`.
+fn put(jb: &mut JacobianBlock, r0: usize, c0: usize, m: &Mat3, scale: f64) {
+    for r in 0..3 {
+        for c in 0..3 {
+            jb[r0 + r][c0 + c] = m[(r, c)] * scale;
+        }
+    }
+}
+
 /// A block's `JᵀJ` (full, `[column][column]`) and `JᵀF` over its local columns.
 type BlockProducts = ([[f64; SPAN]; SPAN], [f64; SPAN]);
 
 /// [`BlockProducts`] of the Jacobian rows `jb` (the first `f.len()` of them) and residuals `f`.
-fn block_products(jb: &[[f64; SPAN]; BLOCK], f: &[f64]) -> BlockProducts {
+fn block_products(jb: &JacobianBlock, f: &[f64]) -> BlockProducts {
     let mut gram = [[0.0; SPAN]; SPAN];
     let mut grad = [0.0; SPAN];
     for (row, &fr) in jb.iter().zip(f) {
@@ -552,7 +698,8 @@ fn columns_of(band: &[[f64; BAND + 1]], col: &mut Vec<[f64; BAND + 1]>) {
 
 /// Solves `M x = rhs` for the symmetric positive definite `M` given by its band's columns
 /// (`col[j][d] = M[j + d][j]`, `d ≤ BAND`, [`columns_of`]), factorising it in place (into
-/// `col[j][d] = L[j + d][j]`); `None` if a pivot is not positive.
+/// `col[j][d] = L[j + d][j]` below the diagonal and `col[j][0] = 1 / L[j][j]`, so that the
+/// substitutions multiply); `None` if a pivot is not positive.
 ///
 /// Column by column: each column of the factor updates the next ones by contiguous
 /// multiply-subtracts, with no running sums to wait on.
@@ -563,10 +710,9 @@ fn banded_cholesky_solve(col: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Opti
         if pivot.is_nan() || pivot <= 0.0 {
             return None;
         }
-        let l = pivot.sqrt();
-        let inv = 1.0 / l;
+        let inv = 1.0 / pivot.sqrt();
         let mut lj = col[j];
-        lj[0] = l;
+        lj[0] = inv;
         for v in &mut lj[1..] {
             *v *= inv;
         }
@@ -582,7 +728,7 @@ fn banded_cholesky_solve(col: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Opti
     }
     // L y = rhs, column by column; then Lᵀ x = y, row by row.
     for j in 0..n {
-        let y = rhs[j] / col[j][0];
+        let y = rhs[j] * col[j][0];
         rhs[j] = y;
         for (r, &c) in rhs[j + 1..].iter_mut().zip(&col[j][1..]) {
             *r -= c * y;
@@ -590,7 +736,7 @@ fn banded_cholesky_solve(col: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Opti
     }
     for j in (0..n).rev() {
         let s = rhs[j] - dot(&col[j][1..], &rhs[j + 1..]);
-        rhs[j] = s / col[j][0];
+        rhs[j] = s * col[j][0];
     }
     Some(rhs)
 }
@@ -673,6 +819,68 @@ mod tests {
             .solve(&nalgebra::DVector::from_vec(rhs));
         for i in 0..n {
             assert!((ours[i] - dense[i]).abs() <= 1e-12 * dense.amax(), "{i}");
+        }
+    }
+
+    #[test]
+    fn the_jacobian_in_closed_form_matches_differences() {
+        // Every block of a zigzag, uncapped and with caps of 6 m/s on every other waypoint, at
+        // the shooting's start from the certified segments of a cautious start and at five
+        // random points around it (each unknown moved by up to 20 % and 0.005; the cap
+        // multipliers zero in two of them): the closed form against the differences of the
+        // residuals (forward with steps of 1e-8 of each unknown's scale in the costates and the
+        // time, central with 1e-6 in the rest). They agree to 8e-8 of the block's largest entry
+        // at worst, the differences' truncation error (~1e-8 times the curvature); allowed 1e-6.
+        use crate::waypoints::tests::{uniform, zigzag};
+        let mut rand = uniform(99);
+        for capped in [false, true] {
+            let mut p = zigzag();
+            if capped {
+                for (k, c) in p.speed_caps.iter_mut().enumerate() {
+                    if k % 2 == 1 {
+                        *c = 6.0;
+                    }
+                }
+            }
+            let v = crate::waypoints::starts::cautious_start(&p);
+            let never = std::sync::atomic::AtomicBool::new(false);
+            let (_, segs) = p.evaluate(&v, None, Halt::caller(&never)).unwrap();
+            let s = Shooting::new(&p, &v, &segs);
+            let x0 = s.start(&v, &segs);
+            for trial in 0..6 {
+                let x: Vec<f64> = x0
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &a)| {
+                        if trial == 0 {
+                            a
+                        } else if k % BLOCK == 10 && trial % 2 == 0 {
+                            0.0
+                        } else {
+                            a * (1.0 + 0.4 * rand()) + 0.01 * rand()
+                        }
+                    })
+                    .collect();
+                for i in 0..s.m {
+                    let (Some(ours), Some(fd)) =
+                        (s.jacobian_block(&x, i), s.jacobian_by_differences(&x, i))
+                    else {
+                        panic!("block {i} not formed");
+                    };
+                    let top = fd.iter().flatten().fold(0.0_f64, |m, a| m.max(a.abs()));
+                    for r in 0..s.rows(i) {
+                        for c in s.unknown_columns(i) {
+                            let err = (ours[r][c] - fd[r][c]).abs();
+                            assert!(
+                                err <= 1e-6 * top,
+                                "capped {capped} trial {trial} block {i} ({r}, {c}): {} vs {}",
+                                ours[r][c],
+                                fd[r][c]
+                            );
+                        }
+                    }
+                }
+            }
         }
     }
 }

@@ -19,7 +19,7 @@ pub(super) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
-fn zigzag() -> WaypointProblem {
+pub(super) fn zigzag() -> WaypointProblem {
     let mut w = Vec::new();
     for j in 0..3 {
         for k in 0..4 {
