@@ -41,11 +41,12 @@ const OFFSET: usize = 4;
 /// velocity and multiplier, its own segment's seven unknowns, its next velocity and multiplier
 /// and the next segment's `q₀` (3).
 const SPAN: usize = 18;
-/// Half-bandwidth of `JᵀJ`: 13, not `SPAN − 1`. A block's rows couple its columns 13 apart at
-/// most: the end state couples the previous velocity (local 0–2) with the next (11–13), and
-/// the costate's jump `q₀` (4–6) with the next segment's (15–17); no row reads both ends of
-/// the span, nor the previous multiplier (3).
-const BAND: usize = 13;
+/// Half-bandwidth of `JᵀJ`: 11, not `SPAN − 1`. No row of a block couples columns further
+/// apart: the end velocity's row `r` reads the previous velocity's component `r` (local
+/// column `r`), the costates and the time (4–10) and the next velocity's component `r`
+/// (`11 + r`); the jump's row `r` reads `q₀`'s component `r` (`4 + r`) and the next `q₀`'s
+/// (`15 + r`); the rest lie between (the test checks it on every block).
+const BAND: usize = 11;
 /// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps): from a
 /// stall far from the optimum it converges only linearly at first (a 402-waypoint grid from
 /// its cheap start's stall, 15 s slower than the optimum, takes about 30).
@@ -386,12 +387,8 @@ impl<'a> Shooting<'a> {
                 let g1 = BLOCK * i + c1 - OFFSET;
                 jtf[g1] += grad[c1];
                 let out = &mut jtj[g1];
-                for c2 in cols.start..=c1 {
-                    if c1 - c2 <= BAND {
-                        out[c1 - c2] += gram[c1][c2];
-                    } else {
-                        debug_assert!(gram[c1][c2] == 0.0, "JᵀJ wider than its band");
-                    }
+                for c2 in cols.start.max(c1.saturating_sub(BAND))..=c1 {
+                    out[c1 - c2] += gram[c1][c2];
                 }
             }
         }
@@ -647,7 +644,8 @@ fn put(jb: &mut JacobianBlock, r0: usize, c0: usize, m: &Mat3, scale: f64) {
     }
 }
 
-/// A block's `JᵀJ` (full, `[column][column]`) and `JᵀF` over its local columns.
+/// A block's `JᵀJ` (`[column][column]`, within [`BAND`] below the diagonal; zero elsewhere) and
+/// `JᵀF` over its local columns.
 type BlockProducts = ([[f64; SPAN]; SPAN], [f64; SPAN]);
 
 /// [`BlockProducts`] of the Jacobian rows `jb` (the first `f.len()` of them) and residuals `f`.
@@ -657,7 +655,8 @@ fn block_products(jb: &JacobianBlock, f: &[f64]) -> BlockProducts {
     for (row, &fr) in jb.iter().zip(f) {
         for (c1, &a) in row.iter().enumerate() {
             grad[c1] += a * fr;
-            for (g, &b) in gram[c1].iter_mut().zip(row) {
+            let lo = c1.saturating_sub(BAND);
+            for (g, &b) in gram[c1][lo..=c1].iter_mut().zip(&row[lo..=c1]) {
                 *g += a * b;
             }
         }
@@ -867,6 +866,12 @@ mod tests {
                     else {
                         panic!("block {i} not formed");
                     };
+                    // No row couples columns more than BAND apart (JᵀJ's band).
+                    for c1 in 0..SPAN {
+                        for c2 in 0..c1.saturating_sub(BAND) {
+                            assert!(ours.iter().all(|row| row[c1] * row[c2] == 0.0), "{c1} {c2}");
+                        }
+                    }
                     let top = fd.iter().flatten().fold(0.0_f64, |m, a| m.max(a.abs()));
                     for r in 0..s.rows(i) {
                         for c in s.unknown_columns(i) {
