@@ -201,15 +201,13 @@ def test_caps_hold_and_are_active_with_kkt_signs(plans):
 
 
 def _tilted_row() -> np.ndarray:
-    """16 waypoints 10 m apart on a line climbing at 60°, for the paper's drone (which barely hovers): the
+    """30 waypoints 10 m apart on a line climbing at 75°, for the paper's drone (which barely hovers): the
     cheap starts stall there (no descent, and the polish from their stall does not converge), the NLP's
-    start does not. (Rows for pmm's drone climbing at 10° and 20° stalled too, until the polish's damped
-    steps were cut back before more damping, and it came after fewer halvings.)"""
-    a = np.radians(60.0)
-    return np.array([[10.0 * i * np.cos(a), 0.0, 20.0 + 10.0 * i * np.sin(a)] for i in range(16)])
-
-
-PMM = {"accel_max": 34.32, "gravity": (0.0, 0.0, -9.8066)}
+    start does not. (A row of 16 waypoints at 60° stalled too, until the polish came after two halvings of
+    a line search instead of four; rows for pmm's drone climbing at 10° and 20° until its damped steps
+    were cut back before more damping.)"""
+    a = np.radians(75.0)
+    return np.array([[10.0 * i * np.cos(a), 0.0, 20.0 + 10.0 * i * np.sin(a)] for i in range(30)])
 
 
 def test_a_start_that_does_not_converge_falls_back_to_the_nlp():

@@ -48,11 +48,15 @@ const MAX_POLISHES: usize = 2;
 /// segment flown at one constant full thrust (flat in `T` there) moved it by up to 7e-12 on the
 /// collinear rows of 2 to 50 waypoints (with 1e-12, 14 of their 147 plans stopped uncertified).
 const SAME_TIME: f64 = 1e-10;
-/// Halvings of a line search before a polish is tried, while one remains (a step of 1/16 of
-/// Newton's). With 10, as before, the first iteration on a grid spent ten evaluations before its
-/// polish, and the climbing rows of `benches/bench_rows.py` needed the NLP fallback 27 times in
-/// 72 (now 2); the pmm tracks take the same iterations either way (their steps need fewer).
-const TRIALS_BEFORE_POLISH: usize = 4;
+/// Halvings of a line search before a polish is tried, while one remains (a step of 1/4 of
+/// Newton's). With the shooting's Jacobian in closed form the polish costs about one Newton
+/// iteration's evaluations on a track, and it converges where Newton would take many short steps:
+/// with 2 instead of 4, 600 of 600 seeded random plans converge (598), every climbing row of
+/// `benches/bench_rows.py` from the cheap start (70 of 72), the hypotrochoid track in 6
+/// evaluations (20) and the race in 5 (14), with the same totals to 2e-11. With 1, one random
+/// plan and one climbing row stalled. (With 10, long ago, a grid's first iteration spent ten
+/// evaluations before its polish.)
+const TRIALS_BEFORE_POLISH: usize = 2;
 
 /// Whether [`WaypointProblem::solve_all`] may take a segment of `near` as the solve of an
 /// identical problem: only where `near` holds certified solves (a previous plan's), never the

@@ -369,18 +369,19 @@ fn lockstep(p: &WaypointProblem, settings: &OptimizerSettings) -> OptimizedPlan 
 fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
     // The two runs advance on two threads at their own pace; the plan must not depend on
     // that: the same velocities, bit for bit, as lockstep rounds, on problems where the
-    // racing line wins (the zigzag), where the cautious start does (a strong drone), where
-    // both stop without converging (a 3-iteration budget, and a weak drone's dense survey).
+    // racing line wins (the zigzag, and a weak drone's dense survey), where the cautious start
+    // does (a stronger drone: 20 m/s², converged in two iterations), and where both stop
+    // without converging (that drone with a budget of one iteration).
     let budget = OptimizerSettings {
-        max_iterations: 3,
+        max_iterations: 1,
         ..Default::default()
     };
-    let mut open = zigzag();
-    open.accel_max = 40.0;
+    let mut stronger = zigzag();
+    stronger.accel_max = 20.0;
     let cases = [
         (zigzag(), OptimizerSettings::default()),
-        (open, OptimizerSettings::default()),
-        (zigzag(), budget),
+        (stronger.clone(), OptimizerSettings::default()),
+        (stronger, budget),
         (long_zigzag(3), OptimizerSettings::default()),
     ];
     let mut winners = Vec::new();
