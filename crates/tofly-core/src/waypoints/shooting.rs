@@ -16,8 +16,8 @@
 //! With unknowns `(q₀ᵢ, pᵢ, Tᵢ)` per segment and the interior velocities, that is a square
 //! system, block banded in segment order. A constant-thrust segment is just `q ∥ d` there,
 //! a point like any other, where the velocities see a kink. Levenberg–Marquardt solves it
-//! from the stalled plan, with a central-difference Jacobian of the closed-form end states
-//! ([`Segment::sample`]) and a banded Cholesky solve. The caller re-solves every segment
+//! from the stalled plan, with the Jacobian of the closed-form end states ([`Segment::sample`])
+//! in closed form too ([`Shooting::jacobian_block`]) and a banded Cholesky solve. The caller re-solves every segment
 //! with the certified solver, warm-started from these costates, and keeps the result only if
 //! it verifies and does not raise the total.
 
@@ -27,9 +27,9 @@ use crate::line_integrals::{line_moments, plane_support_moments, LineMoments};
 use crate::parallel::MIN_PER_TASK;
 use crate::{Problem, Segment, Vec3};
 use nalgebra::{Matrix3, Matrix3x2, Vector2};
+use rayon::prelude::*;
 
 type Mat3 = Matrix3<f64>;
-use rayon::prelude::*;
 
 /// Unknowns (and residuals) per segment but the last: `q₀` (3), `p` (3), `T`, the next
 /// waypoint's velocity (3) and its cap's multiplier; the last segment has neither (7).
@@ -62,16 +62,14 @@ const TIME_STEP: f64 = 2.0;
 /// by 1e-12 of each leg and the costates jump by 1e-12 of `1/accel_max`, three orders below
 /// the segments' verification and the optimiser's tolerance.
 const RESIDUAL_TOL: f64 = 1e-12;
-/// Central-difference step, relative to each unknown's scale: the closed forms are accurate
-/// to about 1e-15 of their terms, so the derivatives are to about 1e-9, which keeps
-/// Levenberg–Marquardt converging fast to `RESIDUAL_TOL`. For the columns that leave the
-/// thrust's moments alone (velocities, multipliers, the next costate), which cost little.
+/// The tests' difference Jacobian ([`Shooting::jacobian_by_differences`], the reference of the
+/// closed form): its central step, relative to each unknown's scale, for the columns that
+/// leave the thrust's moments alone (velocities, multipliers, the next costate). The closed
+/// forms are accurate to about 1e-15 of their terms, so these derivatives are to about 1e-9.
 #[cfg(test)]
 const FD_STEP: f64 = 1e-6;
-/// Forward-difference step of the costates and the time, which move the moments (one
-/// evaluation a column instead of two): about √ε, so truncation and rounding each err by
-/// about 1e-8 of a derivative. Levenberg–Marquardt then converges linearly at about that rate
-/// near the root, which costs no step on the way to `RESIDUAL_TOL` in the grids measured.
+/// The tests' forward step for the costates and the time, which move the moments: about √ε,
+/// so truncation and rounding each err by about 1e-8 of a derivative.
 #[cfg(test)]
 const FORWARD_STEP: f64 = 1e-8;
 /// A segment flies one constant full thrust (the tip of its reachable set) when its mean
@@ -363,10 +361,9 @@ impl<'a> Shooting<'a> {
         }
     }
 
-    /// `JᵀJ` (band, lower: `jtj[k][d] = (JᵀJ)[k][k − d]`) and `JᵀF`, with the Jacobian by
-    /// differences, block by block (forward in the costates and the time, central in the
-    /// rest: [`FORWARD_STEP`], [`FD_STEP`]). Each block's own products are formed beside its
-    /// Jacobian (dense, on contiguous rows), and only their sums are scattered into the band.
+    /// `JᵀJ` (band, lower: `jtj[k][d] = (JᵀJ)[k][k − d]`) and `JᵀF`, with the Jacobian block by
+    /// block ([`Shooting::jacobian_block`]). Each block's products are formed beside its
+    /// Jacobian, on the workers, and only their sums are scattered into the band.
     fn normal_equations(&self, x: &[f64], f: &[f64]) -> Option<(Vec<[f64; BAND + 1]>, Vec<f64>)> {
         let products: Vec<Option<BlockProducts>> = (0..self.m)
             .into_par_iter()
@@ -408,6 +405,13 @@ impl<'a> Shooting<'a> {
     /// `u⊥u⊥ᵀ` plus the plane's normal `nnᵀ`, so `S_k = B Q_k Bᵀ + nnᵀ tr Q_k` with the plane's
     /// moments `Q_k` ([`plane_support_moments`]). The other rows are linear in the unknowns
     /// but for `‖q₀‖` in `H` and the cap's terms. `None` if the time is not positive.
+    ///
+    /// Where the line passes exactly through the origin (`q` vanishes in the segment: `q₀ = 0`,
+    /// `q(T) = 0`, a switch of the thrust inside it), the moments have no derivative; the
+    /// entries are then those of `δ` floored at 1e-14 of the line's size
+    /// ([`plane_support_moments`]) and `‖q₀‖`'s derivative at `q₀ = 0` is taken as 0: finite,
+    /// a regularised choice rather than a derivative (the difference Jacobian this replaces
+    /// regularised by its step instead).
     fn jacobian_block(&self, x: &[f64], i: usize) -> Option<JacobianBlock> {
         let local = self.local(x, i);
         let am = self.p.accel_max;
@@ -656,6 +660,10 @@ fn block_products(jb: &JacobianBlock, f: &[f64]) -> BlockProducts {
         for (c1, &a) in row.iter().enumerate() {
             grad[c1] += a * fr;
             let lo = c1.saturating_sub(BAND);
+            debug_assert!(
+                a == 0.0 || row[..lo].iter().all(|&b| b == 0.0),
+                "a row couples columns more than BAND apart"
+            );
             for (g, &b) in gram[c1][lo..=c1].iter_mut().zip(&row[lo..=c1]) {
                 *g += a * b;
             }
@@ -698,7 +706,7 @@ fn columns_of(band: &[[f64; BAND + 1]], col: &mut Vec<[f64; BAND + 1]>) {
 /// Solves `M x = rhs` for the symmetric positive definite `M` given by its band's columns
 /// (`col[j][d] = M[j + d][j]`, `d ≤ BAND`, [`columns_of`]), factorising it in place (into
 /// `col[j][d] = L[j + d][j]` below the diagonal and `col[j][0] = 1 / L[j][j]`, so that the
-/// substitutions multiply); `None` if a pivot is not positive.
+/// substitutions multiply); `None` if a pivot is not positive and finite.
 ///
 /// Column by column: each column of the factor updates the next ones by contiguous
 /// multiply-subtracts, with no running sums to wait on.
@@ -706,7 +714,7 @@ fn banded_cholesky_solve(col: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Opti
     let n = col.len();
     for j in 0..n {
         let pivot = col[j][0];
-        if pivot.is_nan() || pivot <= 0.0 {
+        if !(pivot > 0.0 && pivot.is_finite()) {
             return None;
         }
         let inv = 1.0 / pivot.sqrt();
@@ -786,21 +794,54 @@ mod tests {
 
     #[test]
     fn the_banded_cholesky_solves_against_a_dense_solve() {
-        // A random SPD band matrix (B Bᵀ plus the identity, B banded) of 40 unknowns, solved
-        // here and by nalgebra's dense Cholesky: they agree to rounding (1e-12 of the
-        // solution; the matrix's condition number is below 1e3).
-        let n = 40;
+        // Random SPD band matrices (B Bᵀ plus the identity, B banded) of 1 to 40 unknowns (a
+        // plan of one or two segments has 7 or 18; 11 and 12 are the band and one past it),
+        // solved here, reusing one buffer, and by nalgebra's dense Cholesky: they agree to
+        // rounding (1e-12 of the solution; the condition numbers are below 1e3).
         let mut rand = crate::waypoints::tests::uniform(12345);
-        let mut b = nalgebra::DMatrix::<f64>::zeros(n, n);
-        for i in 0..n {
-            for j in i.saturating_sub(BAND)..=i {
-                b[(i, j)] = rand();
+        let mut col = Vec::new();
+        for n in [1, 2, 7, 11, 12, 18, 40] {
+            let mut b = nalgebra::DMatrix::<f64>::zeros(n, n);
+            for i in 0..n {
+                for j in i.saturating_sub(BAND)..=i {
+                    b[(i, j)] = rand();
+                }
+            }
+            // B Bᵀ keeps the band of the lower-triangular B (its entries (i, i − d), d ≤ BAND,
+            // the outermost nonzero): the full band is exercised.
+            let m = &b * b.transpose() + nalgebra::DMatrix::<f64>::identity(n, n);
+            let rhs: Vec<f64> = (0..n).map(|_| rand()).collect();
+            columns_of(&lower_band(&m), &mut col);
+            let ours = banded_cholesky_solve(&mut col, rhs.clone()).unwrap();
+            let dense = m
+                .cholesky()
+                .unwrap()
+                .solve(&nalgebra::DVector::from_vec(rhs));
+            for i in 0..n {
+                assert!(
+                    (ours[i] - dense[i]).abs() <= 1e-12 * dense.amax(),
+                    "{n}: {i}"
+                );
             }
         }
-        // B B^T keeps the band of the lower-triangular B (its entries (i, i − d), d ≤ BAND, the
-        // outermost nonzero): the full band is exercised.
-        let m = &b * b.transpose() + nalgebra::DMatrix::<f64>::identity(n, n);
-        let rhs: Vec<f64> = (0..n).map(|_| rand()).collect();
+        // Not positive definite (a negative eigenvalue), and pivots NaN or infinite: refused.
+        let indefinite = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+        let mut bad = vec![indefinite];
+        for v in [f64::NAN, f64::INFINITY, 0.0, -1.0] {
+            bad.push(nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, v]));
+        }
+        for m in bad {
+            columns_of(&lower_band(&m), &mut col);
+            assert!(
+                banded_cholesky_solve(&mut col, vec![1.0, 1.0]).is_none(),
+                "{m}"
+            );
+        }
+    }
+
+    /// The lower band (`band[k][d] = m[k][k − d]`) of a dense symmetric matrix.
+    fn lower_band(m: &nalgebra::DMatrix<f64>) -> Vec<[f64; BAND + 1]> {
+        let n = m.nrows();
         let mut band = vec![[0.0; BAND + 1]; n];
         for (i, row) in band.iter_mut().enumerate() {
             for (d, slot) in row.iter_mut().enumerate() {
@@ -809,16 +850,7 @@ mod tests {
                 }
             }
         }
-        let mut col = Vec::new();
-        columns_of(&band, &mut col);
-        let ours = banded_cholesky_solve(&mut col, rhs.clone()).unwrap();
-        let dense = m
-            .cholesky()
-            .unwrap()
-            .solve(&nalgebra::DVector::from_vec(rhs));
-        for i in 0..n {
-            assert!((ours[i] - dense[i]).abs() <= 1e-12 * dense.amax(), "{i}");
-        }
+        band
     }
 
     #[test]
@@ -887,5 +919,85 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Every entry of the closed form against the differences, on the unknown columns of every
+    /// block, within `tol` of each block's largest entry.
+    fn assert_jacobian_matches(s: &Shooting<'_>, x: &[f64], tol: f64, what: &str) {
+        for i in 0..s.m {
+            let (Some(ours), Some(fd)) = (s.jacobian_block(x, i), s.jacobian_by_differences(x, i))
+            else {
+                panic!("{what}: block {i} not formed");
+            };
+            let top = fd.iter().flatten().fold(0.0_f64, |m, a| m.max(a.abs()));
+            for r in 0..s.rows(i) {
+                for c in s.unknown_columns(i) {
+                    let err = (ours[r][c] - fd[r][c]).abs();
+                    assert!(
+                        err <= tol * top,
+                        "{what}: block {i} ({r}, {c}): {} vs {}",
+                        ours[r][c],
+                        fd[r][c]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_jacobian_holds_on_active_caps_beyond_them_and_at_the_kink() {
+        // The zigzag with caps of 3 m/s on every other waypoint, its system solved by
+        // Levenberg–Marquardt: caps active with positive multipliers (asserted), where the cap's
+        // row is smooth; then with each capped speed 10 % over its cap. Tolerance as in the
+        // test above (the differences' truncation, 1e-8 of the curvature; allowed 1e-6).
+        use crate::waypoints::tests::zigzag;
+        let mut p = zigzag();
+        for (k, c) in p.speed_caps.iter_mut().enumerate() {
+            if k % 2 == 1 {
+                *c = 3.0;
+            }
+        }
+        let v = crate::waypoints::starts::cautious_start(&p);
+        let never = std::sync::atomic::AtomicBool::new(false);
+        let halt = Halt::caller(&never);
+        let (_, segs) = p.evaluate(&v, None, halt).unwrap();
+        let s = Shooting::new(&p, &v, &segs);
+        let mut x = s.start(&v, &segs);
+        assert!(s.levenberg_marquardt(&mut x, halt).unwrap() <= RESIDUAL_TOL);
+        let active: Vec<usize> = (0..s.m - 1)
+            .filter(|&i| s.capped[i + 1] && x[BLOCK * i + 10] > 1e-3)
+            .collect();
+        assert!(active.len() >= 2, "{active:?}");
+        assert_jacobian_matches(&s, &x, 1e-6, "solved");
+        let mut over = x.clone();
+        for i in 0..s.m - 1 {
+            if s.capped[i + 1] {
+                for k in 7..10 {
+                    over[BLOCK * i + k] *= 1.1;
+                }
+            }
+        }
+        assert_jacobian_matches(&s, &over, 1e-6, "over the caps");
+
+        // At the kink of Fischer–Burmeister's function (μ = 0 on the cap exactly) the cap's
+        // row is the element along (1, 1)/√2 of its generalised Jacobian.
+        let i = active[0];
+        let mut kink = x.clone();
+        kink[BLOCK * i + 7..BLOCK * i + 10].copy_from_slice(&[3.0, 0.0, 0.0]);
+        kink[BLOCK * i + 10] = 0.0;
+        let jb = s.jacobian_block(&kink, i).unwrap();
+        // (The same arithmetic as the code's: equal to rounding, 1e-15.)
+        let e = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
+        let want = [-e / 3.0, 0.0, 0.0, e];
+        for (k, w) in want.iter().enumerate() {
+            assert!((jb[10][11 + k] - w).abs() <= 1e-15, "column {}", 11 + k);
+        }
+
+        // Where the costate line passes through the origin (q₀ = 0) the entries are a
+        // regularised choice, but finite.
+        let mut origin = x.clone();
+        origin[BLOCK * i..BLOCK * i + 3].copy_from_slice(&[0.0; 3]);
+        let jb = s.jacobian_block(&origin, i).unwrap();
+        assert!(jb.iter().flatten().all(|a| a.is_finite()));
     }
 }

@@ -365,13 +365,38 @@ fn lockstep(p: &WaypointProblem, settings: &OptimizerSettings) -> OptimizedPlan 
     }
 }
 
+/// 30 waypoints 10 m apart climbing at 75° for a drone that barely hovers: the cheap starts
+/// stall there (`tests/planner/test_optimal.py` falls back to the NLP on it).
+fn climbing_row() -> WaypointProblem {
+    let a = 75f64.to_radians();
+    let w: Vec<Vec3> = (0..30)
+        .map(|i| {
+            Vec3::new(
+                10.0 * i as f64 * a.cos(),
+                0.0,
+                20.0 + 10.0 * i as f64 * a.sin(),
+            )
+        })
+        .collect();
+    let n = w.len();
+    WaypointProblem {
+        waypoints: w,
+        start_velocity: Vec3::zeros(),
+        end_velocity: Vec3::zeros(),
+        accel_max: 10.5,
+        gravity: Vec3::new(0.0, 0.0, -9.8),
+        speed_caps: vec![f64::INFINITY; n],
+    }
+}
+
 #[test]
 fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
     // The two runs advance on two threads at their own pace; the plan must not depend on
     // that: the same velocities, bit for bit, as lockstep rounds, on problems where the
     // racing line wins (the zigzag, and a weak drone's dense survey), where the cautious start
     // does (a stronger drone: 20 m/s², converged in two iterations), and where both stop
-    // without converging (that drone with a budget of one iteration).
+    // without converging (that drone with a budget of one iteration, and a long run: a row
+    // climbing at 75° that stalls, where the two runs interleave over many iterations).
     let budget = OptimizerSettings {
         max_iterations: 1,
         ..Default::default()
@@ -383,10 +408,19 @@ fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
         (stronger.clone(), OptimizerSettings::default()),
         (stronger, budget),
         (long_zigzag(3), OptimizerSettings::default()),
+        (climbing_row(), OptimizerSettings::default()),
     ];
     let mut winners = Vec::new();
     for (i, (p, settings)) in cases.iter().enumerate() {
         let want = lockstep(p, settings);
+        if i == 4 {
+            assert!(
+                want.stop != StopReason::Converged && want.iterations >= 5,
+                "{:?} after {}",
+                want.stop,
+                want.iterations
+            );
+        }
         let cautious = optimize_velocities(p, &cautious_start(p), settings).unwrap();
         winners.push((want.velocities == cautious.velocities, want.stop));
         for _ in 0..20 {
