@@ -545,6 +545,55 @@ def test_a_hinted_solve_that_fails_verification_gets_the_cold_answer():
         _assert_flies_to(seg, r0, v0, r1, v1, g, t, accel, tol=1e-8)
 
 
+@pytest.mark.parametrize(
+    "r0, v0, r1, v1, a, b, t, accel",
+    [
+        (
+            [114.99656357813576, -174.84482807333956, 55.84981602016471],
+            [3.2315048699501703, -7.3712946520857745, 1.52704786216606],
+            [116.57232783683195, -175.56383385206536, 52.510073242813476],
+            [3.215050106086399, 4.429794621777859, -15.19015606064442],
+            [5.053606779641542e-07, -6.682649535977168e-07, 5.243864080415177e-07],
+            [-0.0009808565111507784, 0.7033659232714213, -0.7108272757154479],
+            0.48887013170964827,
+            34.32,
+        ),
+        (
+            [4.439550021333591, -42.972447137209265, 32.72898028577549],
+            [17.041781905801045, 10.086881689828303, -3.2769622813453823],
+            [12.898091724465953, -40.40413628304548, 29.53296067001073],
+            [16.94685642263099, 0.23326460751505174, -9.565482158890603],
+            [-2.623780041789134e-07, 1.8209639476368045e-07, -3.0258891072600335e-07],
+            [-0.00953582132538378, -0.9898604302569024, -0.14172295764367357],
+            0.49772760388821646,
+            20.0,
+        ),
+    ],
+)
+def test_a_certified_answer_whose_costate_misses_by_a_hair_is_corrected(r0, v0, r1, v1, a, b, t, accel):
+    # Two goals just inside the tip (turning extremals with costates a of 1e-6, benches/bench_tip_hints.py's
+    # kind, as its sweep drew them): the certified iteration stopped at their minimum time, but its normal,
+    # ill-conditioned there, missed the end state by 1.4 and 2.3 times the tolerance: a SolverError for
+    # goals that the witness, integrated here by DOP853, reaches at t.
+    r0, v0, r1, v1, a, b = (np.array(x) for x in (r0, v0, r1, v1, a, b))
+    g = np.array([0.0, 0.0, -9.8])
+
+    def witness(s: float) -> np.ndarray:
+        w = b + a * (t - s)
+        return accel * w / np.linalg.norm(w)
+
+    r, v = integrate_thrust(witness, r0, v0, g, t)
+    # DOP853 here against the sweep's: both ~1e-12; 1e-9 of the leg and the speed is the solver's own.
+    leg, speed = np.linalg.norm(r1 - r0) + np.linalg.norm(v0) * t, np.linalg.norm(v1) + accel * t
+    assert np.linalg.norm(r - r1) <= 1e-9 * leg and np.linalg.norm(v - v1) <= 1e-9 * speed
+    cold = tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g)
+    warm = tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g, hint=cold)
+    for seg in (cold, warm):
+        # 1e-9: the solver's end-state tolerance, and DOP853's error is far below it.
+        assert seg.duration <= t * (1 + 1e-9), seg.duration
+        _assert_flies_to(seg, r0, v0, r1, v1, g, t, accel, tol=1e-8)
+
+
 def _constant_thrust_goal(rng: np.random.Generator, a: float, g: np.ndarray, extent: float) -> tuple:
     """A random goal that one constant full thrust ``a`` reaches in ``t``: (t, r0, v0, r1, v1)."""
     d = rng.normal(size=3)

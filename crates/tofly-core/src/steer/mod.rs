@@ -11,7 +11,8 @@
 //!    a quadratic lower bound of `φ_μ`. `μ` is first the normal predicted for the next time
 //!    by a linearised joint Newton step in `(λ, T)`, else `λ_k` itself, continued with an
 //!    extrapolated normal ([`continuation`]); the next gauge solve starts from it.
-//! 4. Check the end state of the resulting segment against the goal ([`verify`]).
+//! 4. Check the end state of the resulting segment against the goal ([`verify`]); where it
+//!    misses by a hair, correct the costates at the certified time first ([`refine`]).
 //!
 //! Every iterate is a proven lower bound, the sequence increases, and it cannot stop short
 //! of the first time at which the goal becomes reachable: it converges to the smallest root
@@ -23,6 +24,7 @@
 mod bounds;
 mod certificate;
 mod continuation;
+mod refine;
 mod scaling;
 mod verify;
 
@@ -566,7 +568,14 @@ impl Iteration {
             b,
             iterations: self.iterations,
         };
-        verify(&segment)?;
-        Ok(segment)
+        match verify(&segment) {
+            // The time is certified; a costate a hair off misses the goal by a little more
+            // than allowed beside the tip ([`refine`]): corrected at that time, if it then
+            // verifies.
+            Err(Error::Solver(miss)) => refine::refine(&segment)
+                .filter(|s| verify(s).is_ok())
+                .ok_or(Error::Solver(miss)),
+            checked => checked.map(|()| segment),
+        }
     }
 }
