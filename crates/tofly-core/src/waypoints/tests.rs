@@ -27,13 +27,18 @@ pub(super) fn zigzag() -> WaypointProblem {
             w.push(Vec3::new(x, j as f64 * 8.0, 10.0));
         }
     }
-    let n = w.len();
+    rest_to_rest(w, 10.5, Vec3::new(0.0, 0.0, -9.8))
+}
+
+/// The problem through `waypoints` from rest to rest, without caps.
+fn rest_to_rest(waypoints: Vec<Vec3>, accel_max: f64, gravity: Vec3) -> WaypointProblem {
+    let n = waypoints.len();
     WaypointProblem {
-        waypoints: w,
+        waypoints,
         start_velocity: Vec3::zeros(),
         end_velocity: Vec3::zeros(),
-        accel_max: 10.5,
-        gravity: Vec3::new(0.0, 0.0, -9.8),
+        accel_max,
+        gravity,
         speed_caps: vec![f64::INFINITY; n],
     }
 }
@@ -252,15 +257,7 @@ fn row() -> WaypointProblem {
     let w: Vec<Vec3> = (0..5)
         .map(|i| Vec3::new(10.0 * i as f64, 0.0, 20.0))
         .collect();
-    let n = w.len();
-    WaypointProblem {
-        waypoints: w,
-        start_velocity: Vec3::zeros(),
-        end_velocity: Vec3::zeros(),
-        accel_max: 34.32,
-        gravity: Vec3::new(0.0, 0.0, -9.8066),
-        speed_caps: vec![f64::INFINITY; n],
-    }
+    rest_to_rest(w, 34.32, Vec3::new(0.0, 0.0, -9.8066))
 }
 
 /// The largest one-sided decrease rate `−(F(v + h d) − F(v)) / h` of the total time over
@@ -371,22 +368,11 @@ fn climbing_row() -> WaypointProblem {
     let a = 75f64.to_radians();
     let w: Vec<Vec3> = (0..30)
         .map(|i| {
-            Vec3::new(
-                10.0 * i as f64 * a.cos(),
-                0.0,
-                20.0 + 10.0 * i as f64 * a.sin(),
-            )
+            let s = 10.0 * i as f64;
+            Vec3::new(s * a.cos(), 0.0, 20.0 + s * a.sin())
         })
         .collect();
-    let n = w.len();
-    WaypointProblem {
-        waypoints: w,
-        start_velocity: Vec3::zeros(),
-        end_velocity: Vec3::zeros(),
-        accel_max: 10.5,
-        gravity: Vec3::new(0.0, 0.0, -9.8),
-        speed_caps: vec![f64::INFINITY; n],
-    }
+    rest_to_rest(w, 10.5, Vec3::new(0.0, 0.0, -9.8))
 }
 
 #[test]
