@@ -594,6 +594,25 @@ def test_a_certified_answer_whose_costate_misses_by_a_hair_is_corrected(r0, v0, 
         _assert_flies_to(seg, r0, v0, r1, v1, g, t, accel, tol=1e-8)
 
 
+def test_a_correction_that_would_overshoot_is_cut_back():
+    # A turning goal whose costate line nearly passes through the origin at the start (b ~ 6e-5 a), where the
+    # end state is strongly nonlinear in the costates: the full Gauss-Newton step raised the velocity's miss
+    # (3.5e-8 -> 5.8e-8 m/s against 3.1e-8 allowed), and the goal raised SolverError in every build until the
+    # correction's steps were halved until they lower the miss (found by the second review's sweep). The
+    # answer must exist and, integrated by DOP853, reach the goal; its generator's witness flies 1.2254041 s.
+    r0, v0 = np.array([-84.0076182229216, 81.94584109606583, -70.03393785908601]), np.array(
+        [1.3597741140169581, 0.46155021520792716, -0.5261417364658093]
+    )
+    r1, v1 = np.array([-79.51428837057234, 88.5560068599655, -64.58461348710179]), np.array(
+        [5.973855674828867, 10.32699723407735, 9.420063943280457]
+    )
+    g, accel = np.array([0.0, 0.0, -9.8]), 20.0
+    seg = tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g)
+    # 1e-9: the solver's end-state tolerance and the witness's time's rounding.
+    assert seg.duration <= 1.2254041329856789 * (1 + 1e-9), seg.duration
+    _assert_flies_to(seg, r0, v0, r1, v1, g, seg.duration, accel, tol=1e-8)
+
+
 def _constant_thrust_goal(rng: np.random.Generator, a: float, g: np.ndarray, extent: float) -> tuple:
     """A random goal that one constant full thrust ``a`` reaches in ``t``: (t, r0, v0, r1, v1)."""
     d = rng.normal(size=3)

@@ -108,7 +108,9 @@ pub fn steer(problem: &Problem) -> Result<Segment, Error> {
 /// seeded sweep of `benches/bench_tip_hints.py` 2 of 20,000 near-tip goals still come out
 /// slower than cold, by about 2e-6 of `T`; 7 come out faster, flying the tip's constant thrust
 /// to within the verification's tolerance (1e-9 of the goal's scales) where the cold answer
-/// loops to reach the goal exactly.
+/// loops to reach the goal exactly. With `--seed 21` one of the 20,000 hinted answers is 8.5
+/// times the cold one's time (found by a review, not yet explained): beside the tip, a hinted
+/// answer is verified but not certified minimal; solve cold where that matters.
 pub fn steer_with_hint(problem: &Problem, hint: &Segment) -> Result<Segment, Error> {
     let usable = hint.duration > 0.0
         && hint.a.iter().chain(hint.b.iter()).all(|x| x.is_finite())
@@ -569,12 +571,12 @@ impl Iteration {
             iterations: self.iterations,
         };
         match verify(&segment) {
-            // The time is certified; a costate a hair off misses the goal by a little more
-            // than allowed beside the tip ([`refine`]): corrected at that time, if it then
+            // A cold run's time is certified; a costate a hair off misses the goal by a little
+            // more than allowed beside the tip ([`refine`]): corrected at that time, if it then
             // verifies.
-            Err(Error::Solver(miss)) => refine::refine(&segment)
-                .filter(|s| verify(s).is_ok())
-                .ok_or(Error::Solver(miss)),
+            Err(Error::Solver(miss)) if self.cold => {
+                refine::refine(&segment).ok_or(Error::Solver(miss))
+            }
             checked => checked.map(|()| segment),
         }
     }
