@@ -613,6 +613,28 @@ def test_a_correction_that_would_overshoot_is_cut_back():
     _assert_flies_to(seg, r0, v0, r1, v1, g, seg.duration, accel, tol=1e-8)
 
 
+def test_a_hint_that_flies_the_goal_never_gets_a_far_slower_answer():
+    # A goal 1e-9 of the leg off the tip (benches/bench_tip_hints.py --seed 21, goal 9956): one constant full
+    # thrust d reaches the unmoved goal in t, so T* is within rounding of t. Hinted with its own cold answer,
+    # the run's first root rounded past the sliver of times in which the goal is reachable and it answered
+    # 7.98 s, 9.5 times t. The witness here is the constant thrust itself.
+    r0 = np.array([83.00442638641415, -48.82671442371173, 11.99921703337106])
+    v0 = np.array([7.322894398003778, 36.22786500191095, -61.79602745176771])
+    r1 = np.array([88.18301909523045, -30.41192068528403, -44.50198945329664])
+    v1 = np.array([5.025993717513961, 7.68410849898763, -72.93692229453242])
+    d = np.array([-0.07979598460603851, -0.9916306672955763, -0.10149492854169186])
+    t, accel, g = 0.838714013420645, 34.32, np.array([0.0, 0.0, -9.8])
+    r, v = integrate_thrust(lambda s: accel * d, r0, v0, g, t)
+    # The goal is the constant thrust's end moved by 1e-9 of the leg (DOP853 ~1e-12 m).
+    assert np.linalg.norm(r - r1) <= 2e-9 * np.linalg.norm(r1 - r0) and np.linalg.norm(v - v1) <= 1e-9 * 80
+    cold = tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g)
+    warm = tofly.steer(r0, v0, r1, v1, accel_max=accel, gravity=g, hint=cold)
+    for seg in (cold, warm):
+        # 1e-6 of t: the sweep's "slower" threshold, far above the solver's rounding at the tip (1e-9).
+        assert seg.duration <= t * (1 + 1e-6), seg.duration
+        _assert_flies_to(seg, r0, v0, r1, v1, g, t, accel, tol=1e-8)
+
+
 def _constant_thrust_goal(rng: np.random.Generator, a: float, g: np.ndarray, extent: float) -> tuple:
     """A random goal that one constant full thrust ``a`` reaches in ``t``: (t, r0, v0, r1, v1)."""
     d = rng.normal(size=3)
