@@ -21,13 +21,16 @@
 //! minimum principle through every waypoint by multiple shooting in the costates, where the
 //! same conditions are smooth (`shooting.rs`); every segment is then solved again by the
 //! certified solver and the polish is kept only if it verifies and does not raise the total.
+//! In the race of the cheap starts, one run's first step is this polish from its start alone,
+//! where it often converges at once (`starts.rs`).
 //!
 //! Bounded work. A problem has at most [`MAX_WAYPOINTS`] waypoints and a run at most
 //! [`MAX_ITERATIONS`] Newton iterations; each iteration evaluates the total time (every
 //! segment solved) at most [`MAX_TRIALS`] times and the Hessian once. A run therefore solves
-//! at most `(1 + MAX_TRIALS · max_iterations) · (N − 1)` segments, plus at most two polishes
-//! of at most 300 Levenberg–Marquardt iterations (each 36 closed-form end states per segment
-//! and at most 12 trials), and [`optimize_velocities_from_cheap_starts`] runs two. The `_cancellable` variants stop
+//! at most `(1 + MAX_TRIALS · max_iterations) · (N − 1)` segments, plus at most three
+//! polishes (two, and a first step in a race's run) of at most 300 Levenberg–Marquardt
+//! iterations (each a closed-form Jacobian and at most 12 trials), and
+//! [`optimize_velocities_from_cheap_starts`] runs two. The `_cancellable` variants stop
 //! within one segment solve of a request (one Levenberg–Marquardt iteration in a polish) and
 //! return no partial plan.
 

@@ -9,7 +9,7 @@
 //! ([`Newton::newton_direction`]), backtracks on the projected path
 //! ([`Newton::line_search`]) and adapts the shift ([`Newton::accept`]).
 
-use super::shooting::polish;
+use super::shooting::{polish, MAX_STEPS};
 use super::stationarity::{snap, stationarity, SATURATION};
 use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use super::{CAP_ROUNDING, MAX_TRIALS};
@@ -48,6 +48,14 @@ const MAX_POLISHES: usize = 2;
 /// segment flown at one constant full thrust (flat in `T` there) moved it by up to 7e-12 on the
 /// collinear rows of 2 to 50 waypoints (with 1e-12, 14 of their 147 plans stopped uncertified).
 const SAME_TIME: f64 = 1e-10;
+/// Levenberg–Marquardt iterations of a run's first polish ([`Newton::polishing_first`]) at
+/// most. On the 600 plans of `benches/bench_random_plans.py`, 559 of the 598 first polishes
+/// converged, all but 3 of them within 36 iterations; of the other 39, 25 ran past 40 (7 to the
+/// limit of 300), and the 39 took as much time as the 559. Past this budget the run goes on
+/// with Newton's steps, from the polish's iterate if that lowered the total. With 25 the 600
+/// plans took as long in all, and the slowest took 8.8× its time in the previous build (4.1×
+/// with 40).
+const FIRST_POLISH_STEPS: usize = 40;
 /// Halvings of a line search before a polish is tried, while one remains (a step of 1/4 of
 /// Newton's). With the shooting's Jacobian in closed form the polish costs about one Newton
 /// iteration's evaluations on a track, and it converges where Newton would take many short steps:
@@ -294,6 +302,8 @@ pub(super) struct Newton {
     snaps: usize,
     /// Polishes tried ([`Newton::polish`]), at most [`MAX_POLISHES`].
     polishes: usize,
+    /// Whether the first iteration is a polish alone ([`Newton::polishing_first`]).
+    polish_first: bool,
     pub(super) stop: Option<StopReason>,
 }
 
@@ -337,8 +347,36 @@ impl Newton {
             evaluations: 1,
             snaps: 0,
             polishes: 0,
+            polish_first: false,
             stop: None,
         })
+    }
+
+    /// The run with its first iteration a polish alone, from the start itself: there the
+    /// multiple-shooting system often converges in a few Levenberg–Marquardt iterations where
+    /// Newton on the total time takes several steps (on the pmm tracks 8–10 iterations of the
+    /// system's, where the race had taken 2–7 Newton steps, two of them with a polish, in about
+    /// half the time: docs/benchmarks.md, "Session 12"). The polish's usual checks decide
+    /// whether it is taken; it runs at most [`FIRST_POLISH_STEPS`] iterations and does not
+    /// count against [`MAX_POLISHES`]. A run whose polish is not taken or does not converge
+    /// goes on with Newton's steps.
+    pub(super) fn polishing_first(mut self) -> Self {
+        self.polish_first = true;
+        self
+    }
+
+    /// Whether the iterate is stationary (the measure below the tolerance, or no interior
+    /// waypoint); the run is then converged. At the start, after no iteration.
+    pub(super) fn stop_if_stationary(
+        &mut self,
+        p: &WaypointProblem,
+        settings: &OptimizerSettings,
+    ) -> bool {
+        let done = self.stationarity <= settings.tolerance || p.waypoints.len() <= 2;
+        if done {
+            self.stop = Some(StopReason::Converged);
+        }
+        done
     }
 
     /// Steps until the run stops or `halt` is requested.
@@ -362,13 +400,21 @@ impl Newton {
         settings: &OptimizerSettings,
         halt: Halt<'_>,
     ) {
-        let n = p.waypoints.len();
-        if self.stationarity <= settings.tolerance || n <= 2 {
-            self.stop = Some(StopReason::Converged);
+        if self.stop_if_stationary(p, settings) {
             return;
         }
         if self.iterations >= settings.max_iterations {
             self.stop = Some(StopReason::MaxIterations);
+            return;
+        }
+        if self.polish_first && self.iterations == 0 {
+            self.iterations = 1;
+            let taken = self.polish(p, FIRST_POLISH_STEPS, halt);
+            // Not one of the MAX_POLISHES of the stalls.
+            self.polishes -= 1;
+            if taken && !halt.requested() && self.stationarity <= settings.tolerance {
+                self.stop = Some(StopReason::Converged);
+            }
             return;
         }
         if !self.model.has_curvature() {
@@ -396,7 +442,7 @@ impl Newton {
         let mut search = self.line_search(p, &direction, 0..first, halt);
         if matches!(search, Search::NoDescent) {
             // A snap or polish cut short by `halt` proves nothing: the run is discarded.
-            if self.snap(p, halt) || self.polish(p, halt) || halt.requested() {
+            if self.snap(p, halt) || self.polish(p, MAX_STEPS, halt) || halt.requested() {
                 return;
             }
             if short {
@@ -568,12 +614,12 @@ impl Newton {
     /// at most [`MAX_POLISHES`] times a run, if every speed stays within its cap and the
     /// total does not rise beyond its noise (or, where the system was not solved, falls
     /// beyond it: the run then goes on from a better start); returns whether it was taken.
-    fn polish(&mut self, p: &WaypointProblem, halt: Halt<'_>) -> bool {
+    fn polish(&mut self, p: &WaypointProblem, max_steps: usize, halt: Halt<'_>) -> bool {
         if self.polishes >= MAX_POLISHES {
             return false;
         }
         self.polishes += 1;
-        let Some(found) = polish(p, &self.velocities, &self.segments, halt) else {
+        let Some(found) = polish(p, &self.velocities, &self.segments, max_steps, halt) else {
             return false;
         };
         let mut v = found.velocities;

@@ -50,7 +50,7 @@ const BAND: usize = 11;
 /// Levenberg–Marquardt iterations at most (each one Jacobian and a few trial steps): from a
 /// stall far from the optimum it converges only linearly at first (a 402-waypoint grid from
 /// its cheap start's stall, 15 s slower than the optimum, takes about 30).
-const MAX_STEPS: usize = 300;
+pub(super) const MAX_STEPS: usize = 300;
 /// Trial steps per iteration at most, the damping raised fourfold after each.
 const MAX_TRIALS: usize = 12;
 /// Fractions of a damped step tried in turn before the damping grows (measured on the
@@ -90,15 +90,17 @@ pub(super) struct Polished {
     pub(super) solved: bool,
 }
 
-/// Multiple shooting from the plan `(v, segs)`. `None` if `halt` is requested or the first
-/// residuals cannot be formed; otherwise the last iterate, [`Polished::solved`] if the system
-/// is solved to [`RESIDUAL_TOL`] (every speed then within its cap and every cap's multiplier
+/// Multiple shooting from the plan `(v, segs)`, in at most `max_steps` Levenberg–Marquardt
+/// iterations (at most [`MAX_STEPS`]). `None` if `halt` is requested or the first residuals
+/// cannot be formed; otherwise the last iterate, [`Polished::solved`] if the system is solved
+/// to [`RESIDUAL_TOL`] (every speed then within its cap and every cap's multiplier
 /// non-negative, to that tolerance: the caps enter by the complementarity of each multiplier
 /// and its cap's slack).
 pub(super) fn polish(
     p: &WaypointProblem,
     v: &[Vec3],
     segs: &[Segment],
+    max_steps: usize,
     halt: Halt<'_>,
 ) -> Option<Polished> {
     // A waypoint capped at zero speed must stop there, where the cap's normal cone is all of
@@ -111,7 +113,7 @@ pub(super) fn polish(
     }
     let s = Shooting::new(p, v, segs);
     let mut x = s.start(v, segs);
-    let solved = s.levenberg_marquardt(&mut x, halt)? <= RESIDUAL_TOL;
+    let solved = s.levenberg_marquardt(&mut x, max_steps.min(MAX_STEPS), halt)? <= RESIDUAL_TOL;
     if halt.requested() {
         return None;
     }
@@ -554,14 +556,19 @@ impl<'a> Shooting<'a> {
     }
 
     /// Levenberg–Marquardt on the system from `x` (in place), until it is solved, no trial
-    /// step lowers the residual, [`MAX_STEPS`] or `halt`; the largest residual at the end.
+    /// step lowers the residual, `max_steps` or `halt`; the largest residual at the end.
     /// `None` if the residuals at `x` cannot be formed.
-    fn levenberg_marquardt(&self, x: &mut Vec<f64>, halt: Halt<'_>) -> Option<f64> {
+    fn levenberg_marquardt(
+        &self,
+        x: &mut Vec<f64>,
+        max_steps: usize,
+        halt: Halt<'_>,
+    ) -> Option<f64> {
         let mut f = self.residuals(x)?;
         let mut cost = norm2(&f);
         let mut damping = 1e-3;
         let mut work = Vec::new();
-        for _ in 0..MAX_STEPS {
+        for _ in 0..max_steps {
             if max_abs(&f) <= RESIDUAL_TOL || halt.requested() {
                 break;
             }
@@ -963,7 +970,7 @@ mod tests {
         let (_, segs) = p.evaluate(&v, None, halt).unwrap();
         let s = Shooting::new(&p, &v, &segs);
         let mut x = s.start(&v, &segs);
-        assert!(s.levenberg_marquardt(&mut x, halt).unwrap() <= RESIDUAL_TOL);
+        assert!(s.levenberg_marquardt(&mut x, MAX_STEPS, halt).unwrap() <= RESIDUAL_TOL);
         let active: Vec<usize> = (0..s.m - 1)
             .filter(|&i| s.capped[i + 1] && x[BLOCK * i + 10] > 1e-3)
             .collect();

@@ -107,9 +107,18 @@ pub(super) fn racing_line_start(p: &WaypointProblem) -> Vec<Vec3> {
 /// The race of [`super::optimize_velocities_from_cheap_starts`] on a validated problem;
 /// returns early, with a result to be discarded, once `cancel` is set.
 ///
+/// The cautious run's first step is a polish alone ([`Newton::polishing_first`]). On the pmm
+/// tracks it converges there, and the plan takes about half the time of the race without it,
+/// with the same totals to 2e-13 (docs/benchmarks.md, "Session 12"). Where it does not (rows
+/// climbing steeply for a drone that barely hovers), the racing line often wins. The racing
+/// line polishing first instead was slower on four of the five tracks, and both polishing
+/// first slower on all five.
+///
 /// The two runs advance on two threads, each at its own pace, and the result is the one that
 /// lockstep rounds would give: the run that converges in fewer Newton steps (the cautious one
-/// on a tie), else the smaller total. So it depends on step counts alone, never on timing.
+/// on a tie; a start that is already stationary converges at step 0, so that the cautious
+/// run's first polish never holds up a racing line that is optimal from its start), else the
+/// smaller total. So it depends on step counts alone, never on timing.
 /// A run stops as soon as it can no longer win: before a step that could only converge after
 /// the other run did, or, halted mid-step by the other, once that one converged at a step count
 /// its own current step cannot beat.
@@ -123,8 +132,8 @@ pub(super) fn from_cheap_starts(
     }
     let race = Race::default();
     let (a, b) = rayon::join(
-        || race.run(0, p, &cautious_start(p), settings, cancel),
-        || race.run(1, p, &racing_line_start(p), settings, cancel),
+        || race.run(0, p, &cautious_start(p), true, settings, cancel),
+        || race.run(1, p, &racing_line_start(p), false, settings, cancel),
     );
     let (a, b) = match (a, b) {
         (Ok(a), Ok(b)) => (a, b),
@@ -146,7 +155,12 @@ pub(super) fn from_cheap_starts(
 /// The lockstep rounds of the race for plans long enough that every evaluation already splits
 /// its segments across rayon's threads: there a run waiting on its own parallel work can be
 /// handed the other run whole (work stealing), and would then run it to its end unhalted. One
-/// iteration of each run per round, the two in parallel; the same plan as the race.
+/// iteration of each run per round, the two in parallel; the winner as in the race.
+///
+/// Neither run polishes first here: that job, on a rayon worker, can run for seconds on a
+/// long plan, and a worker of another thread's plan that takes it while it waits in a join
+/// could not return before it ends (with the racing line polishing first, Ctrl-C came 7.3 s
+/// late in `tests/core/test_interrupt.py`).
 fn lockstep(
     p: &WaypointProblem,
     settings: &OptimizerSettings,
@@ -162,6 +176,13 @@ fn lockstep(
         (Ok(run), Err(_)) | (Err(_), Ok(run)) => return Ok(run.run(p, settings, halt)),
         (Err(e), Err(_)) => return Err(e),
     };
+    // A start that is already stationary is the plan, the cautious one first (as in the race).
+    if a.stop_if_stationary(p, settings) {
+        return Ok(a.finish());
+    }
+    if b.stop_if_stationary(p, settings) {
+        return Ok(b.finish());
+    }
     loop {
         match (a.stop, b.stop) {
             (Some(StopReason::Converged), _) => return Ok(a.finish()),
@@ -216,14 +237,17 @@ impl Race {
         step < other || (k == 0 && step == other)
     }
 
-    /// Run `k` from `init` until it stops, is cancelled or can no longer win. A run that errs
-    /// at its start leaves the other to go on alone (it never converges, so it never halts the
-    /// other).
+    /// Run `k` from `init` (its first step a polish alone if `polish_first`) until it stops, is
+    /// cancelled or can no longer win. A start that is already stationary converges at step 0.
+    /// A run that errs at its start leaves the other to go on alone (it never converges, so it
+    /// never halts the other).
+    #[allow(clippy::too_many_arguments)]
     fn run(
         &self,
         k: usize,
         p: &WaypointProblem,
         init: &[Vec3],
+        polish_first: bool,
         settings: &OptimizerSettings,
         cancel: &AtomicBool,
     ) -> Result<Newton, Error> {
@@ -232,6 +256,13 @@ impl Race {
             lost: Some(&self.lost[k]),
         };
         let mut run = Newton::start(p, init, halt)?;
+        if polish_first {
+            run = run.polishing_first();
+        }
+        if run.stop_if_stationary(p, settings) {
+            self.converged(k, 0);
+            return Ok(run);
+        }
         let mut step = 0;
         while run.stop.is_none() && !halt.requested() {
             step += 1;
@@ -243,14 +274,19 @@ impl Race {
             }
             run.step(p, settings, halt);
             if run.stop == Some(StopReason::Converged) && !halt.requested() {
-                self.converged_at[k].store(step, Ordering::SeqCst);
-                // The other run's current step cannot win any more: halt it there.
-                let theirs = self.in_step[1 - k].load(Ordering::SeqCst);
-                if theirs > 0 && !Race::wins(1 - k, theirs, step) {
-                    self.lost[1 - k].store(true, Ordering::SeqCst);
-                }
+                self.converged(k, step);
             }
         }
         Ok(run)
+    }
+
+    /// Records that run `k` converged at `step`, and halts the other run if its current step
+    /// cannot win any more.
+    fn converged(&self, k: usize, step: usize) {
+        self.converged_at[k].store(step, Ordering::SeqCst);
+        let theirs = self.in_step[1 - k].load(Ordering::SeqCst);
+        if theirs > 0 && !Race::wins(1 - k, theirs, step) {
+            self.lost[1 - k].store(true, Ordering::SeqCst);
+        }
     }
 }

@@ -288,9 +288,21 @@ fn a_row_at_full_thrust_converges_at_the_kink_of_the_total_time() {
     let plan = optimize_velocities_from_cheap_starts(&p, &OptimizerSettings::default()).unwrap();
     assert_eq!(plan.stop, StopReason::Converged);
     assert!(plan.stationarity <= 1e-8, "{}", plan.stationarity);
-    // The costate jumps of the solves' own costates do not vanish at this optimum: the old
-    // measure stopped such plans at `no_descent`.
-    assert!(plan.projected_gradient > 0.1, "{}", plan.projected_gradient);
+    // The certified solves at the plan's velocities: their own costates jump at this optimum
+    // (the old measure stopped such plans at `no_descent`), and the measure at nonsmooth
+    // points still certifies it.
+    let (_, solved) = p
+        .evaluate(&plan.velocities, None, Halt::caller(&never()))
+        .unwrap();
+    let largest_jump = (1..solved.len())
+        .map(|i| {
+            (solved[i - 1].sensitivities().end_velocity + solved[i].sensitivities().start_velocity)
+                .norm()
+        })
+        .fold(0.0, f64::max);
+    assert!(largest_jump * p.accel_max > 0.1, "{largest_jump}");
+    let measure = super::stationarity::stationarity(&p, &plan.velocities, &solved).unwrap();
+    assert!(measure <= 1e-8, "{measure}");
     // The closed form: full thrust a = √(A² − g²) along the row, half the way accelerating
     // from rest and half braking to rest, T = 2 √(L / a) for the length L = 40 m.
     let a = (34.32f64.powi(2) - 9.8066f64.powi(2)).sqrt();
@@ -333,14 +345,28 @@ fn the_measure_at_the_kink_is_not_fooled_by_a_point_off_it() {
     assert!(rate > 1e-3, "descent rate {rate}");
 }
 
+/// The cautious run of the race: its first step a polish alone.
+fn cautious_run(p: &WaypointProblem, halt: Halt<'_>) -> Newton {
+    Newton::start(p, &cautious_start(p), halt)
+        .unwrap()
+        .polishing_first()
+}
+
 /// The lockstep rounds the race of the two cheap starts must reproduce, written out here on
 /// one thread: one step of each run per round, the cautious run checked first, else the
 /// smaller total once both stop.
 fn lockstep(p: &WaypointProblem, settings: &OptimizerSettings) -> OptimizedPlan {
     let cancel = never();
     let halt = Halt::caller(&cancel);
-    let mut a = Newton::start(p, &cautious_start(p), halt).unwrap();
+    let mut a = cautious_run(p, halt);
     let mut b = Newton::start(p, &super::starts::racing_line_start(p), halt).unwrap();
+    // A start already stationary converges at step 0.
+    if a.stop_if_stationary(p, settings) {
+        return a.finish();
+    }
+    if b.stop_if_stationary(p, settings) {
+        return b.finish();
+    }
     loop {
         match (a.stop, b.stop) {
             (Some(StopReason::Converged), _) => return a.finish(),
@@ -365,8 +391,21 @@ fn lockstep(p: &WaypointProblem, settings: &OptimizerSettings) -> OptimizedPlan 
 /// 30 waypoints 10 m apart climbing at 75° for a drone that barely hovers: the cheap starts
 /// stall there (`tests/planner/test_optimal.py` falls back to the NLP on it).
 fn climbing_row() -> WaypointProblem {
-    let a = 75f64.to_radians();
-    let w: Vec<Vec3> = (0..30)
+    climbing(30, 75.0)
+}
+
+/// Five waypoints 10 m apart in a row without gravity, from rest to rest.
+fn zero_g_row() -> WaypointProblem {
+    let w = (0..5)
+        .map(|i| Vec3::new(10.0 * i as f64, 0.0, 0.0))
+        .collect();
+    rest_to_rest(w, 34.32, Vec3::zeros())
+}
+
+/// `n` waypoints 10 m apart climbing at `degrees` for a drone that barely hovers (10.5 m/s²).
+fn climbing(n: usize, degrees: f64) -> WaypointProblem {
+    let a = degrees.to_radians();
+    let w: Vec<Vec3> = (0..n)
         .map(|i| {
             let s = 10.0 * i as f64;
             Vec3::new(s * a.cos(), 0.0, 20.0 + s * a.sin())
@@ -379,10 +418,12 @@ fn climbing_row() -> WaypointProblem {
 fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
     // The two runs advance on two threads at their own pace; the plan must not depend on
     // that: the same velocities, bit for bit, as lockstep rounds, on problems where the
-    // racing line wins (the zigzag, and a weak drone's dense survey), where the cautious start
-    // does (a stronger drone: 20 m/s², converged in two iterations), and where both stop
-    // without converging (that drone with a budget of one iteration, and a long run: a row
-    // climbing at 75° that stalls, where the two runs interleave over many iterations).
+    // racing line wins (a row of 6 climbing at 75°, where the cautious run's first polish is
+    // not taken and it converges only after 33 iterations), where the cautious start does
+    // (the zigzag, the stronger drone, a weak drone's dense survey: its first polish
+    // converges), and where both stop without converging (the stronger drone with a budget of
+    // one iteration, and a long run: a row of 30 climbing at 75° that stalls, where the two
+    // runs interleave over many iterations).
     let budget = OptimizerSettings {
         max_iterations: 1,
         ..Default::default()
@@ -395,6 +436,8 @@ fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
         (stronger, budget),
         (long_zigzag(3), OptimizerSettings::default()),
         (climbing_row(), OptimizerSettings::default()),
+        (climbing(6, 75.0), OptimizerSettings::default()),
+        (zero_g_row(), OptimizerSettings::default()),
     ];
     let mut winners = Vec::new();
     for (i, (p, settings)) in cases.iter().enumerate() {
@@ -407,7 +450,26 @@ fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
                 want.iterations
             );
         }
-        let cautious = optimize_velocities(p, &cautious_start(p), settings).unwrap();
+        let cautious =
+            cautious_run(p, Halt::caller(&never())).run(p, settings, Halt::caller(&never()));
+        if i == 6 {
+            // The racing line's start is the optimum already: accelerating at full thrust to
+            // the middle and braking, and the cautious run's first polish does not hold it up.
+            assert!(
+                want.velocities != cautious.velocities && want.iterations == 0,
+                "the racing line's start should win: {:?} after {}",
+                want.stop,
+                want.iterations
+            );
+        }
+        if i == 5 {
+            assert!(
+                want.velocities != cautious.velocities && want.stop == StopReason::Converged,
+                "the racing line should win: {:?} after {}",
+                want.stop,
+                want.iterations
+            );
+        }
         winners.push((want.velocities == cautious.velocities, want.stop));
         for _ in 0..20 {
             let got = optimize_velocities_from_cheap_starts(p, settings).unwrap();
