@@ -169,12 +169,15 @@ def check_segments(
     accel_max: float,
     samples: int,
     thrust_tol: float,
-    position_tol: F64,
+    position_tol: float,
+    position_rtol: float,
     velocity_rtol: float,
     velocity_floor: float,
 ) -> tuple[str, Any]:
     """Check exact segments as flown (the thrust norm at ``samples`` instants of each, ends included,
-    against ``accel_max (1 + thrust_tol)``; both end states of each against its waypoints): ``("ok",
+    against ``accel_max (1 + thrust_tol)``; both end states of each against its waypoints, within
+    ``max(position_tol, position_rtol ‖leg‖)`` m and ``max(velocity_rtol (‖v‖ + accel_max T),
+    velocity_floor)`` m/s): ``("ok",
     speeds)`` with the (N,) waypoint speeds as flown, ``("thrust", excess)`` or ``("missed", (segment,
     waypoint, position_miss, velocity_miss))``, the first miss in flight order."""
 def optimize_velocities(

@@ -12,12 +12,15 @@ follow the gravity vector given to :func:`tofly.steer` or :func:`tofly.plan`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from ._validate import positive_float, show
 from .errors import InvalidInputError
 
 __all__ = ["Limits"]
+
+#: The bounds of :class:`Limits` that may be left unset (None), each checked when set.
+_OPTIONAL_BOUNDS = ("max_speed", "max_climb", "max_descent", "max_tilt", "max_thrust_rate")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,13 +64,11 @@ class Limits:
     hover_ends: bool = False
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.name == "hover_ends":
-                continue
-            value = getattr(self, f.name)
-            if value is None and f.name != "accel_max":
-                continue
-            object.__setattr__(self, f.name, positive_float(f"Limits.{f.name}", value))
+        object.__setattr__(self, "accel_max", positive_float("Limits.accel_max", self.accel_max))
+        for name in _OPTIONAL_BOUNDS:
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, positive_float(f"Limits.{name}", value))
         if self.max_tilt is not None and self.max_tilt > 90:
             raise InvalidInputError(
                 f"Limits.max_tilt must be at most 90 degrees (a quadrotor cannot thrust downwards), "
@@ -84,8 +85,7 @@ class Limits:
     @property
     def is_ball(self) -> bool:
         """True when only ``accel_max`` is set: the paper's model, solved exactly."""
-        extra = (self.max_speed, self.max_climb, self.max_descent, self.max_tilt, self.max_thrust_rate)
-        return not self.hover_ends and all(x is None for x in extra)
+        return not self.hover_ends and all(getattr(self, name) is None for name in _OPTIONAL_BOUNDS)
 
     @property
     def state_limited(self) -> bool:

@@ -130,11 +130,7 @@ class NlpSettings:
     print_level: int = 0
 
     def __post_init__(self) -> None:
-        k = self.switching_points
-        if not is_integer(k) or not 1 <= k <= MAX_SWITCHING_POINTS:
-            raise InvalidInputError(
-                f"switching_points (K) must be an integer from 1 to {MAX_SWITCHING_POINTS}, got {k!r}"
-            )
+        check_switching_points(self.switching_points)
         if not is_real(self.tol) or not np.isfinite(self.tol) or self.tol <= 0:
             raise InvalidInputError(f"tol must be a positive finite number, got {self.tol!r}")
         if not is_integer(self.max_iter) or not 1 <= self.max_iter <= MAX_IPOPT_ITERATIONS:
@@ -143,6 +139,14 @@ class NlpSettings:
             )
         if not is_integer(self.print_level) or not 0 <= self.print_level <= 12:
             raise InvalidInputError(f"print_level must be an integer in 0..12, got {self.print_level!r}")
+
+
+def check_switching_points(k: object) -> None:
+    """InvalidInputError unless ``k`` is an integer from 1 to :data:`~tofly.defaults.MAX_SWITCHING_POINTS`."""
+    if not is_integer(k) or not 1 <= k <= MAX_SWITCHING_POINTS:  # type: ignore[operator]
+        raise InvalidInputError(
+            f"switching_points (K) must be an integer from 1 to {MAX_SWITCHING_POINTS}, got {k!r}"
+        )
 
 
 @dataclass(frozen=True)

@@ -50,7 +50,15 @@ from .direct import kinematic_bound
 from .direct_plan import plan_direct
 from .errors import InvalidInputError, SolverError
 from .limits import Limits
-from .nlp import NlpResult, NlpSettings, ProgressCallback, check_nlp_size, nlp_pieces, solve_waypoint_nlp
+from .nlp import (
+    NlpResult,
+    NlpSettings,
+    ProgressCallback,
+    check_nlp_size,
+    check_switching_points,
+    nlp_pieces,
+    solve_waypoint_nlp,
+)
 from .steering import check_up, check_velocity, limits_from
 from .trajectory import ExactTrajectory, OptimizerReport, PiecewiseThrustTrajectory, StopReason, Trajectory
 from .verify import limit_violation, verify
@@ -224,7 +232,7 @@ def _check_options(
         raise InvalidInputError(
             f"max_iterations must be an integer in 0..{MAX_NEWTON_ITERATIONS}, got {max_iterations!r}"
         )
-    NlpSettings(switching_points=switching_points)  # type: ignore[arg-type]  # checks K even when no NLP runs
+    check_switching_points(switching_points)  # even when no NLP runs
     if progress is not None and not callable(progress):
         raise InvalidInputError("progress must be callable or None")
 

@@ -40,20 +40,23 @@ def verify(traj: Trajectory, caps: np.ndarray) -> None:
     Waypoints within :data:`~tofly.defaults.WAYPOINT_TOL` (or 1e-12 of the segment's length, if
     larger); thrust norm at most ``accel_max (1 +`` :data:`~tofly.defaults.THRUST_TOL` ``)``.
     """
-    lengths = _norms(np.diff(traj.waypoints, axis=0))
-    tol = np.maximum(WAYPOINT_TOL, _WAYPOINT_RTOL * lengths)
     if isinstance(traj, ExactTrajectory):
-        speeds = _verify_segments(traj, tol)
+        speeds = _verify_segments(traj)
     elif isinstance(traj, PiecewiseThrustTrajectory):
-        speeds = _verify_pieces(traj, tol)
+        speeds = _verify_pieces(traj, _position_tol(traj.waypoints))
     elif isinstance(traj, RampThrustTrajectory):
-        speeds = _verify_ramps(traj, tol)
+        speeds = _verify_ramps(traj, _position_tol(traj.waypoints))
     else:
         raise TypeError(f"cannot verify a {type(traj).__name__}")
     over = speeds - caps
     if np.any(over > _CAP_RTOL * np.maximum(caps, 1.0)):
         i = int(np.argmax(over))
         raise SolverError(f"verification failed: speed {speeds[i]:.6g} m/s at waypoint {i} exceeds its cap")
+
+
+def _position_tol(waypoints: np.ndarray) -> np.ndarray:
+    """Each segment's waypoint tolerance: WAYPOINT_TOL, or 1e-12 of its length if larger."""
+    return np.maximum(WAYPOINT_TOL, _WAYPOINT_RTOL * _norms(np.diff(waypoints, axis=0)))
 
 
 def _norms(x: np.ndarray) -> np.ndarray:
@@ -67,7 +70,7 @@ def _check_thrust(thrust: np.ndarray, accel_max: float) -> None:
         raise SolverError(f"verification failed: thrust exceeds accel_max by {worst:.3e} (relative)")
 
 
-def _verify_segments(traj: ExactTrajectory, tol: np.ndarray) -> np.ndarray:
+def _verify_segments(traj: ExactTrajectory) -> np.ndarray:
     """Exact segments, sampled from themselves in Rust (:func:`tofly._core.check_segments`): the thrust at
     :data:`_SAMPLES_PER_SEGMENT` instants of each, ends included, then both end states of each against
     its waypoints; the waypoint speeds as flown."""
@@ -78,7 +81,8 @@ def _verify_segments(traj: ExactTrajectory, tol: np.ndarray) -> np.ndarray:
         accel_max=traj.accel_max,
         samples=_SAMPLES_PER_SEGMENT,
         thrust_tol=THRUST_TOL,
-        position_tol=tol,
+        position_tol=WAYPOINT_TOL,
+        position_rtol=_WAYPOINT_RTOL,
         velocity_rtol=_VELOCITY_RTOL,
         velocity_floor=_VELOCITY_FLOOR,
     )

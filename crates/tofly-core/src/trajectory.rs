@@ -30,8 +30,11 @@ pub struct Tolerances {
     pub samples: usize,
     /// Largest relative excess of a sampled thrust norm over `accel_max`.
     pub thrust: f64,
-    /// Largest miss of each segment's end positions from its waypoints (m), one per segment.
-    pub position: Vec<f64>,
+    /// Largest miss of a segment's end positions from its waypoints (m), ...
+    pub position: f64,
+    /// ... or this fraction of the segment's leg `‖w_{i+1} − w_i‖`, if larger (the end state
+    /// of a long segment is a sum of terms of its length's size, each rounded).
+    pub position_relative: f64,
     /// Largest miss of an end velocity, relative to the segment's speed scale
     /// `‖v_waypoint‖ + accel_max T`, ...
     pub velocity_relative: f64,
@@ -122,8 +125,8 @@ impl Trajectory {
     /// instants of every segment (ends included) against `accel_max`, then both end states of
     /// every segment against its two waypoints.
     ///
-    /// Errors ([`Error::InvalidInput`]): fewer than two samples, or `waypoints`,
-    /// `velocities` or `tol.position` not of one more (one) entry than there are segments.
+    /// Errors ([`Error::InvalidInput`]): fewer than two samples, or `waypoints` or
+    /// `velocities` not of one more entry than there are segments.
     pub fn check_through(
         &self,
         waypoints: &[Vec3],
@@ -132,14 +135,12 @@ impl Trajectory {
         tol: &Tolerances,
     ) -> Result<Flown, Error> {
         let n = self.segments.len();
-        if waypoints.len() != n + 1 || velocities.len() != n + 1 || tol.position.len() != n {
+        if waypoints.len() != n + 1 || velocities.len() != n + 1 {
             return Err(Error::InvalidInput(format!(
-                "{n} segments need {} waypoints and velocities and {n} position tolerances, got \
-                 {}, {} and {}",
+                "{n} segments need {} waypoints and velocities, got {} and {}",
                 n + 1,
                 waypoints.len(),
                 velocities.len(),
-                tol.position.len()
             )));
         }
         if tol.samples < 2 {
@@ -170,6 +171,8 @@ impl Trajectory {
         }
         let mut speeds = vec![0.0f64; n + 1];
         for (i, seg) in self.segments.iter().enumerate() {
+            let leg = (waypoints[i + 1] - waypoints[i]).norm();
+            let allowed_position = tol.position.max(tol.position_relative * leg);
             for (side, t) in [(0, 0.0), (1, seg.duration())] {
                 let k = i + side;
                 let s = seg.sample(t);
@@ -182,7 +185,7 @@ impl Trajectory {
                     tol.velocity_floor,
                 );
                 // NaN fails both comparisons, so a non-finite state is a miss too.
-                if !(position <= tol.position[i] && velocity <= allowed) {
+                if !(position <= allowed_position && velocity <= allowed) {
                     return Ok(Flown::Missed {
                         segment: i,
                         waypoint: k,
@@ -239,11 +242,12 @@ mod tests {
         assert!((total - (t1 + second.duration())).abs() <= 1e-15 * total);
     }
 
-    fn tolerances(n: usize) -> Tolerances {
+    fn tolerances() -> Tolerances {
         Tolerances {
             samples: 21,
             thrust: 1e-9,
-            position: vec![1e-9; n],
+            position: 1e-9,
+            position_relative: 1e-12,
             velocity_relative: 1e-9,
             velocity_floor: 1e-12,
         }
@@ -261,7 +265,7 @@ mod tests {
             ]
         };
         let (wp, wv) = (ends(|s| s.position), ends(|s| s.velocity));
-        let tol = tolerances(2);
+        let tol = tolerances();
         let Ok(Flown::Speeds(speeds)) = traj.check_through(&wp, &wv, 10.5, &tol) else {
             panic!("a flight through its own ends must pass");
         };
@@ -276,6 +280,15 @@ mod tests {
                 waypoint: 1,
                 ..
             })
+        ));
+        // The relative tolerance: 1e-6 of the first leg (~10.2 m) allows that miss of 1e-6 m.
+        let loose = Tolerances {
+            position_relative: 1e-6,
+            ..tolerances()
+        };
+        assert!(matches!(
+            traj.check_through(&moved, &wv, 10.5, &loose),
+            Ok(Flown::Speeds(_))
         ));
         // A bound below the thrust flown: its excess is reported.
         let Ok(Flown::ThrustAbove(excess)) = traj.check_through(&wp, &wv, 10.0, &tol) else {

@@ -331,11 +331,11 @@ type Checked<'py> = (&'static str, Bound<'py, PyAny>);
 /// Checks exact segments as flown against their waypoints and velocities, with the GIL
 /// released ([`Trajectory::check_through`]): the thrust norm at `samples` equally spaced
 /// instants of each segment against `accel_max (1 + thrust_tol)`, then both end states of each
-/// segment against its waypoints (`position_tol` per segment; velocity within
-/// `max(velocity_rtol (‖v‖ + accel_max T), velocity_floor)`).
+/// segment against its waypoints (position within `max(position_tol, position_rtol ‖leg‖)`;
+/// velocity within `max(velocity_rtol (‖v‖ + accel_max T), velocity_floor)`).
 #[pyfunction]
 #[pyo3(signature = (segments, waypoints, velocities, *, accel_max, samples, thrust_tol,
-                    position_tol, velocity_rtol, velocity_floor))]
+                    position_tol, position_rtol, velocity_rtol, velocity_floor))]
 #[allow(clippy::too_many_arguments)]
 pub fn check_segments<'py>(
     py: Python<'py>,
@@ -345,7 +345,8 @@ pub fn check_segments<'py>(
     accel_max: f64,
     samples: usize,
     thrust_tol: f64,
-    position_tol: numpy::PyReadonlyArray1<'_, f64>,
+    position_tol: f64,
+    position_rtol: f64,
     velocity_rtol: f64,
     velocity_floor: f64,
 ) -> PyResult<Checked<'py>> {
@@ -354,7 +355,8 @@ pub fn check_segments<'py>(
     let tol = Tolerances {
         samples,
         thrust: thrust_tol,
-        position: position_tol.as_array().iter().copied().collect(),
+        position: position_tol,
+        position_relative: position_rtol,
         velocity_relative: velocity_rtol,
         velocity_floor,
     };
