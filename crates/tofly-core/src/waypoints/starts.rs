@@ -157,10 +157,13 @@ pub(super) fn from_cheap_starts(
 /// handed the other run whole (work stealing), and would then run it to its end unhalted. One
 /// iteration of each run per round, the two in parallel; the winner as in the race.
 ///
-/// Neither run polishes first here: that job, on a rayon worker, can run for seconds on a
-/// long plan, and a worker of another thread's plan that takes it while it waits in a join
-/// could not return before it ends (with the racing line polishing first, Ctrl-C came 7.3 s
-/// late in `tests/core/test_interrupt.py`).
+/// Neither run polishes first here. With the racing line's first step a polish, grids of
+/// 202–1000 waypoints took 0.82–0.96 of the time and survey lines 0.53–0.6, but random 3D
+/// paths of 300 and 1000 waypoints 4.5× and 2.4× (a first polish that does not converge is
+/// 40 iterations of the whole system; with the cautious run's, the grids took 1.1–1.16×). As a
+/// job of the pool, that polish could also bury another thread's plan: a worker that took it
+/// while waiting in a join could not return before it ended (Ctrl-C came 7.3 s late in
+/// `tests/core/test_interrupt.py`).
 fn lockstep(
     p: &WaypointProblem,
     settings: &OptimizerSettings,
