@@ -21,8 +21,8 @@
 //! minimum principle through every waypoint by multiple shooting in the costates, where the
 //! same conditions are smooth (`shooting.rs`); every segment is then solved again by the
 //! certified solver and the polish is kept only if it verifies and does not raise the total.
-//! In the race of the cheap starts, one run's first step is this polish from its start alone,
-//! where it often converges at once (`starts.rs`).
+//! In the race of the cheap starts (plans of at most 128 waypoints), the cautious run's first
+//! step is this polish from its start alone, where it often converges at once (`starts.rs`).
 //!
 //! Bounded work. A problem has at most [`MAX_WAYPOINTS`] waypoints and a run at most
 //! [`MAX_ITERATIONS`] Newton iterations; each iteration evaluates the total time (every
@@ -183,7 +183,7 @@ pub struct OptimizedPlan {
     pub velocities: Vec<Vec3>,
     /// The exact segments between consecutive waypoints.
     pub segments: Vec<Segment>,
-    /// Newton iterations.
+    /// Newton iterations (a race's first polish counts as one).
     pub iterations: usize,
     /// Evaluations of the total time (each solves every segment).
     pub evaluations: usize,
@@ -414,7 +414,8 @@ pub fn optimize_velocities_near_cancellable(
 /// deterministic. Each run stops as soon as it can no longer win, so with a second core the
 /// wall time is about that of the faster run.
 ///
-/// Work: at most twice that of [`optimize_velocities`], with the same limits.
+/// Work: at most twice that of [`optimize_velocities`], with the same limits, and one polish
+/// more (the cautious run's first step, at most 40 iterations of the shooting system).
 pub fn optimize_velocities_from_cheap_starts(
     p: &WaypointProblem,
     settings: &OptimizerSettings,

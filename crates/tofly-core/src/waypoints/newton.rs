@@ -9,7 +9,7 @@
 //! ([`Newton::newton_direction`]), backtracks on the projected path
 //! ([`Newton::line_search`]) and adapts the shift ([`Newton::accept`]).
 
-use super::shooting::{polish, MAX_STEPS};
+use super::shooting::{can_polish, polish, MAX_STEPS};
 use super::stationarity::{snap, stationarity, SATURATION};
 use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use super::{CAP_ROUNDING, MAX_TRIALS};
@@ -359,14 +359,16 @@ impl Newton {
     /// half the time: docs/benchmarks.md, "Session 12"). The polish's usual checks decide
     /// whether it is taken; it runs at most [`FIRST_POLISH_STEPS`] iterations and does not
     /// count against [`MAX_POLISHES`]. A run whose polish is not taken or does not converge
-    /// goes on with Newton's steps.
-    pub(super) fn polishing_first(mut self) -> Self {
-        self.polish_first = true;
+    /// goes on with Newton's steps. Where no polish can be posed (an interior waypoint capped at
+    /// zero speed) the run is a plain one.
+    pub(super) fn polishing_first(mut self, p: &WaypointProblem) -> Self {
+        self.polish_first = can_polish(p);
         self
     }
 
     /// Whether the iterate is stationary (the measure below the tolerance, or no interior
-    /// waypoint); the run is then converged. At the start, after no iteration.
+    /// waypoint); the run is then converged. Checked at every step, and by the race at the
+    /// start, where it converges after no iteration.
     pub(super) fn stop_if_stationary(
         &mut self,
         p: &WaypointProblem,
@@ -392,8 +394,9 @@ impl Newton {
         self.finish()
     }
 
-    /// One Newton iteration; sets `stop` when the run is over. Returns early, with the
-    /// iterate unchanged, once `halt` is requested.
+    /// One iteration (a Newton step, or the first polish of a run [`Newton::polishing_first`]);
+    /// sets `stop` when the run is over. Returns early, with the iterate unchanged, once `halt`
+    /// is requested.
     pub(super) fn step(
         &mut self,
         p: &WaypointProblem,
@@ -409,9 +412,10 @@ impl Newton {
         }
         if self.polish_first && self.iterations == 0 {
             self.iterations = 1;
-            let taken = self.polish(p, FIRST_POLISH_STEPS, halt);
             // Not one of the MAX_POLISHES of the stalls.
-            self.polishes -= 1;
+            let stalls = self.polishes;
+            let taken = self.polish(p, FIRST_POLISH_STEPS, halt);
+            self.polishes = stalls;
             if taken && !halt.requested() && self.stationarity <= settings.tolerance {
                 self.stop = Some(StopReason::Converged);
             }

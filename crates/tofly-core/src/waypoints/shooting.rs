@@ -90,6 +90,15 @@ pub(super) struct Polished {
     pub(super) solved: bool,
 }
 
+/// Whether the system can be posed for `p`: not if an interior waypoint is capped at zero speed
+/// (or NaN). It must stop there, where the cap's normal cone is all of space, and the system has
+/// no multiplier for that.
+pub(super) fn can_polish(p: &WaypointProblem) -> bool {
+    !p.speed_caps[1..p.speed_caps.len() - 1]
+        .iter()
+        .any(|c| c.is_nan() || *c <= 0.0)
+}
+
 /// Multiple shooting from the plan `(v, segs)`, in at most `max_steps` Levenberg–Marquardt
 /// iterations (at most [`MAX_STEPS`]). `None` if `halt` is requested or the first residuals
 /// cannot be formed; otherwise the last iterate, [`Polished::solved`] if the system is solved
@@ -103,12 +112,7 @@ pub(super) fn polish(
     max_steps: usize,
     halt: Halt<'_>,
 ) -> Option<Polished> {
-    // A waypoint capped at zero speed must stop there, where the cap's normal cone is all of
-    // space: the system has no multiplier for that, so there is no polish.
-    if p.speed_caps[1..p.speed_caps.len() - 1]
-        .iter()
-        .any(|c| c.is_nan() || *c <= 0.0)
-    {
+    if !can_polish(p) {
         return None;
     }
     let s = Shooting::new(p, v, segs);

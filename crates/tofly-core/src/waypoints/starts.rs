@@ -215,7 +215,8 @@ const NEVER: usize = usize::MAX;
 /// The shared state of the two runs of [`from_cheap_starts`] (run 0 cautious, run 1 the
 /// racing line).
 struct Race {
-    /// The step (1-based) at which each run found itself converged, or [`NEVER`].
+    /// The step (1-based; 0 for a start already stationary) at which each run found itself
+    /// converged, or [`NEVER`].
     converged_at: [AtomicUsize; 2],
     /// The step each run is in (1-based; 0 before its first).
     in_step: [AtomicUsize; 2],
@@ -244,7 +245,6 @@ impl Race {
     /// cancelled or can no longer win. A start that is already stationary converges at step 0.
     /// A run that errs at its start leaves the other to go on alone (it never converges, so it
     /// never halts the other).
-    #[allow(clippy::too_many_arguments)]
     fn run(
         &self,
         k: usize,
@@ -260,7 +260,7 @@ impl Race {
         };
         let mut run = Newton::start(p, init, halt)?;
         if polish_first {
-            run = run.polishing_first();
+            run = run.polishing_first(p);
         }
         if run.stop_if_stationary(p, settings) {
             self.converged(k, 0);

@@ -349,7 +349,29 @@ fn the_measure_at_the_kink_is_not_fooled_by_a_point_off_it() {
 fn cautious_run(p: &WaypointProblem, halt: Halt<'_>) -> Newton {
     Newton::start(p, &cautious_start(p), halt)
         .unwrap()
-        .polishing_first()
+        .polishing_first(p)
+}
+
+#[test]
+fn a_run_that_cannot_polish_first_takes_a_newton_step() {
+    // An interior waypoint capped at zero speed leaves the shooting system unposed: the
+    // cautious run's first step is then a plain Newton step, the same as without the flag (it
+    // had been an iteration spent on nothing, the start returned unchanged within a budget of
+    // one).
+    let mut p = zigzag();
+    p.speed_caps[5] = 0.0;
+    let one = OptimizerSettings {
+        max_iterations: 1,
+        ..Default::default()
+    };
+    let cancel = never();
+    let halt = Halt::caller(&cancel);
+    let first = cautious_run(&p, halt).run(&p, &one, halt);
+    let plain = optimize_velocities(&p, &cautious_start(&p), &one).unwrap();
+    assert_eq!(first.velocities, plain.velocities);
+    assert_eq!(first.iterations, 1);
+    let start = Newton::start(&p, &cautious_start(&p), halt).unwrap();
+    assert!(plain.segments.iter().map(|s| s.duration()).sum::<f64>() < start.total_time);
 }
 
 /// The lockstep rounds the race of the two cheap starts must reproduce, written out here on
@@ -420,10 +442,10 @@ fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
     // that: the same velocities, bit for bit, as lockstep rounds, on problems where the
     // racing line wins (a row of 6 climbing at 75°, where the cautious run's first polish is
     // not taken and it converges only after 33 iterations), where the cautious start does
-    // (the zigzag, the stronger drone, a weak drone's dense survey: its first polish
-    // converges), and where both stop without converging (the stronger drone with a budget of
-    // one iteration, and a long run: a row of 30 climbing at 75° that stalls, where the two
-    // runs interleave over many iterations).
+    // (the zigzag, the stronger drone, also with a budget of one iteration, and a weak
+    // drone's dense survey: its first polish converges), and where both stop without
+    // converging (the row of 6 with a budget of one iteration, and a long run: a row of 30
+    // climbing at 75° that stalls, where the two runs interleave over many iterations).
     let budget = OptimizerSettings {
         max_iterations: 1,
         ..Default::default()
@@ -438,10 +460,14 @@ fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
         (climbing_row(), OptimizerSettings::default()),
         (climbing(6, 75.0), OptimizerSettings::default()),
         (zero_g_row(), OptimizerSettings::default()),
+        (climbing(6, 75.0), budget),
     ];
     let mut winners = Vec::new();
     for (i, (p, settings)) in cases.iter().enumerate() {
         let want = lockstep(p, settings);
+        if i == 7 {
+            assert_eq!(want.stop, StopReason::MaxIterations);
+        }
         if i == 4 {
             assert!(
                 want.stop != StopReason::Converged && want.iterations >= 5,
