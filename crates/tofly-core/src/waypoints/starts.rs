@@ -3,7 +3,9 @@
 //! Neither guess needs a solve: a cautious one (rest-to-rest speeds, shrunk by the turn)
 //! that suits weak drones and dense surveys, and a racing line (turn-radius speeds with
 //! forward and backward passes, as in lap-time planners) that suits agile drones on open
-//! tracks. [`from_cheap_starts`] races a Newton run from each.
+//! tracks. Where a flying start cannot stop within the first leg, both take as the first
+//! velocity the one the fastest flight to that waypoint arrives with ([`carry_the_start`]).
+//! [`from_cheap_starts`] races a Newton run from each.
 
 use super::newton::Newton;
 use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
@@ -41,6 +43,7 @@ pub(super) fn cautious_start(p: &WaypointProblem) -> Vec<Vec3> {
             Vec3::zeros()
         };
     }
+    carry_the_start(p, &mut v);
     v
 }
 
@@ -101,7 +104,107 @@ pub(super) fn racing_line_start(p: &WaypointProblem) -> Vec<Vec3> {
     for i in 1..n - 1 {
         v[i] = dir[i] * speed[i];
     }
+    carry_the_start(p, &mut v);
     v
+}
+
+/// A flying start's first interior velocity: where the drone cannot stop within the first leg
+/// (it is shorter than the braking distance `‖v₀‖² / (2 a_e)`), the velocity with which the
+/// fastest flight with a free end velocity reaches the first waypoint, clipped to its cap.
+///
+/// A replan from a state along a previous plan has such a leg. The reachable end velocities
+/// that arrive there soon form a thin sliver around `v₀`; elsewhere the segment loops round, and
+/// the total time has another valley there. With a bisector and turn-radius speed, both cheap
+/// starts began outside the sliver: of 174 replans along the pmm tracks, 62 converged to a
+/// slower stationary point than the rest of the previous plan (by up to 89 %); with this
+/// velocity 20 (by up to 8.5 %), 45 plans are faster and 3 slower (by up to 2.2 %)
+/// (docs/benchmarks.md, "Session 12").
+///
+/// That fastest flight holds one constant full thrust (the costate's velocity part vanishes at
+/// a free end, so the thrust direction is constant), and it arrives at the earliest `t` with
+/// `‖d − v₀ t − g t²/2‖ = A t²/2` for the leg `d`: the smallest positive root of a quartic.
+fn carry_the_start(p: &WaypointProblem, v: &mut [Vec3]) {
+    let n = p.waypoints.len();
+    let (v0, g, am) = (p.start_velocity, p.gravity, p.accel_max);
+    let a_e = (am * am - g.norm_squared())
+        .max(MIN_SPARE_THRUST * am * am)
+        .sqrt();
+    let d = p.waypoints[1] - p.waypoints[0];
+    if n < 3 || d.norm() >= v0.norm_squared() / (2.0 * a_e) {
+        return;
+    }
+    // ‖d − v₀ t − g t²/2‖² − A² t⁴/4, lowest power first.
+    let quartic = [
+        d.dot(&d),
+        -2.0 * d.dot(&v0),
+        v0.dot(&v0) - d.dot(&g),
+        v0.dot(&g),
+        0.25 * (g.norm_squared() - am * am),
+    ];
+    let Some(t) = first_positive_root(&quartic) else {
+        return;
+    };
+    let arrive = v0 + (d - v0 * t) * (2.0 / t);
+    let cap = p.speed_caps[1];
+    v[1] = if arrive.norm() > cap {
+        arrive * (cap / arrive.norm())
+    } else {
+        arrive
+    };
+}
+
+/// The smallest positive root of the polynomial `c[0] + c[1] t + …` whose value at 0 is positive
+/// and whose leading coefficient is negative (so that it has one), or `None` if rounding hides
+/// it. The roots are isolated by those of the derivatives (each polynomial is monotone between
+/// consecutive roots of its derivative), and each is bisected to rounding.
+fn first_positive_root(c: &[f64]) -> Option<f64> {
+    let lead = *c.last()?;
+    // Cauchy's bound: every root is below 1 + max |c_i / c_n|.
+    let bound = 1.0 + c.iter().map(|x| (x / lead).abs()).fold(0.0, f64::max);
+    roots_in(c, 0.0, bound).into_iter().find(|&t| t > 0.0)
+}
+
+/// The roots of the polynomial `c` in `[lo, hi]`, in increasing order.
+fn roots_in(c: &[f64], lo: f64, hi: f64) -> Vec<f64> {
+    let value = |t: f64| c.iter().rev().fold(0.0, |acc, &x| acc * t + x);
+    if c.len() < 2 {
+        return Vec::new();
+    }
+    let derivative: Vec<f64> = c
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(k, &x)| k as f64 * x)
+        .collect();
+    let mut ends = vec![lo];
+    ends.extend(roots_in(&derivative, lo, hi));
+    ends.push(hi);
+    let mut roots = Vec::new();
+    for w in ends.windows(2) {
+        let (mut a, mut b) = (w[0], w[1]);
+        let (fa, fb) = (value(a), value(b));
+        if fa == 0.0 {
+            roots.push(a);
+            continue;
+        }
+        if fa.signum() == fb.signum() {
+            continue;
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (a + b);
+            if mid <= a || mid >= b {
+                break;
+            }
+            if value(mid).signum() == fa.signum() {
+                a = mid;
+            } else {
+                b = mid;
+            }
+        }
+        roots.push(b);
+    }
+    roots.dedup();
+    roots
 }
 
 /// The race of [`super::optimize_velocities_from_cheap_starts`] on a validated problem;
@@ -290,6 +393,89 @@ impl Race {
         let theirs = self.in_step[1 - k].load(Ordering::SeqCst);
         if theirs > 0 && !Race::wins(1 - k, theirs, step) {
             self.lost[1 - k].store(true, Ordering::SeqCst);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `−Π (t − r)` over `roots` (leading coefficient −1), lowest power first.
+    fn negated_product(roots: &[f64]) -> Vec<f64> {
+        let mut c = vec![-1.0];
+        for &r in roots {
+            // c · (t − r)
+            let mut next = vec![0.0; c.len() + 1];
+            for (k, &x) in c.iter().enumerate() {
+                next[k + 1] += x;
+                next[k] -= r * x;
+            }
+            c = next;
+        }
+        c
+    }
+
+    #[test]
+    fn the_first_positive_root_is_found_between_close_ones() {
+        // Roots given, the polynomial built from them: the smallest positive one back to
+        // rounding (1e-12 relative: bisection to the last bit, the coefficients a few
+        // roundings off). The second case has two roots 5e-4 apart near 0.03, the window in
+        // which a fast flying start reaches a near waypoint, and a third far above.
+        for roots in [
+            vec![0.5, 0.7, 3.0, -1.0],
+            vec![0.0295, 0.03, 0.4, -1.0],
+            vec![2.0, -0.5, -3.0, -7.0],
+        ] {
+            let c = negated_product(&roots);
+            assert!(c[0] > 0.0, "{c:?}");
+            let want = roots
+                .iter()
+                .copied()
+                .filter(|&r| r > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            let got = first_positive_root(&c).unwrap();
+            assert!((got - want).abs() <= 1e-12 * want, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn a_flying_start_reaches_its_near_waypoint_by_the_velocity_it_is_given() {
+        // A replan 0.22 m before a waypoint at 7.5 m/s (the cuboid track at 80 % along): the
+        // first velocity is that of one constant full thrust reaching the waypoint at the
+        // earliest time. Checked independently: that thrust, integrated in closed form, lands on
+        // the waypoint (1e-9 m: the root is bisected to rounding), its norm is `accel_max`, and
+        // 0.1 % sooner the ball of positions reachable at full thrust misses the waypoint.
+        let p = WaypointProblem {
+            waypoints: vec![
+                Vec3::new(
+                    0.05287777221983525,
+                    -0.21599264586958,
+                    -0.017667212728275317,
+                ),
+                Vec3::zeros(),
+                Vec3::new(5.0, 5.0, 2.5),
+            ],
+            start_velocity: Vec3::new(-2.212821132934026, 7.119051649492235, 0.5011498960905278),
+            end_velocity: Vec3::zeros(),
+            accel_max: 34.32,
+            gravity: Vec3::new(0.0, 0.0, -9.8066),
+            speed_caps: vec![f64::INFINITY; 3],
+        };
+        for v in [cautious_start(&p), racing_line_start(&p)] {
+            let (v0, v1, d) = (p.start_velocity, v[1], p.waypoints[1] - p.waypoints[0]);
+            // Constant acceleration a over t: v1 = v0 + a t and d = (v0 + v1) t / 2.
+            let t = 2.0 * d.norm() / (v0 + v1).norm();
+            let a = (v1 - v0) / t;
+            let landed = v0 * t + a * (0.5 * t * t);
+            assert!((landed - d).norm() <= 1e-9, "{landed:?} vs {d:?}");
+            let thrust = a - p.gravity;
+            assert!((thrust.norm() - p.accel_max).abs() <= 1e-9 * p.accel_max);
+            let sooner = 0.999 * t;
+            let centre = v0 * sooner + p.gravity * (0.5 * sooner * sooner);
+            assert!((d - centre).norm() > 0.5 * p.accel_max * sooner * sooner);
+            // The drone keeps most of its speed: it cannot brake within 0.22 m.
+            assert!(v1.norm() > 6.0, "{v1:?}");
         }
     }
 }
