@@ -145,6 +145,9 @@ fn carry_the_start(p: &WaypointProblem, v: &mut [Vec3]) {
         return;
     };
     let arrive = v0 + (d - v0 * t) * (2.0 / t);
+    if !arrive.iter().all(|x| x.is_finite()) {
+        return;
+    }
     let cap = p.speed_caps[1];
     v[1] = if arrive.norm() > cap {
         arrive * (cap / arrive.norm())
