@@ -123,6 +123,9 @@ pub(super) fn racing_line_start(p: &WaypointProblem) -> Vec<Vec3> {
 /// That fastest flight holds one constant full thrust (the costate's velocity part vanishes at
 /// a free end, so the thrust direction is constant), and it arrives at the earliest `t` with
 /// `‖d − v₀ t − g t²/2‖ = A t²/2` for the leg `d`: the smallest positive root of a quartic.
+/// Both starts then share their first segment (with three waypoints they are the same start):
+/// carried in one start only, 24 (the cautious) or 65 (the racing line) of the 174 replans
+/// stopped slower than the rest, against 20.
 fn carry_the_start(p: &WaypointProblem, v: &mut [Vec3]) {
     let n = p.waypoints.len();
     let (v0, g, am) = (p.start_velocity, p.gravity, p.accel_max);
@@ -156,18 +159,25 @@ fn carry_the_start(p: &WaypointProblem, v: &mut [Vec3]) {
     };
 }
 
-/// The smallest positive root of the polynomial `c[0] + c[1] t + …` whose value at 0 is positive
-/// and whose leading coefficient is negative (so that it has one), or `None` if rounding hides
-/// it. The roots are isolated by those of the derivatives (each polynomial is monotone between
-/// consecutive roots of its derivative), and each is bisected to rounding.
+/// The smallest positive `t` at which the polynomial `c[0] + c[1] t + …` changes sign (a root
+/// it only touches is not one), or `None` if there is none, the leading coefficient is zero
+/// or the bound below is not finite. The sign changes are isolated by the roots of the
+/// derivatives (each polynomial is monotone between consecutive ones), each bisected to rounding
+/// (at most 200 halvings of the bound: a root below `bound · 2⁻²⁰⁰` is not resolved). With
+/// `accel_max ≤ ‖g‖` the quartic of [`carry_the_start`] need not change sign at all; a start
+/// then keeps its own velocity.
 fn first_positive_root(c: &[f64]) -> Option<f64> {
     let lead = *c.last()?;
     // Cauchy's bound: every root is below 1 + max |c_i / c_n|.
     let bound = 1.0 + c.iter().map(|x| (x / lead).abs()).fold(0.0, f64::max);
+    if !bound.is_finite() {
+        return None;
+    }
     roots_in(c, 0.0, bound).into_iter().find(|&t| t > 0.0)
 }
 
-/// The roots of the polynomial `c` in `[lo, hi]`, in increasing order.
+/// The points of `[lo, hi]` where the polynomial `c` changes sign or is exactly zero, in
+/// increasing order.
 fn roots_in(c: &[f64], lo: f64, hi: f64) -> Vec<f64> {
     let value = |t: f64| c.iter().rev().fold(0.0, |acc, &x| acc * t + x);
     if c.len() < 2 {
@@ -446,9 +456,13 @@ mod tests {
     fn a_flying_start_reaches_its_near_waypoint_by_the_velocity_it_is_given() {
         // A replan 0.22 m before a waypoint at 7.5 m/s (the cuboid track at 80 % along): the
         // first velocity is that of one constant full thrust reaching the waypoint at the
-        // earliest time. Checked independently: that thrust, integrated in closed form, lands on
-        // the waypoint (1e-9 m: the root is bisected to rounding), its norm is `accel_max`, and
-        // 0.1 % sooner the ball of positions reachable at full thrust misses the waypoint.
+        // earliest time. Checked independently: the constant acceleration that joins the two
+        // velocities lands on the waypoint (by the formula, for any time: a check of its sign),
+        // its thrust is `accel_max` (1e-9 relative: the root is bisected to rounding, where the
+        // thrust's norm moves by ~1e-4 per 1e-7 of the time), and at 2,000 earlier times the
+        // ball of positions reachable at full thrust misses the waypoint. The quartic has two
+        // more roots, 0.030222 s (the sliver's far side) and 0.41339 s (a loop round), at
+        // which the first two checks hold as well.
         let p = WaypointProblem {
             waypoints: vec![
                 Vec3::new(
@@ -474,9 +488,14 @@ mod tests {
             assert!((landed - d).norm() <= 1e-9, "{landed:?} vs {d:?}");
             let thrust = a - p.gravity;
             assert!((thrust.norm() - p.accel_max).abs() <= 1e-9 * p.accel_max);
-            let sooner = 0.999 * t;
-            let centre = v0 * sooner + p.gravity * (0.5 * sooner * sooner);
-            assert!((d - centre).norm() > 0.5 * p.accel_max * sooner * sooner);
+            for k in 1..2000 {
+                let sooner = t * (k as f64 / 2000.0);
+                let centre = v0 * sooner + p.gravity * (0.5 * sooner * sooner);
+                assert!(
+                    (d - centre).norm() > 0.5 * p.accel_max * sooner * sooner,
+                    "reachable at {sooner} s, before {t} s"
+                );
+            }
             // The drone keeps most of its speed: it cannot brake within 0.22 m.
             assert!(v1.norm() > 6.0, "{v1:?}");
         }

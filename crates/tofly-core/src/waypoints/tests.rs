@@ -519,59 +519,91 @@ fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
 
 #[test]
 fn a_replan_from_a_flying_start_keeps_its_momentum() {
-    // Replans from states along two pmm tracks' plans (eight at 70 %, cuboid at 80 %), 5.9 m and
-    // 0.22 m before the next waypoint at 24 and 7.5 m/s: the drone cannot stop there. The
-    // witness is the plan from velocities that carry the momentum (those of the previous plan,
-    // rounded to 0.1 m/s), every segment a certified minimum, so its total is flown. From the
-    // cheap starts the race now reaches it (to 1e-9 relative, the totals' rounding); before, it
-    // stopped at a plan that nearly halts at the waypoint, 4.10 s and 1.36 s.
+    // Replans from states along two pmm tracks' plans, 5.9 m and 0.22 m before the next waypoint
+    // at 24 and 7.5 m/s: the drone cannot stop there. Before, the race stopped at plans that
+    // nearly halt at that waypoint, 4.10 s and 1.36 s. Each witness is a flown plan of certified
+    // segments, so the race's optimum must not be slower (1e-9 relative: the totals' rounding).
     let v = |x: f64, y: f64, z: f64| Vec3::new(x, y, z);
-    let cases = [
-        (
-            vec![
-                v(
-                    -19.550959287056084,
-                    -5.884805733201125,
-                    -0.048282830971804636,
-                ),
-                v(-20.0, 0.0, 0.0),
-                v(-15.0, 15.0, 0.0),
-                v(0.0, 0.0, 0.0),
-            ],
-            v(-3.427168693087131, 24.06718820222883, 0.03016588214542093),
-            vec![v(-0.2, 30.0, 0.6), v(10.4, 3.4, -1.4)],
-        ),
-        (
-            vec![
-                v(
-                    0.05287777221983525,
-                    -0.21599264586958,
-                    -0.017667212728275317,
-                ),
-                v(0.0, 0.0, 0.0),
-                v(5.0, 5.0, 2.5),
-            ],
-            v(-2.212821132934026, 7.119051649492235, 0.5011498960905278),
-            vec![v(-1.3, 7.3, 0.7)],
-        ),
-    ];
     let total = |r: &OptimizedPlan| r.segments.iter().map(|s| s.duration()).sum::<f64>();
     let settings = OptimizerSettings::default();
-    for (waypoints, start, carried) in cases {
-        let mut p = rest_to_rest(waypoints, 34.32, Vec3::new(0.0, 0.0, -9.8066));
-        p.start_velocity = start;
-        let mut init = vec![start];
-        init.extend(carried);
-        init.push(Vec3::zeros());
-        let witness = optimize_velocities(&p, &init, &settings).unwrap();
-        assert_eq!(witness.stop, StopReason::Converged);
-        let race = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
-        assert_eq!(race.stop, StopReason::Converged);
-        assert!(
-            total(&race) <= total(&witness) * (1.0 + 1e-9),
-            "{} against the witness's {}",
-            total(&race),
-            total(&witness)
-        );
-    }
+    let g = Vec3::new(0.0, 0.0, -9.8066);
+
+    // Eight at 70 %: the witness is Newton from the previous plan's velocities rounded to 0.1
+    // m/s (2.61 s).
+    let mut p = rest_to_rest(
+        vec![
+            v(
+                -19.550959287056084,
+                -5.884805733201125,
+                -0.048282830971804636,
+            ),
+            v(-20.0, 0.0, 0.0),
+            v(-15.0, 15.0, 0.0),
+            v(0.0, 0.0, 0.0),
+        ],
+        34.32,
+        g,
+    );
+    p.start_velocity = v(-3.427168693087131, 24.06718820222883, 0.03016588214542093);
+    let init = [
+        p.start_velocity,
+        v(-0.2, 30.0, 0.6),
+        v(10.4, 3.4, -1.4),
+        Vec3::zeros(),
+    ];
+    let witness = optimize_velocities(&p, &init, &settings).unwrap();
+    let race = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
+    assert_eq!(race.stop, StopReason::Converged);
+    assert!(
+        total(&race) <= total(&witness) * (1.0 + 1e-9),
+        "{} against {}",
+        total(&race),
+        total(&witness)
+    );
+    assert!(total(&witness) < 3.0, "{}", total(&witness));
+
+    // Cuboid at 80 %: the witness flies the first leg at one constant acceleration, found here
+    // by a scan (the first of 200,000 times in (0, 0.1] s at which the ball reachable at full
+    // thrust holds the waypoint; inside it, that acceleration is within the thrust bound), and
+    // the last leg as the certified solve from the velocity it arrives with (0.90 s).
+    let mut p = rest_to_rest(
+        vec![
+            v(
+                0.05287777221983525,
+                -0.21599264586958,
+                -0.017667212728275317,
+            ),
+            v(0.0, 0.0, 0.0),
+            v(5.0, 5.0, 2.5),
+        ],
+        34.32,
+        g,
+    );
+    p.start_velocity = v(-2.212821132934026, 7.119051649492235, 0.5011498960905278);
+    let (v0, d) = (p.start_velocity, p.waypoints[1] - p.waypoints[0]);
+    let t = (1..=200_000)
+        .map(|k| 0.1 * k as f64 / 200_000.0)
+        .find(|&t| (d - v0 * t - g * (0.5 * t * t)).norm() <= 0.5 * p.accel_max * t * t)
+        .unwrap();
+    let a = (d - v0 * t) * (2.0 / (t * t));
+    assert!((a - g).norm() <= p.accel_max);
+    let arrive = v0 + a * t;
+    let last = crate::steer(&crate::Problem {
+        start_position: p.waypoints[1],
+        start_velocity: arrive,
+        end_position: p.waypoints[2],
+        end_velocity: Vec3::zeros(),
+        accel_max: p.accel_max,
+        gravity: g,
+    })
+    .unwrap();
+    let witness = t + last.duration();
+    let race = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
+    assert_eq!(race.stop, StopReason::Converged);
+    assert!(
+        total(&race) <= witness * (1.0 + 1e-9),
+        "{} against {witness}",
+        total(&race)
+    );
+    assert!(witness < 1.0, "{witness}");
 }
