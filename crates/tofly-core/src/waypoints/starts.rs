@@ -108,24 +108,32 @@ pub(super) fn racing_line_start(p: &WaypointProblem) -> Vec<Vec3> {
     v
 }
 
-/// A flying start's first interior velocity: where the drone cannot stop within the first leg
-/// (it is shorter than the braking distance `‖v₀‖² / (2 a_e)`), the velocity with which the
-/// fastest flight with a free end velocity reaches the first waypoint, clipped to its cap.
+/// A first leg shorter than this many braking distances `‖v₀‖² / (2 a_e)` has its end velocity
+/// carried from the start ([`carry_the_start`]). Replans along a plan that brakes into its next
+/// waypoint have legs of 1.03–1.14 of it (the plan brakes at less than `a_e`, turning): with 1,
+/// 20 of 174 replans along the pmm tracks stopped slower than the rest of the previous plan, with
+/// 1.3, 2 or 4 only 1. With no bound (every flying start), 2 of the 600 random plans of
+/// `benches/bench_random_plans.py` no longer converged.
+const CARRY_LEG: f64 = 2.0;
+
+/// A flying start's first interior velocity: where the first leg is short against the braking
+/// distance ([`CARRY_LEG`]), the velocity with which the fastest flight with a free end
+/// velocity reaches the first waypoint, clipped to its cap.
 ///
 /// A replan from a state along a previous plan has such a leg. The reachable end velocities
 /// that arrive there soon form a thin sliver around `v₀`; elsewhere the segment loops round, and
 /// the total time has another valley there. With a bisector and turn-radius speed, both cheap
 /// starts began outside the sliver: of 174 replans along the pmm tracks, 62 converged to a
 /// slower stationary point than the rest of the previous plan (by up to 89 %); with this
-/// velocity 20 (by up to 8.5 %), 45 plans are faster and 3 slower (by up to 2.2 %)
+/// velocity 1 (by 2.2 %), and against the previous starts 62 plans are faster and 1 slower
 /// (docs/benchmarks.md, "Session 12").
 ///
 /// That fastest flight holds one constant full thrust (the costate's velocity part vanishes at
 /// a free end, so the thrust direction is constant), and it arrives at the earliest `t` with
 /// `‖d − v₀ t − g t²/2‖ = A t²/2` for the leg `d`: the smallest positive root of a quartic.
 /// Both starts then share their first segment (with three waypoints they are the same start):
-/// carried in one start only, 24 (the cautious) or 65 (the racing line) of the 174 replans
-/// stopped slower than the rest, against 20.
+/// carried in one start only (with a bound of one braking distance), 24 (the cautious) or 65
+/// (the racing line) of the 174 replans stopped slower than the rest, against 20 in both.
 fn carry_the_start(p: &WaypointProblem, v: &mut [Vec3]) {
     let n = p.waypoints.len();
     let (v0, g, am) = (p.start_velocity, p.gravity, p.accel_max);
@@ -133,7 +141,7 @@ fn carry_the_start(p: &WaypointProblem, v: &mut [Vec3]) {
         .max(MIN_SPARE_THRUST * am * am)
         .sqrt();
     let d = p.waypoints[1] - p.waypoints[0];
-    if n < 3 || d.norm() >= v0.norm_squared() / (2.0 * a_e) {
+    if n < 3 || d.norm() >= CARRY_LEG * v0.norm_squared() / (2.0 * a_e) {
         return;
     }
     // ‖d − v₀ t − g t²/2‖² − A² t⁴/4, lowest power first.

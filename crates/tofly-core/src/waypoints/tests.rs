@@ -519,9 +519,9 @@ fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
 
 #[test]
 fn a_replan_from_a_flying_start_keeps_its_momentum() {
-    // Replans from states along two pmm tracks' plans, 5.9 m and 0.22 m before the next waypoint
-    // at 24 and 7.5 m/s: the drone cannot stop there. Before, the race stopped at plans that
-    // nearly halt at that waypoint, 4.10 s and 1.36 s. Each witness is a flown plan of certified
+    // Replans from states along three pmm tracks' plans, 5.9 m, 3.9 m and 0.22 m before the
+    // next waypoint at 24, 15.5 and 7.5 m/s: the drone cannot stop there, or only just. Before,
+    // the race stopped at slower plans, 4.10 s, 2.37 s and 1.36 s. Each witness is a flown plan of certified
     // segments, so the race's optimum must not be slower (1e-9 relative: the totals' rounding).
     let v = |x: f64, y: f64, z: f64| Vec3::new(x, y, z);
     let total = |r: &OptimizedPlan| r.segments.iter().map(|s| s.duration()).sum::<f64>();
@@ -561,6 +561,38 @@ fn a_replan_from_a_flying_start_keeps_its_momentum() {
         total(&witness)
     );
     assert!(total(&witness) < 3.0, "{}", total(&witness));
+
+    // Race at 85.5 %, 3.9 m before the next waypoint at 15.5 m/s, while braking into it: the
+    // leg is 1.07 braking distances, where the plan stopped 4.9 % slower than the witness, Newton
+    // from the previous plan's velocities to 1 mm/s (2.26 s; rounded to 0.1 m/s they too lead
+    // to the slower plan).
+    let mut p = rest_to_rest(
+        vec![
+            v(5.797982470789173, 4.211215292637334, 1.6824816451342497),
+            v(9.09, 6.26, 1.08),
+            v(9.27, -3.46, 1.17),
+            v(-2.5, -6.0, 4.0),
+        ],
+        34.32,
+        g,
+    );
+    p.start_velocity = v(10.377979667861258, 11.356828829499467, -2.037224328091215);
+    let init = [
+        p.start_velocity,
+        v(8.008, -0.054, -1.583),
+        v(-11.719, -11.572, 2.347),
+        Vec3::zeros(),
+    ];
+    let witness = optimize_velocities(&p, &init, &settings).unwrap();
+    let race = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
+    assert_eq!(race.stop, StopReason::Converged);
+    assert!(
+        total(&race) <= total(&witness) * (1.0 + 1e-9),
+        "{} against {}",
+        total(&race),
+        total(&witness)
+    );
+    assert!(total(&witness) < 2.3, "{}", total(&witness));
 
     // Cuboid at 80 %: the witness flies the first leg at one constant acceleration, found here
     // by a scan (the first of 200,000 times in (0, 0.1] s at which the ball reachable at full
