@@ -527,72 +527,58 @@ fn a_replan_from_a_flying_start_keeps_its_momentum() {
     let total = |r: &OptimizedPlan| r.segments.iter().map(|s| s.duration()).sum::<f64>();
     let settings = OptimizerSettings::default();
     let g = Vec3::new(0.0, 0.0, -9.8066);
+    // The race from the cheap starts converges no slower than the witness, which is below
+    // `bound` (the slower stationary point is above it).
+    let reaches = |p: &WaypointProblem, witness: f64, bound: f64| {
+        let race = optimize_velocities_from_cheap_starts(p, &settings).unwrap();
+        assert_eq!(race.stop, StopReason::Converged);
+        assert!(
+            total(&race) <= witness * (1.0 + 1e-9),
+            "{} against {witness}",
+            total(&race)
+        );
+        assert!(witness < bound, "{witness}");
+    };
 
-    // Eight at 70 %: the witness is Newton from the previous plan's velocities rounded to 0.1
-    // m/s (2.61 s).
-    let mut p = rest_to_rest(
-        vec![
-            v(
-                -19.550959287056084,
-                -5.884805733201125,
-                -0.048282830971804636,
-            ),
-            v(-20.0, 0.0, 0.0),
-            v(-15.0, 15.0, 0.0),
-            v(0.0, 0.0, 0.0),
-        ],
-        34.32,
-        g,
-    );
-    p.start_velocity = v(-3.427168693087131, 24.06718820222883, 0.03016588214542093);
-    let init = [
-        p.start_velocity,
-        v(-0.2, 30.0, 0.6),
-        v(10.4, 3.4, -1.4),
-        Vec3::zeros(),
+    // Eight at 70 % and race at 85.5 % (3.9 m before the waypoint, braking into it: 1.07
+    // braking distances): the witness is Newton from the previous plan's velocities, rounded to
+    // 0.1 m/s (2.61 s) and to 1 mm/s (2.26 s; rounded to 0.1 m/s they too lead to the slower
+    // plan), each below the bound given.
+    let newton_witnessed = [
+        (
+            [
+                v(
+                    -19.550959287056084,
+                    -5.884805733201125,
+                    -0.048282830971804636,
+                ),
+                v(-20.0, 0.0, 0.0),
+                v(-15.0, 15.0, 0.0),
+                v(0.0, 0.0, 0.0),
+            ],
+            v(-3.427168693087131, 24.06718820222883, 0.03016588214542093),
+            [v(-0.2, 30.0, 0.6), v(10.4, 3.4, -1.4)],
+            3.0,
+        ),
+        (
+            [
+                v(5.797982470789173, 4.211215292637334, 1.6824816451342497),
+                v(9.09, 6.26, 1.08),
+                v(9.27, -3.46, 1.17),
+                v(-2.5, -6.0, 4.0),
+            ],
+            v(10.377979667861258, 11.356828829499467, -2.037224328091215),
+            [v(8.008, -0.054, -1.583), v(-11.719, -11.572, 2.347)],
+            2.3,
+        ),
     ];
-    let witness = optimize_velocities(&p, &init, &settings).unwrap();
-    let race = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
-    assert_eq!(race.stop, StopReason::Converged);
-    assert!(
-        total(&race) <= total(&witness) * (1.0 + 1e-9),
-        "{} against {}",
-        total(&race),
-        total(&witness)
-    );
-    assert!(total(&witness) < 3.0, "{}", total(&witness));
-
-    // Race at 85.5 %, 3.9 m before the next waypoint at 15.5 m/s, while braking into it: the
-    // leg is 1.07 braking distances, where the plan stopped 4.9 % slower than the witness, Newton
-    // from the previous plan's velocities to 1 mm/s (2.26 s; rounded to 0.1 m/s they too lead
-    // to the slower plan).
-    let mut p = rest_to_rest(
-        vec![
-            v(5.797982470789173, 4.211215292637334, 1.6824816451342497),
-            v(9.09, 6.26, 1.08),
-            v(9.27, -3.46, 1.17),
-            v(-2.5, -6.0, 4.0),
-        ],
-        34.32,
-        g,
-    );
-    p.start_velocity = v(10.377979667861258, 11.356828829499467, -2.037224328091215);
-    let init = [
-        p.start_velocity,
-        v(8.008, -0.054, -1.583),
-        v(-11.719, -11.572, 2.347),
-        Vec3::zeros(),
-    ];
-    let witness = optimize_velocities(&p, &init, &settings).unwrap();
-    let race = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
-    assert_eq!(race.stop, StopReason::Converged);
-    assert!(
-        total(&race) <= total(&witness) * (1.0 + 1e-9),
-        "{} against {}",
-        total(&race),
-        total(&witness)
-    );
-    assert!(total(&witness) < 2.3, "{}", total(&witness));
+    for (waypoints, start, carried, bound) in newton_witnessed {
+        let mut p = rest_to_rest(waypoints.to_vec(), 34.32, g);
+        p.start_velocity = start;
+        let init = [start, carried[0], carried[1], Vec3::zeros()];
+        let witness = total(&optimize_velocities(&p, &init, &settings).unwrap());
+        reaches(&p, witness, bound);
+    }
 
     // Cuboid at 80 %: the witness flies the first leg at one constant acceleration, found here
     // by a scan (the first of 200,000 times in (0, 0.1] s at which the ball reachable at full
@@ -629,13 +615,5 @@ fn a_replan_from_a_flying_start_keeps_its_momentum() {
         gravity: g,
     })
     .unwrap();
-    let witness = t + last.duration();
-    let race = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
-    assert_eq!(race.stop, StopReason::Converged);
-    assert!(
-        total(&race) <= witness * (1.0 + 1e-9),
-        "{} against {witness}",
-        total(&race)
-    );
-    assert!(witness < 1.0, "{witness}");
+    reaches(&p, t + last.duration(), 1.0);
 }
