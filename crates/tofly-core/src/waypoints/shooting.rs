@@ -664,19 +664,35 @@ fn put(jb: &mut JacobianBlock, r0: usize, c0: usize, m: &Mat3, scale: f64) {
 type BlockProducts = ([[f64; SPAN]; SPAN], [f64; SPAN]);
 
 /// [`BlockProducts`] of the Jacobian rows `jb` (the first `f.len()` of them) and residuals `f`.
+///
+/// Over each row's nonzero entries only: a block is mostly zeros (the identities of the
+/// velocities, the jump's diagonal blocks), and the dense products were two thirds of a
+/// polish's time on the pmm tracks. The sums are the dense ones term for term (a zero product
+/// adds nothing), but for a product of zero and a non-finite entry, which the dense sum would
+/// make NaN; the entry's own diagonal is not finite then either, and the factorisation
+/// refuses it.
 fn block_products(jb: &JacobianBlock, f: &[f64]) -> BlockProducts {
     let mut gram = [[0.0; SPAN]; SPAN];
     let mut grad = [0.0; SPAN];
+    let mut nonzero = [0; SPAN];
     for (row, &fr) in jb.iter().zip(f) {
-        for (c1, &a) in row.iter().enumerate() {
-            grad[c1] += a * fr;
-            let lo = c1.saturating_sub(BAND);
-            debug_assert!(
-                a == 0.0 || row[..lo].iter().all(|&b| b == 0.0),
-                "a row couples columns more than BAND apart"
-            );
-            for (g, &b) in gram[c1][lo..=c1].iter_mut().zip(&row[lo..=c1]) {
-                *g += a * b;
+        let mut k = 0;
+        for (c, &a) in row.iter().enumerate() {
+            grad[c] += a * fr;
+            if a != 0.0 {
+                nonzero[k] = c;
+                k += 1;
+            }
+        }
+        let cols = &nonzero[..k];
+        for (j, &c1) in cols.iter().enumerate() {
+            let a = row[c1];
+            for &c2 in &cols[..=j] {
+                debug_assert!(
+                    c1 - c2 <= BAND,
+                    "a row couples columns more than BAND apart"
+                );
+                gram[c1][c2] += a * row[c2];
             }
         }
     }

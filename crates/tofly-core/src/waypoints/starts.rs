@@ -12,6 +12,7 @@ use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem}
 use crate::parallel::MIN_PER_TASK;
 use crate::{Error, Vec3};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 /// A turn within this of a reversal (in `1 + cos θ`, or in the length of the bisector of
 /// the unit legs, which is at most two) is a reversal: the drone stops there.
@@ -255,10 +256,29 @@ pub(super) fn from_cheap_starts(
         return lockstep(p, settings, cancel);
     }
     let race = Race::default();
-    let (a, b) = rayon::join(
-        || race.run(0, p, &cautious_start(p), true, settings, cancel),
-        || race.run(1, p, &racing_line_start(p), false, settings, cancel),
-    );
+    // The cautious run on the calling thread, the racing line on the pool: from outside the
+    // pool a `join` would hand both to its workers and wait to be woken, 16 µs of the pmm
+    // slalom's 174 µs (docs/benchmarks.md, "Session 13"). Neither run ever waits for the
+    // other, so they may also run one after the other (a busy pool, a caller on a worker).
+    let mut racing = None;
+    let done = AtomicBool::new(false);
+    let a = rayon::in_place_scope(|s| {
+        s.spawn(|_| {
+            racing = Some(race.run(1, p, &racing_line_start(p), false, settings, cancel));
+            done.store(true, Ordering::Release);
+        });
+        let a = race.run(0, p, &cautious_start(p), true, settings, cancel);
+        // Outside the pool the scope's end would sleep until the racing line's worker wakes
+        // it; that run stops within a segment solve of losing, so wait for it awake.
+        if rayon::current_thread_index().is_none() {
+            let began = Instant::now();
+            while !done.load(Ordering::Acquire) && began.elapsed() < END_SPIN {
+                std::hint::spin_loop();
+            }
+        }
+        a
+    });
+    let b = racing.expect("a scope ends after the jobs it spawned");
     let (a, b) = match (a, b) {
         (Ok(a), Ok(b)) => (a, b),
         (Ok(run), Err(_)) | (Err(_), Ok(run)) => return Ok(run.finish()),
@@ -332,6 +352,10 @@ fn lockstep(
         rayon::join(|| advance(&mut a), || advance(&mut b));
     }
 }
+
+/// How long a caller outside the pool waits awake for the racing line once its own run is over
+/// ([`from_cheap_starts`]), before it sleeps until the scope ends.
+const END_SPIN: Duration = Duration::from_micros(200);
 
 /// "Not converged" in [`Race::converged_at`].
 const NEVER: usize = usize::MAX;
