@@ -368,30 +368,40 @@ impl<'a> Shooting<'a> {
     }
 
     /// `JᵀJ` (band, lower: `jtj[k][d] = (JᵀJ)[k][k − d]`) and `JᵀF`, with the Jacobian block by
-    /// block ([`Shooting::jacobian_block`]). Each block's products are formed beside its
-    /// Jacobian, on the workers, and only their sums are scattered into the band.
+    /// block ([`Shooting::jacobian_block`]). Each task of the pool adds its blocks' products, in
+    /// segment order, into a band of its own over the rows they touch ([`Normal`]); the bands
+    /// are then added in order. So every sum is the same, term for term, as one pass through
+    /// the blocks, and a plan of up to [`MIN_PER_TASK`] segments (one task) builds its band in
+    /// place: collecting every block's products first cost a tenth of a polish on slalom.
     fn normal_equations(&self, x: &[f64], f: &[f64]) -> Option<(Vec<[f64; BAND + 1]>, Vec<f64>)> {
-        let products: Vec<Option<BlockProducts>> = (0..self.m)
+        let parts: Vec<Option<Normal>> = (0..self.m)
             .into_par_iter()
             .with_min_len(MIN_PER_TASK)
-            .map(|i| {
-                let jb = self.jacobian_block(x, i)?;
-                Some(block_products(&jb, &f[BLOCK * i..BLOCK * i + self.rows(i)]))
-            })
+            .fold(
+                || Some(Normal::default()),
+                |part, i| {
+                    let mut part = part?;
+                    let jb = self.jacobian_block(x, i)?;
+                    let rows = &f[BLOCK * i..BLOCK * i + self.rows(i)];
+                    part.add(self, i, &block_products(&jb, rows));
+                    Some(part)
+                },
+            )
             .collect();
         let n = self.size();
+        let mut parts = parts.into_iter().collect::<Option<Vec<_>>>()?;
+        if parts.len() == 1 && parts[0].first == 0 && parts[0].jtj.len() == n {
+            let whole = parts.pop()?;
+            return Some((whole.jtj, whole.jtf));
+        }
         let mut jtj = vec![[0.0; BAND + 1]; n];
         let mut jtf = vec![0.0; n];
-        for (i, pr) in products.into_iter().enumerate() {
-            let (gram, grad) = pr?;
-            // The local columns that are unknowns: a contiguous range (cut at both ends).
-            let cols = self.unknown_columns(i);
-            for c1 in cols.clone() {
-                let g1 = BLOCK * i + c1 - OFFSET;
-                jtf[g1] += grad[c1];
-                let out = &mut jtj[g1];
-                for c2 in cols.start.max(c1.saturating_sub(BAND))..=c1 {
-                    out[c1 - c2] += gram[c1][c2];
+        for part in parts {
+            for (k, (band, grad)) in part.jtj.iter().zip(&part.jtf).enumerate() {
+                let (out, g) = (&mut jtj[part.first + k], &mut jtf[part.first + k]);
+                *g += grad;
+                for (o, b) in out.iter_mut().zip(band) {
+                    *o += b;
                 }
             }
         }
@@ -659,9 +669,45 @@ fn put(jb: &mut JacobianBlock, r0: usize, c0: usize, m: &Mat3, scale: f64) {
     }
 }
 
-/// A block's `JᵀJ` (`[column][column]`, within [`BAND`] below the diagonal; zero elsewhere) and
-/// `JᵀF` over its local columns.
-type BlockProducts = ([[f64; SPAN]; SPAN], [f64; SPAN]);
+/// A block's `JᵀJ` as a lower band over its local columns (`gram[c][d] = (JᵀJ)[c][c − d]`,
+/// `d ≤ BAND`) and its `JᵀF`.
+type BlockProducts = ([[f64; BAND + 1]; SPAN], [f64; SPAN]);
+
+/// The normal equations' rows `first..first + jtj.len()` (unknowns) summed over a run of
+/// consecutive blocks ([`Shooting::normal_equations`]).
+#[derive(Default)]
+struct Normal {
+    first: usize,
+    jtj: Vec<[f64; BAND + 1]>,
+    jtf: Vec<f64>,
+}
+
+impl Normal {
+    /// Adds block `i`'s products, `i` past every block added before.
+    fn add(&mut self, s: &Shooting<'_>, i: usize, (gram, grad): &BlockProducts) {
+        // The local columns that are unknowns: a contiguous range (cut at both ends).
+        let cols = s.unknown_columns(i);
+        let lo = BLOCK * i + cols.start - OFFSET;
+        let hi = BLOCK * i + cols.end - OFFSET;
+        if self.jtj.is_empty() {
+            self.first = lo;
+        }
+        let rows = hi - self.first;
+        if self.jtj.len() < rows {
+            self.jtj.resize(rows, [0.0; BAND + 1]);
+            self.jtf.resize(rows, 0.0);
+        }
+        for c1 in cols.clone() {
+            let g1 = BLOCK * i + c1 - OFFSET - self.first;
+            self.jtf[g1] += grad[c1];
+            // Columns c1 − d down to the first unknown one.
+            let reach = (c1 - cols.start).min(BAND);
+            for (o, g) in self.jtj[g1][..=reach].iter_mut().zip(&gram[c1]) {
+                *o += g;
+            }
+        }
+    }
+}
 
 /// [`BlockProducts`] of the Jacobian rows `jb` (the first `f.len()` of them) and residuals `f`.
 ///
@@ -672,7 +718,7 @@ type BlockProducts = ([[f64; SPAN]; SPAN], [f64; SPAN]);
 /// make NaN; the entry's own diagonal is not finite then either, and the factorisation
 /// refuses it.
 fn block_products(jb: &JacobianBlock, f: &[f64]) -> BlockProducts {
-    let mut gram = [[0.0; SPAN]; SPAN];
+    let mut gram = [[0.0; BAND + 1]; SPAN];
     let mut grad = [0.0; SPAN];
     let mut nonzero = [0; SPAN];
     for (row, &fr) in jb.iter().zip(f) {
@@ -692,7 +738,9 @@ fn block_products(jb: &JacobianBlock, f: &[f64]) -> BlockProducts {
                     c1 - c2 <= BAND,
                     "a row couples columns more than BAND apart"
                 );
-                gram[c1][c2] += a * row[c2];
+                if let Some(g) = gram[c1].get_mut(c1 - c2) {
+                    *g += a * row[c2];
+                }
             }
         }
     }
