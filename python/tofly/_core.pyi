@@ -180,6 +180,11 @@ def check_segments(
     velocity_floor)`` m/s): ``("ok",
     speeds)`` with the (N,) waypoint speeds as flown, ``("thrust", excess)`` or ``("missed", (segment,
     waypoint, position_miss, velocity_miss))``, the first miss in flight order."""
+def path_extent(waypoints: npt.ArrayLike) -> tuple[float, float, tuple[int, float] | None]:
+    """``(largest, extent, close)`` of an (N, 3) array: the largest coordinate in absolute value (NaN if
+    any is NaN), the largest coordinate difference from the first waypoint (m), and the first consecutive
+    pair ``(i, i + 1)`` closer than ``MIN_SEPARATION`` of the extent (or coinciding, or any pair if the
+    extent is zero) as ``(i, distance)``, else None. The core's own check refuses the same pairs."""
 def optimize_velocities(
     waypoints: npt.ArrayLike,
     start_velocity: Vec3Like,

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import _core
 from .defaults import MAX_ARC_DEG, MAX_MAGNITUDE, MIN_SEPARATION
 from .errors import InvalidInputError
 
@@ -184,7 +185,7 @@ def waypoint_problem(
     n = w.shape[0]
     if n < 2:
         raise InvalidInputError(f"need at least 2 waypoints, got {n}")
-    largest = float(np.abs(w).max())  # NaN if any is NaN, inf if any is infinite
+    largest, extent, close = _core.path_extent(w)  # largest: NaN if any is NaN, inf if any is infinite
     if not math.isfinite(largest):
         raise InvalidInputError("waypoints contain NaN or inf")
     if largest > MAX_MAGNITUDE:
@@ -224,18 +225,15 @@ def waypoint_problem(
         raise InvalidInputError(
             f"end_velocity has speed {show(sf)} above the speed cap {show(cap[-1])} at waypoint {n - 1}"
         )
-    d = w[1:] - w[:-1]
-    seg = np.sqrt(np.einsum("ij,ij->i", d, d))
-    extent = float(np.abs(w - w[0]).max())
-    if extent == 0.0 or float(seg.min()) < MIN_SEPARATION * extent:
-        i = int(np.flatnonzero(seg < MIN_SEPARATION * extent)[0]) if extent > 0 else 0
-        if seg[i] == 0.0 or extent == 0.0:
+    if close is not None:
+        i, gap = close
+        if gap == 0.0 or extent == 0.0:
             raise InvalidInputError(
                 f"waypoints {i} and {i + 1} coincide ({show(w[i])}); remove consecutive duplicates "
                 "(a segment of zero length has no time-optimal steering)"
             )
         raise InvalidInputError(
-            f"waypoints {i} and {i + 1} are {show(seg[i])} m apart, closer than {MIN_SEPARATION:.0e} of the "
+            f"waypoints {i} and {i + 1} are {show(gap)} m apart, closer than {MIN_SEPARATION:.0e} of the "
             f"path's extent ({show(extent)} m); merge them. The drone crosses such a gap in so short a "
             "time that its thrust moves it by less than the rounding of the positions."
         )

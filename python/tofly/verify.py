@@ -48,6 +48,9 @@ def verify(traj: Trajectory, caps: np.ndarray) -> None:
         speeds = _verify_ramps(traj, _position_tol(traj.waypoints))
     else:
         raise TypeError(f"cannot verify a {type(traj).__name__}")
+    # Over a cap beyond its allowance only if over it at all: the cheap test first (no cap: never).
+    if not np.any(speeds > caps):
+        return
     over = speeds - caps
     if np.any(over > _CAP_RTOL * np.maximum(caps, 1.0)):
         i = int(np.argmax(over))

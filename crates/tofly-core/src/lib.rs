@@ -70,7 +70,7 @@ pub use steer::{steer, steer_with_hint, PRECISION_MARGIN};
 pub use trajectory::{Flown, Tolerances, Trajectory, PLAN_VELOCITY_FLOOR, PLAN_VELOCITY_RTOL};
 pub use waypoints::{
     optimize_velocities, optimize_velocities_from_cheap_starts, OptimizedPlan, OptimizerSettings,
-    StopReason, WaypointProblem,
+    PathExtent, StopReason, WaypointProblem,
 };
 
 /// Three-vectors of `f64`, as used throughout the crate.

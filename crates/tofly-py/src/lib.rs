@@ -31,6 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(segment::steer, m)?)?;
     m.add_function(wrap_pyfunction!(batch::steer_many, m)?)?;
     m.add_function(wrap_pyfunction!(waypoints::optimize_velocities, m)?)?;
+    m.add_function(wrap_pyfunction!(waypoints::path_extent, m)?)?;
     m.add_function(wrap_pyfunction!(segment::sample_segments, m)?)?;
     m.add_function(wrap_pyfunction!(segment::check_segments, m)?)?;
     m.add_class::<segment::Segment>()?;

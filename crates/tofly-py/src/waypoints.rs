@@ -6,7 +6,9 @@
 //! raises) sets the core's cancellation flag, the run stops within a segment solve, and
 //! the exception propagates with no result.
 
-use crate::convert::{rows, to_py_err, vec3, vec3_rows, InvalidInputError, SolverError};
+use crate::convert::{
+    check_rows3, real_rows, row, rows, to_py_err, vec3, vec3_rows, InvalidInputError, SolverError,
+};
 use crate::segment::Segment;
 use crate::workers;
 use numpy::{AllowTypeChange, PyArray2, PyArrayLike1};
@@ -18,7 +20,7 @@ use std::time::{Duration, Instant};
 use tofly_core::waypoints::{
     optimize_velocities_from_cheap_starts_cancellable, optimize_velocities_near_cancellable,
 };
-use tofly_core::{OptimizerSettings, WaypointProblem};
+use tofly_core::{OptimizerSettings, PathExtent, WaypointProblem};
 
 /// How often the calling thread checks for signals while the optimiser works: the latency
 /// of Ctrl-C, with the core's own (one segment solve, microseconds).
@@ -235,4 +237,21 @@ pub fn optimize_velocities<'py>(
     };
     let inner = result.map_err(to_py_err)?;
     Ok(OptimizedPlan { inner })
+}
+
+/// `path_extent`'s result: `(largest, extent, close)`.
+type Extent = (f64, f64, Option<(usize, f64)>);
+
+/// `path_extent(waypoints)`: `(largest, extent, close)` of an (N, 3) array
+/// (`tofly_core::PathExtent`): the largest coordinate in absolute value (NaN if any is NaN), the
+/// largest coordinate difference from the first waypoint, and the first consecutive pair closer
+/// than `MIN_SEPARATION` of the extent as `(i, distance)`, or None.
+#[pyfunction]
+pub fn path_extent(waypoints: &Bound<'_, PyAny>) -> PyResult<Extent> {
+    let a = real_rows(waypoints, "waypoints", "N")?;
+    check_rows3(&a, "waypoints", "N", None)?;
+    let v = a.as_array();
+    let w: Vec<_> = (0..v.nrows()).map(|i| row(&v, i)).collect();
+    let p = PathExtent::of(&w);
+    Ok((p.largest, p.extent, p.close))
 }

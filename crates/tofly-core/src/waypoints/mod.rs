@@ -263,32 +263,61 @@ impl WaypointProblem {
 
     /// Refuses consecutive waypoints closer than [`MIN_SEPARATION`] of the path's extent.
     fn check_separation(&self) -> Result<(), Error> {
-        // The extent is the largest coordinate difference from the first waypoint (the
-        // ∞-norm), as in Python's `tofly._validate.waypoint_problem`, so both refuse the
-        // same paths.
-        let first = self.waypoints[0];
-        let extent = self
-            .waypoints
-            .iter()
-            .map(|w| (w - first).amax())
-            .fold(0.0, f64::max);
-        for (i, w) in self.waypoints.windows(2).enumerate() {
-            let gap = (w[1] - w[0]).norm();
-            if gap == 0.0 || extent == 0.0 {
-                return Err(Error::InvalidInput(format!(
+        let path = PathExtent::of(&self.waypoints);
+        match path.close {
+            Some((i, gap)) if gap == 0.0 || path.extent == 0.0 => {
+                Err(Error::InvalidInput(format!(
                     "waypoints {i} and {} coincide; remove consecutive duplicates",
                     i + 1
-                )));
+                )))
             }
-            if gap < MIN_SEPARATION * extent {
-                return Err(Error::InvalidInput(format!(
-                    "waypoints {i} and {} are {gap:e} m apart, closer than {MIN_SEPARATION:e} of \
-                     the path's extent ({extent:e} m); merge them",
-                    i + 1
-                )));
-            }
+            Some((i, gap)) => Err(Error::InvalidInput(format!(
+                "waypoints {i} and {} are {gap:e} m apart, closer than {MIN_SEPARATION:e} of \
+                 the path's extent ({extent:e} m); merge them",
+                i + 1,
+                extent = path.extent
+            ))),
+            None => Ok(()),
         }
-        Ok(())
+    }
+}
+
+/// The sizes of a path that its checks need ([`WaypointProblem::validate`], and Python's
+/// `tofly._validate.waypoint_problem`, which words its own errors).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathExtent {
+    /// The largest coordinate in absolute value, m: NaN if any coordinate is NaN.
+    pub largest: f64,
+    /// The largest coordinate difference from the first waypoint (the ∞-norm), m.
+    pub extent: f64,
+    /// The first consecutive pair `(i, i + 1)` closer than [`MIN_SEPARATION`] of the extent
+    /// (or coinciding, or any pair if the extent is zero), with its distance, m.
+    pub close: Option<(usize, f64)>,
+}
+
+impl PathExtent {
+    /// The extent of `waypoints` (none: all zero).
+    pub fn of(waypoints: &[Vec3]) -> Self {
+        let first = waypoints.first().copied().unwrap_or_else(Vec3::zeros);
+        let (mut largest, mut extent) = (0.0f64, 0.0f64);
+        for w in waypoints {
+            for c in w.iter() {
+                // NaN is the largest of all (`f64::max` would drop it).
+                if c.is_nan() || c.abs() > largest {
+                    largest = c.abs();
+                }
+            }
+            extent = extent.max((w - first).amax());
+        }
+        let close = waypoints.windows(2).enumerate().find_map(|(i, w)| {
+            let gap = (w[1] - w[0]).norm();
+            (gap == 0.0 || extent == 0.0 || gap < MIN_SEPARATION * extent).then_some((i, gap))
+        });
+        Self {
+            largest,
+            extent,
+            close,
+        }
     }
 }
 

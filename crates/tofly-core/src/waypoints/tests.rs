@@ -206,6 +206,35 @@ fn work_beyond_the_bounds_is_refused() {
 }
 
 #[test]
+fn the_path_extent_reads_its_sizes_off_the_coordinates() {
+    // Worked by hand: coordinates up to |−7| = 7, the ∞-norm distance from the first waypoint
+    // up to max(|4 − 1|, |−7 − 2|, |3 − 3|) = 9, so pairs closer than MIN_SEPARATION (1e-5)
+    // × 9 = 9e-5 m are close: a gap of 8.9e-5 m between waypoints 2 and 3 is, 9.1e-5 m is not
+    // (the gaps to rounding, 1e-15 m).
+    let w = |g: f64| {
+        vec![
+            Vec3::new(1.0, 2.0, 3.0),
+            Vec3::new(4.0, -7.0, 3.0),
+            Vec3::new(2.0, 2.0, 3.0),
+            Vec3::new(2.0 + g, 2.0, 3.0),
+        ]
+    };
+    let near = PathExtent::of(&w(8.9e-5));
+    assert_eq!((near.largest, near.extent), (7.0, 9.0));
+    let (i, gap) = near.close.expect("a close pair");
+    assert_eq!(i, 2);
+    assert!((gap - 8.9e-5).abs() <= 1e-15, "{gap}");
+    assert_eq!(PathExtent::of(&w(9.1e-5)).close, None);
+    // A NaN anywhere makes the largest coordinate NaN (the caller refuses it first), and a
+    // path of one point repeated has no extent: its first pair is the close one.
+    let mut bad = w(1.0);
+    bad[3][1] = f64::NAN;
+    assert!(PathExtent::of(&bad).largest.is_nan());
+    let still = PathExtent::of(&[Vec3::new(1.0, 1.0, 1.0); 3]);
+    assert_eq!((still.extent, still.close), (0.0, Some((0, 0.0))));
+}
+
+#[test]
 fn waypoints_closer_than_the_minimum_separation_are_refused() {
     // The zig-zag's extent is 30 m (its largest coordinate difference from the first
     // waypoint), so the least gap allowed is 30 m · MIN_SEPARATION = 3e-4 m, as in Python's
