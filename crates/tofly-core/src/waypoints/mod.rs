@@ -282,7 +282,7 @@ impl WaypointProblem {
     }
 }
 
-/// The sizes of a path that its checks need ([`WaypointProblem::validate`], and Python's
+/// The sizes of a path that its checks need (the separation check of every entry point, and Python's
 /// `tofly._validate.waypoint_problem`, which words its own errors).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathExtent {
