@@ -282,8 +282,8 @@ impl WaypointProblem {
     }
 }
 
-/// The sizes of a path that its checks need (the separation check of every entry point, and Python's
-/// `tofly._validate.waypoint_problem`, which words its own errors).
+/// The sizes of a path that its checks need: the separation check of every entry point, and
+/// Python's `tofly._validate.waypoint_problem`, which words its own errors.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathExtent {
     /// The largest coordinate in absolute value, m: NaN if any coordinate is NaN.
