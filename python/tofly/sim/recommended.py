@@ -80,7 +80,10 @@ at a margin of 0.85, the survey in 19.22 s with 0.013 m to spare. That is 15 % f
 recommendation (22.74 s), 22 % faster than the fastest trackable thrust-ball plan (24.62 s) and 5.9 % faster
 than minimum snap's 20.43 s (at 0.75, its fastest trackable margin: 0.76 errs by 0.504 m). **Issue 16's
 target, 10 % faster than minimum snap (≤ 18.39 s), is not met**: the settings that fly the survey in 19.0 s
-are trackable with 2-5 mm to spare, and those found at 18.4 s or less err by 0.518 m or more. The same limits
+are trackable with 2-5 mm to spare, and those found at 18.4 s or less err by 0.518 m or more. A probe
+that plans against a linear model of SE3's tracking error (``benches/probe_error_cone.py --model split``)
+flies the survey trackably in 18.24 s, 10.7 % faster than minimum snap; it is not yet part of
+``tofly.plan``, so not a recommendation (docs/benchmarks.md, "The model as a constraint"). The same limits
 fly the climb in 2.44 s (0.209 m; unlimited: 3.03 s at 0.55; minimum snap 2.12 s at 0.85, and at 0.90, 1.99 s,
 it is 5.6 % saturated) and the flying start in 2.54 s (0.210 m; unlimited: 1.73 s at 0.60), both trackable at
 margins 0.8 to 1.0. With rotorpy's aerodynamics off minimum snap tracks up to 0.85 (19.29 s at 0.80, issue
