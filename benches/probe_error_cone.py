@@ -85,16 +85,35 @@ def step(h: float) -> np.ndarray:
     return _STEPS[h]
 
 
+def _base(grid: direct.Grid, limits: tofly.Limits, gravity: np.ndarray, unit: float) -> tuple:
+    """The direct method's own programme and what the appended rows need of it."""
+    prog = _ORIGINAL(grid, limits, gravity, unit)
+    amax = limits.accel_max
+    vs = direct.velocity_unit(grid, amax, unit)
+    return prog, amax, prog.k, vs, np.asarray(grid.piece_durations, float)
+
+
+def _appended(
+    prog: Any, rows: list[list[tuple[int, float]]], rhs: list[float], new: int, n_eq: int, cones: list[int]
+) -> Any:
+    """``prog`` with ``new`` more variables and ``rows`` (``A x + s = b``: the first ``n_eq`` equalities,
+    then second-order cones of the sizes ``cones``) appended."""
+    r = [i for i, row in enumerate(rows) for _ in row]
+    c = [col for row in rows for col, _ in row]
+    x = [val for row in rows for _, val in row]
+    extra = sp.csc_matrix((x, (r, c)), shape=(len(rows), prog.a.shape[1] + new))
+    a = sp.vstack([sp.hstack([prog.a, sp.csc_matrix((prog.a.shape[0], new))]), extra]).tocsc()
+    b = np.concatenate([prog.b, np.array(rhs, float)])
+    more = [clarabel.ZeroConeT(n_eq)] + [clarabel.SecondOrderConeT(m) for m in cones]
+    return direct._Programme(a, b, list(prog.cones) + more, prog.k)
+
+
 def with_error_cone(bound: float) -> Any:
     """``direct._assemble`` with the error model's equalities and cones appended."""
 
     def assemble(grid: direct.Grid, limits: tofly.Limits, gravity: np.ndarray, unit: float) -> Any:
-        prog = _ORIGINAL(grid, limits, gravity, unit)
-        amax, k = limits.accel_max, prog.k
-        n = k + 1
-        vs = direct.velocity_unit(grid, amax, unit)
-        h = np.asarray(grid.piece_durations, float)
-        first = prog.a.shape[1]
+        prog, amax, k, vs, h = _base(grid, limits, gravity, unit)
+        n, first = k + 1, prog.a.shape[1]
         scale = np.array([1.0, TAU1, 1.0 / amax, TAU1 / amax])  # the state's variables: scale · state
 
         def xi(ax: int, s: int, j: int) -> int:
@@ -145,14 +164,7 @@ def with_error_cone(bound: float) -> Any:
             ex, ey = (error_at(m, ax, k, 0.0) for ax in range(2))
             rows += [[(0, -bound)], [(c, -x) for c, x in ex], [(c, -x) for c, x in ey]]
             cones += 1
-        r = [i for i, row in enumerate(rows) for _ in row]
-        c = [col for row in rows for col, _ in row]
-        x = [val for row in rows for _, val in row]
-        extra = sp.csc_matrix((x, (r, c)), shape=(len(rows), first + 8 * n))
-        a = sp.vstack([sp.hstack([prog.a, sp.csc_matrix((prog.a.shape[0], 8 * n))]), extra]).tocsc()
-        b = np.concatenate([prog.b, np.zeros(len(rows))])
-        more = [clarabel.ZeroConeT(n_eq)] + [clarabel.SecondOrderConeT(3) for _ in range(cones)]
-        return direct._Programme(a, b, list(prog.cones) + more, k)
+        return _appended(prog, rows, [0.0] * len(rows), 8 * n, n_eq, [3] * cones)
 
     return assemble
 
@@ -192,12 +204,8 @@ def with_split_cone(bound: float, models: list[tuple[np.ndarray, np.ndarray]]) -
     """``direct._assemble`` with the split model (frozen per ramp, ``models``) and its cone appended."""
 
     def assemble(grid: direct.Grid, limits: tofly.Limits, gravity: np.ndarray, unit: float) -> Any:
-        prog = _ORIGINAL(grid, limits, gravity, unit)
-        amax, k = limits.accel_max, prog.k
-        n = k + 1
-        vs = direct.velocity_unit(grid, amax, unit)
-        h = np.asarray(grid.piece_durations, float)
-        first = prog.a.shape[1]
+        prog, amax, k, vs, h = _base(grid, limits, gravity, unit)
+        n, first = k + 1, prog.a.shape[1]
         scale = np.repeat([1.0, TAU_ACROSS, 1.0 / amax], 3)  # the state's variables: scale · state
 
         def xi(s: int, j: int) -> int:
@@ -253,14 +261,7 @@ def with_split_cone(bound: float, models: list[tuple[np.ndarray, np.ndarray]]) -
         for after in SETTLE:
             m = split_step(*models[k], float(after))
             cone([affine(m, ax, k, 0.0) for ax in range(3)])
-        r = [i for i, row in enumerate(rows) for _ in row]
-        c = [col for row in rows for col, _ in row]
-        x = [val for row in rows for _, val in row]
-        extra = sp.csc_matrix((x, (r, c)), shape=(len(rows), first + 9 * n))
-        a = sp.vstack([sp.hstack([prog.a, sp.csc_matrix((prog.a.shape[0], 9 * n))]), extra]).tocsc()
-        b = np.concatenate([prog.b, np.array(rhs)])
-        more = [clarabel.ZeroConeT(n_eq)] + [clarabel.SecondOrderConeT(4) for _ in range(cones)]
-        return direct._Programme(a, b, list(prog.cones) + more, k)
+        return _appended(prog, rows, rhs, 9 * n, n_eq, [4] * cones)
 
     return assemble
 
