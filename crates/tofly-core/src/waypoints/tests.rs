@@ -467,6 +467,7 @@ fn climbing(n: usize, degrees: f64) -> WaypointProblem {
 
 #[test]
 fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
+    use rayon::prelude::*;
     // The two runs advance on two threads at their own pace; the plan must not depend on
     // that: the same velocities, bit for bit, as lockstep rounds, on problems where the
     // racing line wins (a row of 6 climbing at 75°, where the cautious run's first polish is
@@ -533,6 +534,21 @@ fn the_race_of_the_cheap_starts_gives_the_lockstep_plan_every_time() {
                 (got.iterations, got.stop),
                 (want.iterations, want.stop),
                 "case {i}"
+            );
+        }
+        // From callers on the pool's workers, four at once: the cautious run is then on a
+        // worker, and its racing line, spawned onto that worker's queue, is stolen by another or
+        // runs after it on the same thread. The same plan.
+        let in_pool: Vec<OptimizedPlan> = (0..4)
+            .into_par_iter()
+            .map(|_| optimize_velocities_from_cheap_starts(p, settings).unwrap())
+            .collect();
+        for got in in_pool {
+            assert_eq!(got.velocities, want.velocities, "case {i}, in the pool");
+            assert_eq!(
+                (got.iterations, got.stop),
+                (want.iterations, want.stop),
+                "case {i}, in the pool"
             );
         }
     }
