@@ -6,7 +6,8 @@
   outputs, from :func:`tofly.flat.flat_outputs`);
 - :func:`track`: fly it in rotorpy (its multirotor model and stock SE3 controller) and measure the tracking
   error, rotor saturation and body rates (:class:`TrackResult`);
-- :func:`recommended_limits`: the :class:`tofly.Limits` measured to keep a plan trackable on a vehicle.
+- :func:`recommended_limits`: the :class:`tofly.Limits` measured to keep a plan trackable on a vehicle;
+- :func:`tracking_model`: the measured :class:`tofly.tracking.TrackingModel` of stock SE3 on a preset.
 
 rotorpy is imported only when a flight starts (or a preset's full model is loaded); without it those raise
 :class:`SimUnavailableError`. ``tofly fly`` is the command line of :func:`track`.
@@ -18,10 +19,12 @@ from ._rotorpy import ROTORPY_VERSION, SimUnavailableError
 from .adapter import RotorpyTrajectory
 from .recommended import MEASURED, recommended_limits
 from .track import TRACKABLE_ERROR, TRACKABLE_SATURATION, TrackResult, track
+from .tracking import MEASURED_TRACKING, tracking_model
 from .vehicle import PRESETS, Preset, Vehicle, as_vehicle
 
 __all__ = [
     "MEASURED",
+    "MEASURED_TRACKING",
     "PRESETS",
     "ROTORPY_VERSION",
     "TRACKABLE_ERROR",
@@ -34,4 +37,5 @@ __all__ = [
     "as_vehicle",
     "recommended_limits",
     "track",
+    "tracking_model",
 ]
