@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from ._validate import positive_float, show
 from .errors import InvalidInputError
+from .tracking import TrackingModel
 
 __all__ = ["Limits"]
 
@@ -47,12 +48,19 @@ class Limits:
         The thrust starts and ends at hover, ``u = −g``, so that the plan begins and ends without a
         step in thrust. Needs ``max_thrust_rate`` (without a rate limit the thrust could leave hover
         at once, and the bound would change nothing). Default: False.
+    tracking : TrackingModel or None
+        A linear model of the controller's tracking error (:class:`tofly.tracking.TrackingModel`, e.g.
+        :func:`tofly.sim.tracking_model`): with it, :func:`tofly.plan` keeps the model's predicted error
+        within ``max_tracking_error``. Default: none.
+    max_tracking_error : float or None
+        Bound on the predicted tracking error's norm, m, along the plan and over 1 s of hover after it.
+        Set with ``tracking`` (both or neither). Default: none.
 
     Raises
     ------
     InvalidInputError
-        A value that is not a positive finite number (``max_tilt`` outside (0, 90]), or ``hover_ends``
-        without ``max_thrust_rate``.
+        A value that is not a positive finite number (``max_tilt`` outside (0, 90]), ``hover_ends``
+        without ``max_thrust_rate``, or only one of ``tracking`` and ``max_tracking_error``.
     """
 
     accel_max: float
@@ -62,6 +70,8 @@ class Limits:
     max_tilt: float | None = None
     max_thrust_rate: float | None = None
     hover_ends: bool = False
+    tracking: TrackingModel | None = None
+    max_tracking_error: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "accel_max", positive_float("Limits.accel_max", self.accel_max))
@@ -81,11 +91,28 @@ class Limits:
                 "Limits.hover_ends needs max_thrust_rate: without a rate limit the thrust may leave hover "
                 "at once, so starting at hover would constrain nothing"
             )
+        if (self.tracking is None) != (self.max_tracking_error is None):
+            raise InvalidInputError(
+                "Limits.tracking and Limits.max_tracking_error go together: the model predicts the error "
+                "and the bound limits it (set both or neither)"
+            )
+        if self.tracking is not None:
+            if not isinstance(self.tracking, TrackingModel):
+                raise InvalidInputError(
+                    "Limits.tracking must be a tofly.tracking.TrackingModel, "
+                    f"got {type(self.tracking).__name__}"
+                )
+            bound = positive_float("Limits.max_tracking_error", self.max_tracking_error)
+            object.__setattr__(self, "max_tracking_error", bound)
 
     @property
     def is_ball(self) -> bool:
         """True when only ``accel_max`` is set: the paper's model, solved exactly."""
-        return not self.hover_ends and all(getattr(self, name) is None for name in _OPTIONAL_BOUNDS)
+        return (
+            not self.hover_ends
+            and self.tracking is None
+            and all(getattr(self, name) is None for name in _OPTIONAL_BOUNDS)
+        )
 
     @property
     def state_limited(self) -> bool:
@@ -107,4 +134,6 @@ class Limits:
         ]
         if self.hover_ends:
             parts.append("hover_ends")
+        if self.max_tracking_error is not None:
+            parts.append(f"max_tracking_error {show(self.max_tracking_error)} m (tracking model)")
         return ", ".join(parts)

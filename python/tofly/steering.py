@@ -95,6 +95,10 @@ def steer(
             hint=hint,
         )
     lim = limits_from(accel_max, limits)
+    if lim.tracking is not None:
+        raise InvalidInputError(
+            "steer: Limits.tracking (a bound on the predicted tracking error) is planned by tofly.plan only"
+        )
     if hint is not None:
         raise InvalidInputError(
             "steer: hint= warm-starts the exact solve only; it cannot be used with limits="

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,7 +37,9 @@ from scipy.linalg import expm
 
 from ._validate import as_float_array, is_integer, non_negative_float, positive_float, show
 from .errors import InvalidInputError
-from .trajectory import Flight
+
+if TYPE_CHECKING:
+    from .trajectory import Flight
 
 __all__ = ["STATE", "TrackingModel"]
 
