@@ -158,8 +158,11 @@ def velocity_unit(grid: Grid, amax: float, unit: float) -> float:
     return max(*speeds, path / total if total > 0 else 0.0, 1e-3 * amax * unit)
 
 
-def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _Programme:
-    """The least-peak programme on ``grid`` in clarabel's form."""
+def _assemble(
+    grid: Grid, limits: Limits, gravity: np.ndarray, unit: float, frozen: np.ndarray | None = None
+) -> _Programme:
+    """The least-peak programme on ``grid`` in clarabel's form; with ``limits.tracking``, the tracking
+    error's model and cone appended (:func:`_with_tracking`, the thrust directions frozen at ``frozen``)."""
     amax = limits.accel_max
     delta = grid.piece_durations / unit
     k = len(delta)
@@ -310,12 +313,122 @@ def _assemble(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> _
             np.zeros((k, 3)),
         )
     a, b = rows.matrix(n_cols)
-    return _Programme(a, b, cones, k)
+    prog = _Programme(a, b, cones, k)
+    if limits.tracking is not None:
+        return _with_tracking(prog, grid, limits, gravity, unit, frozen)
+    return prog
 
 
-def least_peak(grid: Grid, limits: Limits, gravity: np.ndarray, unit: float) -> LeastPeak:
-    """Solve the least-peak programme on ``grid`` (``unit``: the time unit of the scaling, s)."""
-    prog = _assemble(grid, limits, gravity, unit)
+#: Times after the end at which the tracking cone holds too, s: the flight's last second at hover
+#: (``tofly.sim.track`` measures the error over it), every 50 ms.
+TRACKING_SETTLE = np.arange(0.05, 1.0001, 0.05)
+
+
+def _with_tracking(
+    prog: _Programme,
+    grid: Grid,
+    limits: Limits,
+    gravity: np.ndarray,
+    unit: float,
+    frozen: np.ndarray | None,
+) -> _Programme:
+    """``prog`` with the tracking error's model (:class:`tofly.tracking.TrackingModel`) and its cone.
+
+    New columns: the model's state ``(e, ė, φ)`` at every node, scaled as ``(e, τ ė, φ/A)`` (``τ`` =
+    ``tau_across``, ``A`` = accel_max: every entry O(1)), from zero at the start; per ramp, the exact
+    propagator of the model frozen at the mid thrust of ``frozen`` ((K + 1, 3), m/s²; default hover)
+    carries it, with the reference's velocity, acceleration (``A W + g``) and constant jerk, as
+    equalities. The cone ``‖e‖ ≤ t · max_tracking_error`` (scaled like the programme's other limits)
+    holds at every node, at the middle of every ramp and at :data:`TRACKING_SETTLE` after the end, where
+    the model is frozen at hover and the reference at rest.
+    """
+    model = limits.tracking
+    bound = limits.max_tracking_error
+    assert model is not None and bound is not None
+    amax, k = limits.accel_max, prog.k
+    n = k + 1
+    vs = velocity_unit(grid, amax, unit)
+    h = np.asarray(grid.piece_durations, float)
+    hover = -np.asarray(gravity, float)
+    if frozen is None:
+        frozen = np.tile(hover, (n, 1))
+    mids = list(0.5 * (frozen[:-1] + frozen[1:])) + [hover]
+    first = prog.a.shape[1]
+    scale = np.repeat([1.0, model.tau_across, 1.0 / amax], 3)
+
+    def xi(s: int, j: int) -> int:
+        return first + 9 * j + s
+
+    def w(ax: int, j: int) -> int:  # the programme's columns: t, W (3n), Ṽ (3n), R̃ (3n)
+        return 1 + 3 * j + ax
+
+    def v(ax: int, j: int) -> int:
+        return 1 + 3 * n + 3 * j + ax
+
+    rows: list[list[tuple[int, float]]] = []
+    rhs: list[float] = []
+
+    def affine(m: np.ndarray, r: int, p: int, hp: float) -> tuple[list[tuple[int, float]], float]:
+        """Row ``r`` of ``m (ξ_p, v_p, a_p, j_p)`` in the programme's variables, and its constant."""
+        e = [(xi(s, p), m[r, s] / scale[s]) for s in range(9)]
+        const = 0.0
+        if hp > 0:
+            for ax in range(3):
+                jm = m[r, 15 + ax] / hp
+                e += [(v(ax, p), m[r, 9 + ax] * vs), (w(ax, p), amax * (m[r, 12 + ax] - jm))]
+                e += [(w(ax, p + 1), amax * jm)]
+                const += m[r, 12 + ax] * gravity[ax]  # a_ref = A W + g
+        return e, const
+
+    for s in range(9):
+        rows.append([(xi(s, 0), 1.0)])
+        rhs.append(0.0)
+    for p in range(k):
+        m = model.step(mids[p], float(h[p]))
+        for s in range(9):
+            e, const = affine(m, s, p, float(h[p]))
+            rows.append([(xi(s, p + 1), 1.0)] + [(c, -scale[s] * x) for c, x in e])
+            rhs.append(scale[s] * const)
+    n_eq = len(rows)
+    cones = 0
+
+    def cone(parts: list[tuple[list[tuple[int, float]], float]]) -> None:
+        nonlocal cones
+        rows.append([(0, -bound)])
+        rhs.append(0.0)
+        for e, const in parts:
+            rows.append([(c, -x) for c, x in e])
+            rhs.append(const)
+        cones += 1
+
+    for j in range(n):
+        cone([([(xi(ax, j), 1.0)], 0.0) for ax in range(3)])
+    for p in range(k):
+        m = model.step(mids[p], float(h[p]) / 2)
+        cone([affine(m, ax, p, float(h[p])) for ax in range(3)])
+    for after in TRACKING_SETTLE:
+        m = model.step(hover, float(after))
+        cone([affine(m, ax, k, 0.0) for ax in range(3)])
+    r = [i for i, row in enumerate(rows) for _ in row]
+    c = [col for row in rows for col, _ in row]
+    x = [val for row in rows for _, val in row]
+    extra = sp.csc_matrix((x, (r, c)), shape=(len(rows), first + 9 * n))
+    a = sp.vstack([sp.hstack([prog.a, sp.csc_matrix((prog.a.shape[0], 9 * n))]), extra]).tocsc()
+    b = np.concatenate([prog.b, np.array(rhs)])
+    more = [clarabel.ZeroConeT(n_eq)] + [clarabel.SecondOrderConeT(4) for _ in range(cones)]
+    return _Programme(a, b, list(prog.cones) + more, k)
+
+
+def least_peak(
+    grid: Grid, limits: Limits, gravity: np.ndarray, unit: float, frozen: np.ndarray | None = None
+) -> LeastPeak:
+    """Solve the least-peak programme on ``grid`` (``unit``: the time unit of the scaling, s; ``frozen``:
+    with ``limits.tracking``, the (K + 1, 3) thrust the model's directions are frozen at, default hover)."""
+    # Without a frozen thrust, the four arguments of old (benches/probe_error_cone.py wraps _assemble).
+    if frozen is None:
+        prog = _assemble(grid, limits, gravity, unit)
+    else:
+        prog = _assemble(grid, limits, gravity, unit, frozen)
     q = np.zeros(prog.a.shape[1])
     q[0] = 1.0
     sol = _solver(prog.a, prog.b, prog.cones, q).solve()
