@@ -36,6 +36,7 @@ from .direct import (
 from .errors import SolverError
 from .limits import Limits
 from .nlp import _Progress, _SigintDuringSolve
+from .tracking import TrackingModel
 from .trajectory import OptimizerReport, RampThrustTrajectory, StopReason
 from .verify import verify, verify_limits
 
@@ -68,6 +69,9 @@ def plan_direct(
     ``durations``: the segment times of the plan without limits (the start); ``lower_bound``: a proven
     lower bound on the total, kept in the certificate.
     """
+    if limits.tracking is not None:
+        args = (start_velocity, end_velocity, caps, durations, lower_bound, pieces_per_segment)
+        return _plan_tracked(waypoints, limits, gravity, *args)
     m_seg = len(waypoints) - 1
     ns = pieces_per_segment
     unit = float(np.mean(durations))  # a segment's time: every scaled variable is O(1)
@@ -271,3 +275,126 @@ def _ipopt(
     inf_du = float(iters["inf_du"][-1]) if iters and iters.get("inf_du") else math.nan
     x_opt = np.asarray(sol["x"]).ravel()[:m_seg]
     return x_opt, str(stats.get("return_status", "unknown")), int(stats.get("iter_count", 0)), inf_du
+
+
+# --- Under a bound on the predicted tracking error (Limits.tracking) ------------------------------
+
+#: The coordinate search's rounds (each with the model refrozen at the previous round's thrust), sweeps
+#: per round and the fractions each segment is shortened by in turn (the first that stays feasible is
+#: kept), as benches/probe_error_cone.py (``--model split``), which flew the survey trackably in 18.24 s.
+TRACKING_ROUNDS, TRACKING_SWEEPS = 2, 2
+TRACKING_SHORTEN = (0.7, 0.85, 0.93, 0.97, 0.99)
+#: Stretch of the start while the cone is not met.
+_TRACKING_STRETCH = 1.05
+#: The check of the returned plan by :meth:`TrackingModel.predicted_error` (the trajectory's own thrust
+#: at every instant) may exceed ``max_tracking_error`` by this fraction plus :data:`TRACKING_CHECK_ATOL`:
+#: the programme freezes the thrust's direction and the rotor speed per ramp at the previous round's
+#: thrust, and the final thrust differs from it. Measured (docs in tracking_wip.md): on a 3-waypoint
+#: Crazyflie plan, 3 %; the test suite's cases stay within it. Beyond it the plan is refused
+#: (SolverError): the frozen model would be too far from the flown one to trust the bound.
+TRACKING_CHECK_RTOL = 0.10
+#: Absolute slack of the check, m: the ODE solver's tolerance (1e-9) and the programme's (1e-9) with room.
+TRACKING_CHECK_ATOL = 1e-6
+#: Sample spacing of the check, s (the model's fastest time constant is tau_along ≈ 0.12 s on the
+#: Crazyflie; 10 ms resolves its peaks to well under 1 %).
+_TRACKING_CHECK_DT = 0.01
+
+
+def tracking_check_times(traj: RampThrustTrajectory) -> np.ndarray:
+    """Where the predicted error of ``traj`` is checked: every node, every 10 ms, and 1 s of hover after."""
+    from .direct import TRACKING_SETTLE
+
+    dense = np.arange(0.0, traj.duration, _TRACKING_CHECK_DT)
+    return np.unique(np.concatenate([traj.node_times, dense, traj.duration + TRACKING_SETTLE]))
+
+
+def _plan_tracked(
+    waypoints: np.ndarray,
+    limits: Limits,
+    gravity: np.ndarray,
+    start_velocity: np.ndarray,
+    end_velocity: np.ndarray,
+    caps: np.ndarray,
+    durations: np.ndarray,
+    lower_bound: float,
+    ns: int,
+) -> RampThrustTrajectory:
+    """:func:`plan_direct` with ``limits.tracking``: a sequential-convex coordinate search.
+
+    The model is linear once the thrust is frozen, so the cone programme can hold it; its directions are
+    frozen at the plan within the other limits (IPOPT's, :func:`plan_direct`), the durations are searched
+    by coordinates (:data:`TRACKING_SHORTEN`, from that plan stretched until the cone holds), and the
+    model is refrozen at the programme's thrust for the next round (:data:`TRACKING_ROUNDS`). IPOPT is
+    not used on the cone. The answer is verified as every plan, and its error is predicted again with the
+    trajectory's own thrust (:meth:`TrackingModel.predicted_error`, :data:`TRACKING_CHECK_RTOL`).
+    """
+    model, bound = limits.tracking, limits.max_tracking_error
+    assert model is not None and bound is not None
+    plain = dataclasses.replace(limits, tracking=None, max_tracking_error=None)
+    m_seg = len(waypoints) - 1
+    nodes = ns * np.arange(1, m_seg + 1)
+    target = 1.0 - PEAK_MARGIN
+    if plain.is_ball:
+        start, frozen = np.asarray(durations, float), None
+    else:
+        args = (start_velocity, end_velocity, caps, durations, lower_bound, ns)
+        base = plan_direct(waypoints, plain, gravity, *args)
+        start, frozen = np.asarray(base.segment_durations, float), base.node_thrust
+    unit = float(np.mean(start))
+    count = 0
+
+    def grid(x: np.ndarray) -> Grid:
+        return Grid(np.repeat(x * unit / ns, ns), nodes, waypoints, start_velocity, end_velocity, caps)
+
+    def solve(x: np.ndarray, at: np.ndarray | None) -> LeastPeak:
+        nonlocal count
+        count += 1
+        res = least_peak(grid(x), limits, gravity, unit, frozen=at)
+        return res if not math.isnan(res.peak) else dataclasses.replace(res, peak=math.inf)
+
+    x = start / unit
+    res: LeastPeak | None = None
+    for _ in range(TRACKING_ROUNDS):
+        for _ in range(_MAX_STRETCH):
+            res = solve(x, frozen)
+            if res.peak <= target:
+                break
+            x = x * _TRACKING_STRETCH
+        else:
+            raise SolverError("the direct method found no durations that meet the tracking bound")
+        for _ in range(TRACKING_SWEEPS):
+            for i in range(m_seg):
+                for f in TRACKING_SHORTEN:
+                    y = x.copy()
+                    y[i] *= f
+                    trial = solve(y, frozen)
+                    if trial.peak <= target:
+                        x, res = y, trial
+                        break
+        assert res is not None and res.thrust is not None
+        frozen_used, frozen = frozen, res.thrust
+    assert res is not None and res.thrust is not None
+    final = res
+    check_status(final, "a tracked plan's durations")
+    cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
+    label = "coordinate search under the tracking cone"
+    sweeps = TRACKING_ROUNDS * TRACKING_SWEEPS
+    report = OptimizerReport(label, sweeps, count, math.nan, StopReason.NO_DESCENT, 0.0, math.nan)
+    traj = ramp_trajectory(grid(x), final.thrust, limits, gravity, cert)
+    traj = dataclasses.replace(traj, optimizer=report)
+    verify(traj, caps)
+    verify_limits(traj, limits)
+    peak = tracking_peak(traj, model)
+    if peak > bound * (1.0 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL:
+        raise SolverError(
+            f"verification failed: the predicted tracking error {peak:.4g} m exceeds max_tracking_error "
+            f"{bound:.4g} m by more than the frozen model's {TRACKING_CHECK_RTOL:.0%} "
+            f"(the thrust was frozen at {'hover' if frozen_used is None else 'the previous round'})"
+        )
+    return traj
+
+
+def tracking_peak(traj: RampThrustTrajectory, model: TrackingModel) -> float:
+    """The largest predicted error of ``traj`` at :func:`tracking_check_times`, m (own thrust, by ODE)."""
+    e = model.predicted_error(traj, tracking_check_times(traj))
+    return float(np.max(np.linalg.norm(e, axis=1)))

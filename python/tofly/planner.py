@@ -198,7 +198,7 @@ def plan(
 
 def _within_limits(traj: Trajectory, lim: Limits, caps: np.ndarray) -> Trajectory:
     """``traj`` if it meets ``lim``, else the direct method's plan from its durations."""
-    if limit_violation(traj, lim) is None:
+    if lim.tracking is None and limit_violation(traj, lim) is None:
         return dataclasses.replace(traj, limits=lim)
     wp = traj.waypoints
     v0, vf = traj.waypoint_velocities[0], traj.waypoint_velocities[-1]

@@ -1,0 +1,45 @@
+"""tofly.plan under Limits.tracking (issue 16): the coordinate search under the tracking cone.
+
+Small cases (3 waypoints, the Crazyflie's model; seconds): the plan meets every other limit (verified
+as every plan), takes longer than the plan without the bound, and its error predicted with its own thrust
+at every instant (:meth:`TrackingModel.predicted_error`, not the programme's frozen directions) is within
+the bound. The frozen model's mismatch, measured on these cases: the own-thrust peak is 0.996 of the bound
+at 0.3 m and 0.2 m (the final thrust is close to the refrozen one); the check below allows
+TRACKING_CHECK_RTOL (10 %) as tofly.plan itself does, and asserts the measured closeness to 1 %.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import tofly
+from test_direct_tracking import AMAX, BASE, WP, G
+from test_tracking import CF
+from tofly.direct_plan import TRACKING_CHECK_ATOL, TRACKING_CHECK_RTOL, tracking_peak
+
+
+@pytest.fixture(scope="module")
+def without() -> tofly.Trajectory:
+    return tofly.plan(WP, limits=BASE, gravity=G)
+
+
+@pytest.mark.parametrize("bound", [0.3, 0.2])
+def test_the_predicted_error_is_within_the_bound(bound: float, without: tofly.Trajectory) -> None:
+    assert tracking_peak(without, CF) > 0.3  # the bound binds: without it, 0.33 m
+    lim = dataclasses.replace(BASE, tracking=CF, max_tracking_error=bound)
+    traj = tofly.plan(WP, limits=lim, gravity=G)
+    assert traj.limits == lim and traj.method == "direct"
+    assert traj.duration > without.duration
+    peak = tracking_peak(traj, CF)
+    assert peak <= bound * (1 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL
+    # Measured 0.996 of the bound; 1 % above it would mean the frozen model drifted from the flown one.
+    assert peak <= 1.01 * bound
+    np.testing.assert_allclose(traj.sample(traj.waypoint_times).position, WP, atol=1e-6)
+
+
+def test_with_accel_max_only() -> None:
+    lim = tofly.Limits(accel_max=AMAX, tracking=CF, max_tracking_error=0.3)
+    traj = tofly.plan(WP[:2], limits=lim, gravity=G)
+    assert tracking_peak(traj, CF) <= 0.3 * (1 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL
