@@ -340,7 +340,8 @@ def _with_tracking(
     carries it, with the reference's velocity, acceleration (``A W + g``) and constant jerk, as
     equalities. The cone ``‖e‖ ≤ t · max_tracking_error`` (scaled like the programme's other limits)
     holds at every node, at the middle of every ramp and at :data:`TRACKING_SETTLE` after the end, where
-    the model is frozen at hover and the reference at rest.
+    the model is frozen at hover and the reference at rest (the error's rate and the thrust's error
+    jump by the reference's last velocity and acceleration there).
     """
     model = limits.tracking
     bound = limits.max_tracking_error
@@ -406,9 +407,17 @@ def _with_tracking(
     for p in range(k):
         m = model.step(mids[p], float(h[p]) / 2)
         cone([affine(m, ax, p, float(h[p])) for ax in range(3)])
+    # After the end the reference is at rest at hover: ė = v − v_ref and φ (the thrust's error) jump by
+    # the reference's last velocity and acceleration, ``Ṽ_K`` and ``A W_K + g``.
     for after in TRACKING_SETTLE:
         m = model.step(hover, float(after))
-        cone([affine(m, ax, k, 0.0) for ax in range(3)])
+        parts = []
+        for ax in range(3):
+            e, _ = affine(m, ax, k, 0.0)
+            e += [(v(a2, k), m[ax, 3 + a2] * vs) for a2 in range(3)]
+            e += [(w(a2, k), m[ax, 6 + a2] * amax) for a2 in range(3)]
+            parts.append((e, float(m[ax, 6:9] @ gravity)))
+        cone(parts)
     r = [i for i, row in enumerate(rows) for _ in row]
     c = [col for row in rows for col, _ in row]
     x = [val for row in rows for _, val in row]

@@ -283,16 +283,20 @@ def _ipopt(
 #: per round and the fractions each segment is shortened by in turn (the first that stays feasible is
 #: kept), as benches/probe_error_cone.py (``--model split``), which flew the survey trackably in 18.24 s.
 TRACKING_ROUNDS, TRACKING_SWEEPS = 2, 2
+#: Further rounds, each refrozen, while the returned plan fails the check below.
+TRACKING_EXTRA_ROUNDS = 2
 TRACKING_SHORTEN = (0.7, 0.85, 0.93, 0.97, 0.99)
 #: Stretch of the start while the cone is not met.
 _TRACKING_STRETCH = 1.05
 #: The check of the returned plan by :meth:`TrackingModel.predicted_error` (the trajectory's own thrust
 #: at every instant) may exceed ``max_tracking_error`` by this fraction plus :data:`TRACKING_CHECK_ATOL`:
 #: the programme freezes the thrust's direction and the rotor speed per ramp at the previous round's
-#: thrust, and the final thrust differs from it. Measured (docs in tracking_wip.md): on a 3-waypoint
-#: Crazyflie plan, 3 %; the test suite's cases stay within it. Beyond it the plan is refused
-#: (SolverError): the frozen model would be too far from the flown one to trust the bound.
-TRACKING_CHECK_RTOL = 0.10
+#: thrust, and the final thrust differs from it. Measured on the Crazyflie (tilt 50°, thrust rate 15 m/s³,
+#: hover ends): the own-thrust peak over the bound is 0.996 on a 3-waypoint hop (bounds 0.3 and 0.2 m) and
+#: 1.0056 on the 5 × 4 survey (bound 0.45 m, 18.24 s): 2 % is 3.5 times the worst seen. Beyond it the
+#: search is refrozen (:data:`TRACKING_EXTRA_ROUNDS`) and then the plan refused (SolverError): the frozen
+#: model would be too far from the flown one to trust the bound.
+TRACKING_CHECK_RTOL = 0.02
 #: Absolute slack of the check, m: the ODE solver's tolerance (1e-9) and the programme's (1e-9) with room.
 TRACKING_CHECK_ATOL = 1e-6
 #: Sample spacing of the check, s (the model's fastest time constant is tau_along ≈ 0.12 s on the
@@ -352,46 +356,59 @@ def _plan_tracked(
         res = least_peak(grid(x), limits, gravity, unit, frozen=at)
         return res if not math.isnan(res.peak) else dataclasses.replace(res, peak=math.inf)
 
-    x = start / unit
-    res: LeastPeak | None = None
-    for _ in range(TRACKING_ROUNDS):
-        for _ in range(_MAX_STRETCH):
-            res = solve(x, frozen)
-            if res.peak <= target:
-                break
-            x = x * _TRACKING_STRETCH
-        else:
-            raise SolverError("the direct method found no durations that meet the tracking bound")
-        for _ in range(TRACKING_SWEEPS):
-            for i in range(m_seg):
-                for f in TRACKING_SHORTEN:
-                    y = x.copy()
-                    y[i] *= f
-                    trial = solve(y, frozen)
-                    if trial.peak <= target:
-                        x, res = y, trial
-                        break
-        assert res is not None and res.thrust is not None
-        frozen_used, frozen = frozen, res.thrust
-    assert res is not None and res.thrust is not None
-    final = res
-    check_status(final, "a tracked plan's durations")
     cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
+    allowed = bound * (1.0 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL
+    x = start / unit
+    rounds = 0
+    while True:
+        x, res = _tracked_search(x, frozen, m_seg, lambda y, at: solve(y, at).peak <= target, solve)
+        rounds += 1
+        frozen = res.thrust
+        if rounds < TRACKING_ROUNDS:
+            continue
+        if res.thrust is None:  # pragma: no cover - x was just solved feasible
+            raise SolverError(f"the direct method's cone programme failed (a tracked plan): {res.status}")
+        traj = ramp_trajectory(grid(x), res.thrust, limits, gravity, cert)
+        peak = tracking_peak(traj, model)
+        if peak <= allowed or rounds >= TRACKING_ROUNDS + TRACKING_EXTRA_ROUNDS:
+            break
     label = "coordinate search under the tracking cone"
-    sweeps = TRACKING_ROUNDS * TRACKING_SWEEPS
-    report = OptimizerReport(label, sweeps, count, math.nan, StopReason.NO_DESCENT, 0.0, math.nan)
-    traj = ramp_trajectory(grid(x), final.thrust, limits, gravity, cert)
+    report = OptimizerReport(label, rounds * TRACKING_SWEEPS, count, math.nan, StopReason.NO_DESCENT, 0.0)
     traj = dataclasses.replace(traj, optimizer=report)
     verify(traj, caps)
     verify_limits(traj, limits)
-    peak = tracking_peak(traj, model)
-    if peak > bound * (1.0 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL:
+    if peak > allowed:
         raise SolverError(
             f"verification failed: the predicted tracking error {peak:.4g} m exceeds max_tracking_error "
-            f"{bound:.4g} m by more than the frozen model's {TRACKING_CHECK_RTOL:.0%} "
-            f"(the thrust was frozen at {'hover' if frozen_used is None else 'the previous round'})"
+            f"{bound:.4g} m by more than the frozen model's {TRACKING_CHECK_RTOL:.0%} after {rounds} rounds"
         )
     return traj
+
+
+def _tracked_search(
+    x: np.ndarray,
+    frozen: np.ndarray | None,
+    m_seg: int,
+    feasible: Callable[[np.ndarray, np.ndarray | None], bool],
+    solve: Callable[[np.ndarray, np.ndarray | None], LeastPeak],
+) -> tuple[np.ndarray, LeastPeak]:
+    """One round: ``x`` stretched until the cone (frozen at ``frozen``) holds, then the coordinate sweeps;
+    the durations and the programme's answer at them."""
+    for _ in range(_MAX_STRETCH):
+        if feasible(x, frozen):
+            break
+        x = x * _TRACKING_STRETCH
+    else:
+        raise SolverError("the direct method found no durations that meet the tracking bound")
+    for _ in range(TRACKING_SWEEPS):
+        for i in range(m_seg):
+            for f in TRACKING_SHORTEN:
+                y = x.copy()
+                y[i] *= f
+                if feasible(y, frozen):
+                    x = y
+                    break
+    return x, solve(x, frozen)
 
 
 def tracking_peak(traj: RampThrustTrajectory, model: TrackingModel) -> float:

@@ -54,13 +54,13 @@ class Limits:
         within ``max_tracking_error``. Default: none.
     max_tracking_error : float or None
         Bound on the predicted tracking error's norm, m, along the plan and over 1 s of hover after it.
-        Set with ``tracking`` (both or neither). Default: none.
+        Set with ``tracking`` (both or neither; they need ``max_thrust_rate``). Default: none.
 
     Raises
     ------
     InvalidInputError
         A value that is not a positive finite number (``max_tilt`` outside (0, 90]), ``hover_ends``
-        without ``max_thrust_rate``, or only one of ``tracking`` and ``max_tracking_error``.
+        or ``tracking`` without ``max_thrust_rate``, or only one of ``tracking`` and ``max_tracking_error``.
     """
 
     accel_max: float
@@ -104,6 +104,11 @@ class Limits:
                 )
             bound = positive_float("Limits.max_tracking_error", self.max_tracking_error)
             object.__setattr__(self, "max_tracking_error", bound)
+            if self.max_thrust_rate is None:
+                raise InvalidInputError(
+                    "Limits.tracking needs max_thrust_rate: the model is frozen at the thrust's direction "
+                    "per ramp, which a thrust free to jump does not keep"
+                )
 
     @property
     def is_ball(self) -> bool:

@@ -181,7 +181,8 @@ class TrackingModel:
 
         In ``ψ = φ + a_ref`` (the vehicle's acceleration, as the model sees it) the jerk drops out,
         ``ψ̇ = Λ (a_ref − K_p e − K_d ė − ψ)``, ``ë = ψ − a_ref − drag_error ė + drag_gain W v_ref``; the
-        integration is split at the trajectory's nodes (where the thrust has kinks) when it has them.
+        integration is split at the trajectory's nodes (where the thrust has kinks) when it has them. At
+        the end, where the reference stops, ``ė`` jumps by its last velocity (``ψ`` is continuous).
         """
         t = as_float_array(times, "times", (None,))
         if t.size == 0:
@@ -213,6 +214,8 @@ class TrackingModel:
         y = np.concatenate([np.zeros(6), reference(0.0, False)[1]])
         out = np.zeros((t.size, 3))  # e(0) = 0
         for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
+            if lo == duration:  # the reference stops at rest: ė = v − v_ref jumps by its last velocity
+                y = y + np.concatenate([np.zeros(3), reference(duration, False)[0], np.zeros(3)])
             before = (t > lo) & (t < hi)
             sol = solve_ivp(
                 rhs,

@@ -4,9 +4,10 @@ On one small grid (two segments of 12 ramps, the Crazyflie's model at tilt 50°,
 hover ends; about a second a solve):
 
 - a bound far above any error changes nothing: the least peak is the programme's without the model;
-- a tight bound binds (the peak rises above 1), and the model's error recomputed here from the returned
-  thrust, by :meth:`TrackingModel.step` chained with the same frozen directions, meets ``‖e‖ ≤ m E`` at
-  every node, ramp middle and settling time: the programme's equalities are the model.
+- a tight bound binds (the peak rises above 1; with hover ends and without), and the model's error
+  recomputed here from the returned thrust, by :meth:`TrackingModel.step` chained with the same frozen
+  directions, meets ``‖e‖ ≤ m E`` at every node, ramp middle and settling time: the programme's
+  equalities are the model.
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ def _errors(traj: tofly.RampThrustTrajectory, frozen: np.ndarray) -> np.ndarray:
         out.append(float(np.linalg.norm((CF.step(mid, h / 2) @ full)[:3])))
         x = (CF.step(mid, h) @ full)[:9]
         out.append(float(np.linalg.norm(x[:3])))
-    rest = np.concatenate([x, v[-1], np.zeros(6)])  # the reference at rest at the end (v = 0: hover ends)
+    # The reference at rest at the end: ė and φ jump by its last velocity and acceleration.
+    rest = np.concatenate([x + np.concatenate([np.zeros(3), v[-1], u[-1] + G]), np.zeros(9)])
     out += [float(np.linalg.norm((CF.step(hover, s) @ rest)[:3])) for s in direct.TRACKING_SETTLE]
     return np.array(out)
 
@@ -61,11 +63,16 @@ def test_a_loose_bound_changes_nothing() -> None:
     assert with_model.peak == pytest.approx(without.peak, abs=1e-7)
 
 
-@pytest.mark.parametrize("refrozen", [False, True])
-def test_a_tight_bound_binds_and_the_errors_are_the_models(refrozen: bool) -> None:
+@pytest.mark.parametrize(
+    ("refrozen", "hover", "bound"),
+    # Within BASE the plan's predicted error is 0.33 m; without hover ends its durations leave room
+    # (peak 0.7 at 0.3 m), so a tighter bound binds.
+    [(False, True, 0.3), (True, True, 0.3), (True, False, 0.1)],
+)
+def test_a_tight_bound_binds_and_the_errors_are_the_models(refrozen: bool, hover: bool, bound: float) -> None:
     unit = float(np.mean(DURATIONS))
-    bound = 0.3  # the plan within BASE has a predicted error of 0.33 m
-    lim = dataclasses.replace(BASE, tracking=CF, max_tracking_error=bound)
+    # Without hover ends the reference stops at a thrust other than hover: the jump after the end.
+    lim = dataclasses.replace(BASE, hover_ends=hover, tracking=CF, max_tracking_error=bound)
     frozen = np.tile(-G, (len(_grid().piece_durations) + 1, 1))
     res = direct.least_peak(_grid(), lim, G, unit)
     if refrozen:

@@ -39,7 +39,7 @@ def test_the_predicted_error_is_within_the_bound(bound: float, without: tofly.Tr
     np.testing.assert_allclose(traj.sample(traj.waypoint_times).position, WP, atol=1e-6)
 
 
-def test_with_accel_max_only() -> None:
-    lim = tofly.Limits(accel_max=AMAX, tracking=CF, max_tracking_error=0.3)
+def test_with_a_thrust_rate_only() -> None:
+    lim = tofly.Limits(accel_max=AMAX, max_thrust_rate=15.0, tracking=CF, max_tracking_error=0.3)
     traj = tofly.plan(WP[:2], limits=lim, gravity=G)
     assert tracking_peak(traj, CF) <= 0.3 * (1 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL
