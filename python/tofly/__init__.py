@@ -23,6 +23,7 @@ from .limits import Limits
 from .nlp import NlpResult, NlpSettings
 from .planner import plan
 from .steering import steer
+from .tracking import TrackingModel
 from .trajectory import (
     ExactTrajectory,
     Flight,
@@ -56,6 +57,7 @@ __all__ = [
     "SteerStatus",
     "StopReason",
     "ToflyError",
+    "TrackingModel",
     "Trajectory",
     "plan",
     "steer",
