@@ -193,3 +193,16 @@ def test_bad_times() -> None:
             CF.predicted_error(traj, t)
     with pytest.raises(InvalidInputError, match="h"):
         CF.step([0.0, 0.0, 9.81], -1.0)
+
+
+def test_predicted_error_of_any_flight() -> None:
+    """A plan of the exact method (bang-bang thrust, no nodes): the solver steps through its switches."""
+    import tofly
+
+    traj = tofly.plan([[0.0, 0.0, 10.0], [5.0, 0.0, 10.0]], accel_max=14.0, gravity=G)
+    t = np.linspace(0.0, traj.duration + 1.0, 50)
+    e = CF.predicted_error(traj, t)
+    assert e.shape == (50, 3) and np.all(np.isfinite(e))
+    # Measured 0.528 m (a 1.36 s bang-bang hop: the thrust reverses at once, which the model lags); the
+    # range only rules out a silent zero and a divergence, the values are checked by the tests above.
+    assert 0.3 < np.max(np.linalg.norm(e, axis=1)) < 1.0
