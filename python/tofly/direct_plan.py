@@ -106,7 +106,7 @@ def plan_direct(
     assert best.thrust is not None
     guess = ramp_trajectory(grid(start), best.thrust, limits, gravity, None)
 
-    x_opt, status, iterations, inf_du = _ipopt(guess, start, unit, ns, limits, gravity, caps)
+    x_opt, _, status, iterations, inf_du = _ipopt(guess, start, unit, ns, limits, gravity, caps)
     final_x, kept = _restore(x_opt, lambda x: solve(x).peak <= target), False
     if final_x is None or np.sum(final_x) > np.sum(start):
         final_x, kept = start, True  # IPOPT's answer could not be brought inside: the start stands
@@ -154,11 +154,13 @@ def _ipopt(
     limits: Limits,
     gravity: np.ndarray,
     caps: np.ndarray,
-) -> tuple[np.ndarray, str, int, float]:
-    """IPOPT on the scaled durations and ramps; returns (durations, status, iterations, dual infeasibility).
+) -> tuple[np.ndarray, np.ndarray, str, int, float]:
+    """IPOPT on the scaled durations and ramps; returns (durations, node thrust (K + 1, 3) m/s², status,
+    iterations, dual infeasibility).
 
     Scaled as the cone programme (:mod:`tofly.direct`): ``W = u/A``, ``Ṽ = v/(A τ)``,
     ``R̃ = (r − r_0)/(A τ²)`` with ``τ = unit``; ramp ``k`` of segment ``i`` lasts ``δ_k = x_i / n``.
+    With ``limits.tracking``, the model's state and its bound too (:func:`_tracking_nlp`).
     """
     amax = limits.accel_max
     m_seg = len(x_start)
@@ -211,9 +213,15 @@ def _ipopt(
         cap_v = v[:, cap_nodes[inner].tolist()]
         # ‖v‖² ≤ (s cap)²: a zero cap stays a finite constraint.
         ineqs.append(ca.sum1(cap_v**2).T - ca.DM((s * caps[inner] / vscale) ** 2))
+    extra, extra0 = ca.SX(0, 1), np.zeros(0)
+    if limits.tracking is not None:
+        parts = _tracking_nlp(guess, x_start, unit, ns, limits, gravity, w, v, delta, s)
+        extra, extra0, t_eqs, t_ineqs = parts
+        eqs += t_eqs
+        ineqs += t_ineqs
     g_eq = ca.vertcat(*eqs)
     g_in = ca.vertcat(*ineqs)
-    z = ca.vertcat(x, ca.vec(w), ca.vec(v), ca.vec(r))
+    z = ca.vertcat(x, ca.vec(w), ca.vec(v), ca.vec(r), extra)
     nlp = {"x": z, "f": ca.sum1(x), "g": ca.vertcat(g_eq, g_in)}
     opts = {
         "print_time": False,
@@ -258,6 +266,7 @@ def _ipopt(
             (guess.node_thrust / amax).ravel(),
             (vel / vscale).ravel(),
             ((pos - wp[0]) / rscale).ravel(),
+            extra0,
         ]
     )
     counter = [0]
@@ -273,28 +282,23 @@ def _ipopt(
     stats = solver.stats()
     iters = stats.get("iterations", {})
     inf_du = float(iters["inf_du"][-1]) if iters and iters.get("inf_du") else math.nan
-    x_opt = np.asarray(sol["x"]).ravel()[:m_seg]
-    return x_opt, str(stats.get("return_status", "unknown")), int(stats.get("iter_count", 0)), inf_du
+    z_opt = np.asarray(sol["x"]).ravel()
+    thrust = z_opt[off_w : off_w + 3 * n].reshape(n, 3) * amax
+    status = str(stats.get("return_status", "unknown"))
+    return z_opt[:m_seg], thrust, status, int(stats.get("iter_count", 0)), inf_du
 
 
 # --- Under a bound on the predicted tracking error (Limits.tracking) ------------------------------
 
-#: The coordinate search's rounds (each with the model refrozen at the previous round's thrust), sweeps
-#: per round and the fractions each segment is shortened by in turn (the first that stays feasible is
-#: kept), as benches/probe_error_cone.py (``--model split``), which flew the survey trackably in 18.24 s.
-TRACKING_ROUNDS, TRACKING_SWEEPS = 2, 2
-#: Further rounds, each refrozen, while the returned plan fails the check below.
+#: Refrozen rounds at most after IPOPT (below), while the returned plan fails the check below.
 TRACKING_EXTRA_ROUNDS = 2
-TRACKING_SHORTEN = (0.7, 0.85, 0.93, 0.97, 0.99)
-#: Stretch of the start while the cone is not met.
-_TRACKING_STRETCH = 1.05
 #: The check of the returned plan by :meth:`TrackingModel.predicted_error` (the trajectory's own thrust
 #: at every instant) may exceed ``max_tracking_error`` by this fraction plus :data:`TRACKING_CHECK_ATOL`:
-#: the programme freezes the thrust's direction and the rotor speed per ramp at the previous round's
-#: thrust, and the final thrust differs from it. Measured on the Crazyflie (tilt 50°, thrust rate 15 m/s³,
-#: hover ends): the own-thrust peak over the bound is 0.996 on a 3-waypoint hop (bounds 0.3 and 0.2 m) and
-#: 1.0056 on the 5 × 4 survey (bound 0.45 m, 18.24 s): 2 % is 3.5 times the worst seen. Beyond it the
-#: search is refrozen (:data:`TRACKING_EXTRA_ROUNDS`) and then the plan refused (SolverError): the frozen
+#: the cone programme freezes the thrust's direction and the rotor speed per ramp at IPOPT's thrust, and
+#: its own thrust differs from it. Measured on the Crazyflie (tilt 50°, thrust rate 15 m/s³, hover ends):
+#: the own-thrust peak over the bound is 0.996 on a 3-waypoint hop (bounds 0.3 and 0.2 m) and 1.0056 on
+#: the 5 × 4 survey (bound 0.45 m): 2 % is 3.5 times the worst seen. Beyond it the programme is refrozen
+#: at its own thrust (:data:`TRACKING_EXTRA_ROUNDS`) and then the plan refused (SolverError): the frozen
 #: model would be too far from the flown one to trust the bound.
 TRACKING_CHECK_RTOL = 0.02
 #: Absolute slack of the check, m: the ODE solver's tolerance (1e-9) and the programme's (1e-9) with room.
@@ -302,6 +306,11 @@ TRACKING_CHECK_ATOL = 1e-6
 #: Sample spacing of the check, s (the model's fastest time constant is tau_along ≈ 0.12 s on the
 #: Crazyflie; 10 ms resolves its peaks to well under 1 %).
 _TRACKING_CHECK_DT = 0.01
+#: Runge–Kutta (4th order) steps per ramp in IPOPT's model of the error. A ramp lasts 0.05–0.1 s on the
+#: Crazyflie's survey and the model's fastest rate is about 1/tau_along ≈ 9 1/s, so a step is ≤ 0.05 s,
+#: ``|λ h| ≤ 0.45``, and RK4's local error ``|λ h|⁵/120`` is under 2e-4 of the state. IPOPT only proposes
+#: the durations: the cone programme at them holds the exact propagator (:func:`tofly.direct.least_peak`).
+_TRACKING_RK_STEPS = 2
 
 
 def tracking_check_times(traj: RampThrustTrajectory) -> np.ndarray:
@@ -310,6 +319,124 @@ def tracking_check_times(traj: RampThrustTrajectory) -> np.ndarray:
 
     dense = np.arange(0.0, traj.duration, _TRACKING_CHECK_DT)
     return np.unique(np.concatenate([traj.node_times, dense, traj.duration + TRACKING_SETTLE]))
+
+
+def tracking_peak(traj: RampThrustTrajectory, model: TrackingModel) -> float:
+    """The largest predicted error of ``traj`` at :func:`tracking_check_times`, m (own thrust, by ODE)."""
+    e = model.predicted_error(traj, tracking_check_times(traj))
+    return float(np.max(np.linalg.norm(e, axis=1)))
+
+
+def _error_ramp(model: TrackingModel, gravity: np.ndarray, steps: int) -> ca.Function:
+    """The model's state ``(e, ė, ψ)`` (``ψ = φ + a_ref``, as :meth:`TrackingModel.predicted_error`) over
+    one thrust ramp by RK4, physical units: ``(y0, u0, u1, v0, h) → (y at the ramp's middle, y at its
+    end)``, the reference's thrust ramping from ``u0`` to ``u1`` from the velocity ``v0`` over ``h`` s.
+    The lag rates and the rotor drag are those at the ramp's mid thrust, as in the cone programme."""
+    y0, u0, u1, v0 = (ca.SX.sym(name, n) for name, n in (("y0", 9), ("u0", 3), ("u1", 3), ("v0", 3)))
+    h = ca.SX.sym("h")
+    g = ca.DM(gravity)
+    um = (u0 + u1) / 2
+    mag = ca.norm_2(um)
+    nv = um / mag
+    lo, hi = model.rotor_speed_range
+    omega = ca.fmin(ca.fmax(ca.sqrt(mag * model.mass / (model.num_rotors * model.k_eta)), lo), hi)
+    drag = -model.drag_gain * model.num_rotors * omega / model.mass
+    kp, kd = ca.DM(model.kp), ca.DM(model.kd)
+
+    def rhs(sig: ca.SX, y: ca.SX) -> ca.SX:
+        u = u0 + (u1 - u0) * sig
+        a = u + g
+        vel = v0 + h * ((u0 + g) * sig + (u1 - u0) * sig**2 / 2)
+        e, de, psi = y[0:3], y[3:6], y[6:9]
+        par = nv * ca.dot(nv, vel)
+        dde = psi - a - model.drag_error * de + drag * (model.k_d * (vel - par) + model.k_z * par)
+        cmd = a - kp * e - kd * de - psi
+        dpsi = cmd / model.tau_across + (1 / model.tau_along - 1 / model.tau_across) * nv * ca.dot(nv, cmd)
+        return ca.vertcat(de, dde, dpsi)
+
+    ys, y, dsig = [], y0, 1.0 / steps
+    for i in range(steps):
+        sig = i * dsig
+        k1 = rhs(sig, y)
+        k2 = rhs(sig + dsig / 2, y + h * dsig / 2 * k1)
+        k3 = rhs(sig + dsig / 2, y + h * dsig / 2 * k2)
+        k4 = rhs(sig + dsig, y + h * dsig * k3)
+        y = y + h * dsig / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        ys.append(y)
+    return ca.Function("tofly_error_ramp", [y0, u0, u1, v0, h], [ys[steps // 2 - 1], ys[-1]])
+
+
+def _tracking_nlp(
+    guess: RampThrustTrajectory,
+    x_start: np.ndarray,
+    unit: float,
+    ns: int,
+    limits: Limits,
+    gravity: np.ndarray,
+    w: ca.SX,
+    v: ca.SX,
+    delta: ca.SX,
+    s: float,
+) -> tuple[ca.SX, np.ndarray, list[ca.SX], list[ca.SX]]:
+    """The tracking model in :func:`_ipopt`: the new variables (the model's state at nodes 1..K, scaled
+    by ``(E, E/τ, A)``), their start (the model run along ``guess``), the equalities (one RK4 ramp,
+    :func:`_error_ramp`, each) and ``‖e‖ ≤ s E`` at the nodes, the ramps' middles and over
+    :data:`tofly.direct.TRACKING_SETTLE` after the end (the reference at rest at hover: ``ė`` jumps by
+    its last velocity, and the model is linear with constant matrices, so its propagator is exact)."""
+    from scipy.linalg import expm
+
+    from .direct import TRACKING_SETTLE
+
+    model, bound = limits.tracking, limits.max_tracking_error
+    assert model is not None and bound is not None
+    amax = limits.accel_max
+    n = w.shape[1]
+    k = n - 1
+    scale = np.repeat([bound, bound / unit, amax], 3)
+    ramp = _error_ramp(model, gravity, _TRACKING_RK_STEPS)
+    y = ca.SX.sym("Y", 9, k)
+    g = ca.DM(gravity)
+    u = amax * w
+    vel = amax * unit * v
+    hs = unit * delta
+    sc = ca.DM(scale)
+
+    def start(u0: object) -> object:
+        return ca.vertcat(ca.DM.zeros(6), u0 + g)  # e = ė = 0, φ = 0: ψ = a_ref
+
+    eqs, ineqs = [], []
+    prev = start(u[:, 0])
+    for p in range(k):
+        mid, end = ramp(prev, u[:, p], u[:, p + 1], vel[:, p], hs[p])
+        eqs.append(end / sc - y[:, p])
+        ineqs.append(ca.sumsqr(mid[0:3] / bound) - s**2)
+        prev = y[:, p] * sc
+    ineqs.append((ca.sum1((y[0:3, :]) ** 2)).T - s**2)
+    hover = -np.asarray(gravity, float)
+    a9 = np.zeros((9, 9))
+    lam = model.rates(hover)
+    a9[0:3, 3:6] = np.eye(3)
+    a9[3:6, 3:6] = -model.drag_error * np.eye(3)
+    a9[3:6, 6:9] = np.eye(3)
+    a9[6:9, 0:3] = -lam * np.asarray(model.kp)
+    a9[6:9, 3:6] = -lam * np.asarray(model.kd)
+    a9[6:9, 6:9] = -lam
+    after = prev + ca.vertcat(ca.DM.zeros(3), vel[:, k], ca.DM.zeros(3))
+    rows = np.stack([expm(a9 * t)[0:3] for t in TRACKING_SETTLE]).reshape(-1, 9) / bound
+    settle = ca.mtimes(ca.DM(rows), after)
+    ineqs.append(ca.sum1(ca.reshape(settle, 3, len(TRACKING_SETTLE)) ** 2).T - s**2)
+
+    # The start: the same ramps, evaluated along the guess.
+    thrust = guess.node_thrust
+    _, node_vel = guess.node_states()
+    h0 = np.repeat(np.asarray(x_start, float) * unit / ns, ns)
+    y0 = np.zeros((k, 9))
+    cur = np.asarray(start(ca.DM(thrust[0]))).ravel()
+    for p in range(k):
+        _, end = ramp(cur, thrust[p], thrust[p + 1], node_vel[p], h0[p])
+        cur = np.asarray(end).ravel()
+        y0[p] = cur / scale
+    return ca.vec(y), y0.ravel(), eqs, ineqs
 
 
 def _plan_tracked(
@@ -323,14 +450,17 @@ def _plan_tracked(
     lower_bound: float,
     ns: int,
 ) -> RampThrustTrajectory:
-    """:func:`plan_direct` with ``limits.tracking``: a sequential-convex coordinate search.
+    """:func:`plan_direct` with ``limits.tracking``.
 
-    The model is linear once the thrust is frozen, so the cone programme can hold it; its directions are
-    frozen at the plan within the other limits (IPOPT's, :func:`plan_direct`), the durations are searched
-    by coordinates (:data:`TRACKING_SHORTEN`, from that plan stretched until the cone holds), and the
-    model is refrozen at the programme's thrust for the next round (:data:`TRACKING_ROUNDS`). IPOPT is
-    not used on the cone. The answer is verified as every plan, and its error is predicted again with the
-    trajectory's own thrust (:meth:`TrackingModel.predicted_error`, :data:`TRACKING_CHECK_RTOL`).
+    The start is the plan within the other limits (:func:`plan_direct`), stretched until the cone
+    programme holds the model's bound with the thrust's directions frozen at that plan's. IPOPT then
+    optimises the durations with the model in the problem (its state at every node, RK4 over each ramp,
+    :func:`_tracking_nlp`; its lag rates and drag at each ramp's mid thrust, which IPOPT varies). The
+    cone programme at IPOPT's durations, frozen at IPOPT's thrust and with the exact propagator, gives
+    the answer (stretched by the least factor that holds, as :func:`plan_direct`). It is verified as
+    every plan, and its error is predicted again with the trajectory's own thrust
+    (:meth:`TrackingModel.predicted_error`, :data:`TRACKING_CHECK_RTOL`); where that fails, the
+    programme is refrozen at its own thrust (:data:`TRACKING_EXTRA_ROUNDS`).
     """
     model, bound = limits.tracking, limits.max_tracking_error
     assert model is not None and bound is not None
@@ -338,80 +468,71 @@ def _plan_tracked(
     m_seg = len(waypoints) - 1
     nodes = ns * np.arange(1, m_seg + 1)
     target = 1.0 - PEAK_MARGIN
-    if plain.is_ball:
-        start, frozen = np.asarray(durations, float), None
-    else:
-        args = (start_velocity, end_velocity, caps, durations, lower_bound, ns)
-        base = plan_direct(waypoints, plain, gravity, *args)
-        start, frozen = np.asarray(base.segment_durations, float), base.node_thrust
-    unit = float(np.mean(start))
+    args = (start_velocity, end_velocity, caps, durations, lower_bound, ns)
+    base = plan_direct(waypoints, plain, gravity, *args)
+    x0 = np.asarray(base.segment_durations, float)
+    unit = float(np.mean(x0))
+    x0 = x0 / unit
     count = 0
 
     def grid(x: np.ndarray) -> Grid:
         return Grid(np.repeat(x * unit / ns, ns), nodes, waypoints, start_velocity, end_velocity, caps)
 
-    def solve(x: np.ndarray, at: np.ndarray | None) -> LeastPeak:
+    def solve(x: np.ndarray, at: np.ndarray) -> LeastPeak:
         nonlocal count
         count += 1
         res = least_peak(grid(x), limits, gravity, unit, frozen=at)
         return res if not math.isnan(res.peak) else dataclasses.replace(res, peak=math.inf)
 
+    frozen = base.node_thrust
+    scale, best = 1.0, solve(x0, frozen)
+    for _ in range(_MAX_STRETCH):
+        if best.peak <= target:
+            break
+        m = best.peak
+        scale *= min(max(math.sqrt(m), 1.05), 1.5) if math.isfinite(m) else 1.5
+        best = solve(x0 * scale, frozen)
+    else:
+        raise SolverError("the direct method found no durations that meet the tracking bound")
+    start = x0 * scale
+    assert best.thrust is not None
+    guess = ramp_trajectory(grid(start), best.thrust, limits, gravity, None)
+    x_opt, thrust, status, iterations, inf_du = _ipopt(guess, start, unit, ns, limits, gravity, caps)
+
     cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
     allowed = bound * (1.0 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL
-    x = start / unit
-    rounds = 0
-    while True:
-        x, res = _tracked_search(x, frozen, m_seg, lambda y, at: solve(y, at).peak <= target, solve)
-        rounds += 1
-        frozen = res.thrust
-        if rounds < TRACKING_ROUNDS:
-            continue
-        if res.thrust is None:  # pragma: no cover - x was just solved feasible
-            raise SolverError(f"the direct method's cone programme failed (a tracked plan): {res.status}")
-        traj = ramp_trajectory(grid(x), res.thrust, limits, gravity, cert)
+    final_x, frozen, kept = _restore(x_opt, lambda x: solve(x, thrust).peak <= target), thrust, False
+    if final_x is None or np.sum(final_x) > np.sum(start):
+        final_x, frozen, kept = start, best.thrust, True
+    for rounds in range(TRACKING_EXTRA_ROUNDS + 1):
+        final = solve(final_x, frozen)
+        check_status(final, "a tracked plan's durations")
+        assert final.thrust is not None
+        traj = ramp_trajectory(grid(final_x), final.thrust, limits, gravity, cert)
         peak = tracking_peak(traj, model)
-        if peak <= allowed or rounds >= TRACKING_ROUNDS + TRACKING_EXTRA_ROUNDS:
+        if peak <= allowed or rounds == TRACKING_EXTRA_ROUNDS:
             break
-    label = "coordinate search under the tracking cone"
-    report = OptimizerReport(label, rounds * TRACKING_SWEEPS, count, math.nan, StopReason.NO_DESCENT, 0.0)
+        frozen = final.thrust
+        restored = _restore(final_x, lambda x, at=frozen: solve(x, at).peak <= target)
+        if restored is None:
+            break
+        final_x = restored
+    converged = status == "Solve_Succeeded" and not kept
+    stop = (
+        StopReason.CONVERGED
+        if converged
+        else (StopReason.MAX_ITERATIONS if status == "Maximum_Iterations_Exceeded" else StopReason.NO_DESCENT)
+    )
+    label = "plan within the other limits, stretched to the tracking bound" + (
+        " (IPOPT's answer not kept)" if kept else ""
+    )
+    report = OptimizerReport(label, iterations, count, inf_du, stop, _IPOPT_TOL, inf_du)
     traj = dataclasses.replace(traj, optimizer=report)
     verify(traj, caps)
     verify_limits(traj, limits)
     if peak > allowed:
         raise SolverError(
             f"verification failed: the predicted tracking error {peak:.4g} m exceeds max_tracking_error "
-            f"{bound:.4g} m by more than the frozen model's {TRACKING_CHECK_RTOL:.0%} after {rounds} rounds"
+            f"{bound:.4g} m by more than the frozen model's {TRACKING_CHECK_RTOL:.0%}"
         )
     return traj
-
-
-def _tracked_search(
-    x: np.ndarray,
-    frozen: np.ndarray | None,
-    m_seg: int,
-    feasible: Callable[[np.ndarray, np.ndarray | None], bool],
-    solve: Callable[[np.ndarray, np.ndarray | None], LeastPeak],
-) -> tuple[np.ndarray, LeastPeak]:
-    """One round: ``x`` stretched until the cone (frozen at ``frozen``) holds, then the coordinate sweeps;
-    the durations and the programme's answer at them."""
-    for _ in range(_MAX_STRETCH):
-        if feasible(x, frozen):
-            break
-        x = x * _TRACKING_STRETCH
-    else:
-        raise SolverError("the direct method found no durations that meet the tracking bound")
-    for _ in range(TRACKING_SWEEPS):
-        for i in range(m_seg):
-            for f in TRACKING_SHORTEN:
-                y = x.copy()
-                y[i] *= f
-                if feasible(y, frozen):
-                    x = y
-                    break
-    return x, solve(x, frozen)
-
-
-def tracking_peak(traj: RampThrustTrajectory, model: TrackingModel) -> float:
-    """The largest predicted error of ``traj`` at :func:`tracking_check_times`, m (own thrust, by ODE)."""
-    e = model.predicted_error(traj, tracking_check_times(traj))
-    return float(np.max(np.linalg.norm(e, axis=1)))
