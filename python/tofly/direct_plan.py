@@ -172,13 +172,15 @@ def _ipopt(
     vscale, rscale = amax * unit, amax * unit * unit
     s = 1.0 - _IPOPT_MARGIN
 
-    x = ca.SX.sym("x", m_seg)
-    w = ca.SX.sym("W", 3, n)
-    v = ca.SX.sym("V", 3, n)
-    r = ca.SX.sym("R", 3, n)
-    select = np.zeros((k, m_seg))
-    select[np.arange(k), np.repeat(np.arange(m_seg), ns)] = 1.0 / ns
-    delta = ca.mtimes(ca.DM(select), x).T  # (1, k)
+    sym = ca.MX if limits.tracking is not None else ca.SX
+    x = sym.sym("x", m_seg)
+    w = sym.sym("W", 3, n)
+    v = sym.sym("V", 3, n)
+    r = sym.sym("R", 3, n)
+    # (1, k): each ramp's duration, x_i / n, on its own segment only (a sparse selection: a dense one
+    # couples every ramp with every segment in the derivatives).
+    pattern = ca.Sparsity.triplet(k, m_seg, list(range(k)), np.repeat(np.arange(m_seg), ns).tolist())
+    delta = ca.mtimes(ca.DM(pattern, 1.0 / ns), x).T
     d = ca.repmat(delta, 3, 1)
     g3 = ca.repmat(ca.DM(gam), 1, k)
     w0, w1, v0, r0 = w[:, :-1], w[:, 1:], v[:, :-1], r[:, :-1]
@@ -213,7 +215,7 @@ def _ipopt(
         cap_v = v[:, cap_nodes[inner].tolist()]
         # ‖v‖² ≤ (s cap)²: a zero cap stays a finite constraint.
         ineqs.append(ca.sum1(cap_v**2).T - ca.DM((s * caps[inner] / vscale) ** 2))
-    extra, extra0 = ca.SX(0, 1), np.zeros(0)
+    extra, extra0 = sym(0, 1), np.zeros(0)
     if limits.tracking is not None:
         parts = _tracking_nlp(guess, x_start, unit, ns, limits, gravity, w, v, delta, s)
         extra, extra0, t_eqs, t_ineqs = parts
@@ -394,47 +396,36 @@ def _tracking_nlp(
     k = n - 1
     scale = np.repeat([bound, bound / unit, amax], 3)
     ramp = _error_ramp(model, gravity, _TRACKING_RK_STEPS)
-    y = ca.SX.sym("Y", 9, k)
+    y = type(w).sym("Y", 9, k)
     g = ca.DM(gravity)
     u = amax * w
     vel = amax * unit * v
     hs = unit * delta
     sc = ca.DM(scale)
+    dsc = ca.DM(np.diag(scale))
 
     def start(u0: object) -> object:
         return ca.vertcat(ca.DM.zeros(6), u0 + g)  # e = ė = 0, φ = 0: ψ = a_ref
 
-    eqs, ineqs = [], []
-    prev = start(u[:, 0])
-    for p in range(k):
-        mid, end = ramp(prev, u[:, p], u[:, p + 1], vel[:, p], hs[p])
-        eqs.append(end / sc - y[:, p])
-        ineqs.append(ca.sumsqr(mid[0:3] / bound) - s**2)
-        prev = y[:, p] * sc
-    ineqs.append((ca.sum1((y[0:3, :]) ** 2)).T - s**2)
-    hover = -np.asarray(gravity, float)
-    a9 = np.zeros((9, 9))
-    lam = model.rates(hover)
-    a9[0:3, 3:6] = np.eye(3)
-    a9[3:6, 3:6] = -model.drag_error * np.eye(3)
-    a9[3:6, 6:9] = np.eye(3)
-    a9[6:9, 0:3] = -lam * np.asarray(model.kp)
-    a9[6:9, 3:6] = -lam * np.asarray(model.kd)
-    a9[6:9, 6:9] = -lam
-    after = prev + ca.vertcat(ca.DM.zeros(3), vel[:, k], ca.DM.zeros(3))
+    before = ca.horzcat(start(u[:, 0]), ca.mtimes(dsc, y[:, :-1]))  # the state at each ramp's start
+    mid, end = ramp.map(k)(before, u[:, :-1], u[:, 1:], vel[:, :-1], hs)
+    eqs = [ca.vec(ca.mtimes(ca.DM(np.diag(1 / scale)), end) - y)]
+    ineqs = [ca.sum1((mid[0:3, :] / bound) ** 2).T - s**2, ca.sum1(y[0:3, :] ** 2).T - s**2]
+    # At rest ψ = φ, and the model on (e, ė, φ) is the top left of its generator.
+    a9 = model.generator(-np.asarray(gravity, float))[:9, :9]
+    after = y[:, -1] * sc + ca.vertcat(ca.DM.zeros(3), vel[:, k], ca.DM.zeros(3))
     rows = np.stack([expm(a9 * t)[0:3] for t in TRACKING_SETTLE]).reshape(-1, 9) / bound
     settle = ca.mtimes(ca.DM(rows), after)
     ineqs.append(ca.sum1(ca.reshape(settle, 3, len(TRACKING_SETTLE)) ** 2).T - s**2)
 
-    # The start: the same ramps, evaluated along the guess.
+    # The start: the same ramps, evaluated along the guess (one after the other).
     thrust = guess.node_thrust
     _, node_vel = guess.node_states()
     h0 = np.repeat(np.asarray(x_start, float) * unit / ns, ns)
     y0 = np.zeros((k, 9))
     cur = np.asarray(start(ca.DM(thrust[0]))).ravel()
     for p in range(k):
-        _, end = ramp(cur, thrust[p], thrust[p + 1], node_vel[p], h0[p])
-        cur = np.asarray(end).ravel()
+        cur = np.asarray(ramp(cur, thrust[p], thrust[p + 1], node_vel[p], h0[p])[1]).ravel()
         y0[p] = cur / scale
     return ca.vec(y), y0.ravel(), eqs, ineqs
 
