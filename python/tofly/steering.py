@@ -27,6 +27,7 @@ from . import _core
 from ._validate import finite_array, positive_float
 from .defaults import GRAVITY
 from .direct import PEAK_MARGIN, PIECES, Certificate, kinematic_bound, steer_direct
+from .direct_plan import plan_direct
 from .errors import InfeasibleError, InvalidInputError
 from .limits import Limits
 from .trajectory import ExactTrajectory, RampThrustTrajectory
@@ -60,7 +61,9 @@ def steer(
     hint : Segment, optional
         A nearby solved segment, to warm-start the exact solve (no limits only).
     limits : Limits, optional
-        Bounds beyond the thrust ball. Then the result is a two-waypoint :class:`~tofly.Trajectory`.
+        Bounds beyond the thrust ball. Then the result is a two-waypoint :class:`~tofly.Trajectory`. With
+        ``limits.tracking`` it is planned as :func:`tofly.plan` plans waypoints (IPOPT with the error's
+        model, on ``pieces`` ramps; ``certify`` does not apply).
     pieces : int
         Thrust ramps of the direct method's final grid (a multiple of 12; see :mod:`tofly.direct`).
     certify : bool
@@ -95,10 +98,6 @@ def steer(
             hint=hint,
         )
     lim = limits_from(accel_max, limits)
-    if lim.tracking is not None:
-        raise InvalidInputError(
-            "steer: Limits.tracking (a bound on the predicted tracking error) is planned by tofly.plan only"
-        )
     if hint is not None:
         raise InvalidInputError(
             "steer: hint= warm-starts the exact solve only; it cannot be used with limits="
@@ -124,9 +123,13 @@ def steer(
         limits=lim,
         certificate=Certificate(lower_bound=seg.duration, infeasible_at=None, pieces=0),
     )
-    if seg.duration == 0 or limit_violation(exact, lim) is None:
+    if seg.duration == 0 or (lim.tracking is None and limit_violation(exact, lim) is None):
         return exact  # no flight (start = goal) meets every limit; the boundary velocities were checked
     lower = max(seg.duration, kinematic_bound(rf - r0, lim, g))
+    if lim.tracking is not None:
+        # IPOPT with the error's model, as through waypoints (tofly.direct_plan), on ``pieces`` ramps.
+        caps = np.full(2, math.inf)
+        return plan_direct(np.stack([r0, rf]), lim, g, v0, vf, caps, np.array([seg.duration]), lower, pieces)
     return steer_direct(r0, v0, rf, vf, lim, g, lower, pieces, certify)
 
 

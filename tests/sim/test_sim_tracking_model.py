@@ -21,6 +21,10 @@ def test_crazyflie_model_drag_is_the_simulators() -> None:
     # The same products in another order: rounding only (entries ~0.25 1/s).
     np.testing.assert_allclose(model.drag_matrix(u), want, rtol=0, atol=1e-12)
     assert tracking_model(Vehicle.preset("crazyflie")) == model
+    params = load_params(Vehicle.preset("crazyflie"))
+    for name in ("mass", "num_rotors", "k_eta", "k_d", "k_z"):
+        assert getattr(model, name) == params[name]
+    assert model.rotor_speed_range == (params["rotor_speed_min"], params["rotor_speed_max"])
 
 
 def test_unmeasured_vehicle() -> None:
