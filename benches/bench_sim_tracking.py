@@ -95,6 +95,7 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import itertools
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -103,7 +104,7 @@ from typing import Any
 import numpy as np
 import tofly
 from tofly.minsnap import min_snap_plan
-from tofly.sim import Vehicle, track
+from tofly.sim import Vehicle, track, tracking_model
 from tofly.sim._rotorpy import load_params
 from tofly.sim.track import DEFAULT_DRAG_FEEDFORWARD, default_rate
 from tofly.survey import zigzag
@@ -114,9 +115,16 @@ PLANNERS = ("optimal", "pmp", "nlp", "minsnap")
 DEFAULT_MARGINS = (0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)
 
 
-def make_plan(case: str, planner: str, accel_max: float, limits: dict[str, float] | None = None) -> Any:
+def make_plan(
+    case: str, planner: str, accel_max: float, limits: dict[str, Any] | None = None,
+    vehicle: str = "crazyflie",
+) -> Any:
     """The plan of ``case`` by ``planner``, or None where that planner does not apply."""
     kw = {"accel_max": accel_max, "gravity": GRAVITY}
+    if limits and limits.get("max_tracking_error"):
+        limits = {**limits, "tracking": tracking_model(vehicle)}
+    elif limits:
+        limits = {k: v for k, v in limits.items() if k != "max_tracking_error"}
     if case == "survey":
         w = zigzag()
         if planner == "minsnap":
@@ -146,7 +154,7 @@ def run_one(job: Job) -> dict[str, Any] | None:
     v = Vehicle.preset(vehicle)
     t0 = time.perf_counter()
     try:
-        traj = make_plan(case, planner, v.accel_max(margin), limits)
+        traj = make_plan(case, planner, v.accel_max(margin), limits, vehicle)
     except tofly.ToflyError as exc:  # reported as a row, so that one failed plan does not end the sweep
         print(f"plan failed: {case} {planner} {margin} {limits}: {type(exc).__name__}: {exc}", flush=True)
         return None
@@ -166,7 +174,7 @@ def run_one(job: Job) -> dict[str, Any] | None:
 def _limits_text(limits: dict[str, float] | None) -> str:
     if not limits:
         return ""
-    units = {"max_tilt": "°", "max_thrust_rate": " m/s³", "max_speed": " m/s"}
+    units = {"max_tilt": "°", "max_thrust_rate": " m/s³", "max_speed": " m/s", "max_tracking_error": " m"}
     return ", ".join(f"{k.replace('max_', '')} {v:g}{units.get(k, '')}" for k, v in limits.items()
                      if v is not None and not isinstance(v, bool))
 
@@ -187,6 +195,8 @@ def main() -> None:
     ap.add_argument("--thrust-rates", type=float, nargs="+", default=(10.0, 20.0),
                     help="max_thrust_rate values, m/s³ (with hover_ends)")
     ap.add_argument("--speeds", type=float, nargs="+", default=(0.0,), help="max_speed values, m/s (0: none)")
+    ap.add_argument("--tracking-bounds", type=float, nargs="+", default=(0.0,),
+                    help="max_tracking_error values with the vehicle's tofly.sim.tracking_model, m (0: none)")
     ap.add_argument("--limits-only", action="store_true", help="only the limited plans")
     ap.add_argument("--no-aero", action="store_true",
                     help="rotorpy's aerodynamic forces off (rotor and frame drag; on by default)")
@@ -212,9 +222,9 @@ def main() -> None:
                 for m in args.margins:
                     for tilt in args.tilts:
                         for rate in args.thrust_rates:
-                            for speed in args.speeds:
+                            for speed, bound in itertools.product(args.speeds, args.tracking_bounds):
                                 lim = {"max_tilt": tilt or None, "max_thrust_rate": rate, "hover_ends": True,
-                                       "max_speed": speed or None}
+                                       "max_speed": speed or None, "max_tracking_error": bound or None}
                                 jobs.append((args.vehicle, c, p, m, lim, aero, yaw, drag_ff))
     v = Vehicle.preset(args.vehicle)
     rate = default_rate(load_params(v))

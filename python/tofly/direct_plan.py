@@ -130,16 +130,16 @@ def plan_direct(
     return traj
 
 
-def _restore(x: np.ndarray, feasible: Callable[[np.ndarray], bool]) -> np.ndarray | None:
+def _restore(x: np.ndarray, feasible: Callable[[np.ndarray], bool], most: float = 1.01) -> np.ndarray | None:
     """The smallest stretch ``s x`` (``s ≥ 1``, to 1e-7) that is feasible: IPOPT's answer may sit a
-    hair outside the programme's limits. None if no stretch up to 1 % helps."""
+    hair outside the programme's limits. None if no stretch up to ``most`` helps."""
     if feasible(x):
         return x
     lo, hi = 1.0, 1.0 + 1e-7
     while not feasible(x * hi):
-        lo, hi = hi, 1.0 + 10 * (hi - 1.0)
-        if hi > 1.01:
+        if hi >= most:
             return None
+        lo, hi = hi, min(1.0 + 10 * (hi - 1.0), most)
     while hi - lo > 1e-7:
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if feasible(x * mid) else (mid, hi)
@@ -292,8 +292,9 @@ def _ipopt(
 
 # --- Under a bound on the predicted tracking error (Limits.tracking) ------------------------------
 
-#: Refrozen rounds at most after IPOPT (below), while the returned plan fails the check below.
-TRACKING_EXTRA_ROUNDS = 2
+#: Refrozen rounds at most after IPOPT (below), while the returned plan fails the check below, and the
+#: largest stretch of the durations each may make.
+TRACKING_EXTRA_ROUNDS, _TRACKING_MOST_STRETCH = 2, 1.1
 #: The check of the returned plan by :meth:`TrackingModel.predicted_error` (the trajectory's own thrust
 #: at every instant) may exceed ``max_tracking_error`` by this fraction plus :data:`TRACKING_CHECK_ATOL`:
 #: the cone programme freezes the thrust's direction and the rotor speed per ramp at IPOPT's thrust, and
@@ -451,7 +452,8 @@ def _plan_tracked(
     the answer (stretched by the least factor that holds, as :func:`plan_direct`). It is verified as
     every plan, and its error is predicted again with the trajectory's own thrust
     (:meth:`TrackingModel.predicted_error`, :data:`TRACKING_CHECK_RTOL`); where that fails, the
-    programme is refrozen at its own thrust (:data:`TRACKING_EXTRA_ROUNDS`).
+    programme is refrozen at its own thrust, its bound tightened by the ratio of the two errors and the
+    durations stretched to meet it (:data:`TRACKING_EXTRA_ROUNDS`).
     """
     model, bound = limits.tracking, limits.max_tracking_error
     assert model is not None and bound is not None
@@ -469,10 +471,10 @@ def _plan_tracked(
     def grid(x: np.ndarray) -> Grid:
         return Grid(np.repeat(x * unit / ns, ns), nodes, waypoints, start_velocity, end_velocity, caps)
 
-    def solve(x: np.ndarray, at: np.ndarray) -> LeastPeak:
+    def solve(x: np.ndarray, at: np.ndarray, programme: Limits = limits) -> LeastPeak:
         nonlocal count
         count += 1
-        res = least_peak(grid(x), limits, gravity, unit, frozen=at)
+        res = least_peak(grid(x), programme, gravity, unit, frozen=at)
         return res if not math.isnan(res.peak) else dataclasses.replace(res, peak=math.inf)
 
     frozen = base.node_thrust
@@ -495,16 +497,23 @@ def _plan_tracked(
     final_x, frozen, kept = _restore(x_opt, lambda x: solve(x, thrust).peak <= target), thrust, False
     if final_x is None or np.sum(final_x) > np.sum(start):
         final_x, frozen, kept = start, best.thrust, True
+    programme = limits
     for rounds in range(TRACKING_EXTRA_ROUNDS + 1):
-        final = solve(final_x, frozen)
+        final = solve(final_x, frozen, programme)
         check_status(final, "a tracked plan's durations")
         assert final.thrust is not None
         traj = ramp_trajectory(grid(final_x), final.thrust, limits, gravity, cert)
         peak = tracking_peak(traj, model)
         if peak <= allowed or rounds == TRACKING_EXTRA_ROUNDS:
             break
+        # The frozen model was optimistic by peak / its bound: refreeze it at the answer's own thrust and
+        # tighten the programme's bound by that ratio, stretching the durations as little as that needs.
         frozen = final.thrust
-        restored = _restore(final_x, lambda x, at=frozen: solve(x, at).peak <= target)
+        tighter = programme.max_tracking_error * bound / peak  # type: ignore[operator]
+        programme = dataclasses.replace(programme, max_tracking_error=tighter)
+        restored = _restore(
+            final_x, lambda x, at=frozen, p=programme: solve(x, at, p).peak <= target, _TRACKING_MOST_STRETCH
+        )
         if restored is None:
             break
         final_x = restored

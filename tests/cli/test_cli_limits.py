@@ -81,3 +81,28 @@ def test_survey_with_a_speed_limit(tmp_path, capsys):
         rows = list(csv.DictReader(f))
     speed = np.linalg.norm([[float(r[k]) for k in ("vx", "vy", "vz")] for r in rows], axis=1)
     assert np.max(speed) <= 3.0 * (1 + RTOL)
+
+
+def test_plan_with_a_tracking_bound(tmp_path, capsys):
+    """``--max-tracking-error`` plans against the Crazyflie's measured model: the summary carries the bound
+    and the model, and the flight is within the other flags (checked on the CSV as above)."""
+    wp = tmp_path / "wp.csv"
+    np.savetxt(wp, WAYPOINTS[:3], delimiter=",")
+    out = tmp_path / "traj.csv"
+    argv = ["plan", str(wp), "--max-thrust-rate", "15", "--max-tilt", "50", "--hover-ends",
+            "--max-tracking-error", "0.3", "--csv", str(out), "--dt", "0.01", "--json"]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["method"] == "direct" and summary["limits"]["max_tracking_error"] == 0.3
+    assert summary["limits"]["tracking"]["kp"] == [6.5, 6.5, 15.0]  # the Crazyflie's SE3 gains
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    acc = np.array([[float(r[k]) for k in ("ax", "ay", "az")] for r in rows])
+    thrust = acc - np.array([0.0, 0.0, -9.8])
+    cos_tilt = thrust[:, 2] / np.linalg.norm(thrust, axis=1)
+    assert math.degrees(math.acos(min(1.0, float(np.min(cos_tilt))))) <= 50.0 + 1e-4
+    assert main(["plan", str(wp), "--max-tracking-error", "0.3"]) == 2
+    assert "needs max_thrust_rate" in _error_line(capsys.readouterr().err)
+    assert main(["plan", str(wp), "--max-thrust-rate", "15", "--max-tracking-error", "0.3",
+                 "--tracking-vehicle", "hummingbird"]) == 2
+    assert "no measured tracking model" in _error_line(capsys.readouterr().err)

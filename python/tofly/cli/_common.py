@@ -55,14 +55,23 @@ def add_limit_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-thrust-rate", type=float, help="bound on the rate of change of the thrust, m/s³")
     g.add_argument("--hover-ends", action="store_true",
                    help="start and end the thrust at hover (needs --max-thrust-rate)")
+    g.add_argument("--max-tracking-error", type=float,
+                   help="bound on the tracking error that the vehicle's measured model of its controller "
+                        "predicts, m (tofly.sim.tracking_model; needs --max-thrust-rate)")
+    g.add_argument("--tracking-vehicle", default="crazyflie",
+                   help="the vehicle whose tracking model --max-tracking-error uses (default crazyflie)")
 
 
 def limits_of(args: argparse.Namespace) -> Limits | None:
     """The :class:`~tofly.Limits` of the flags of :func:`add_limit_args`, or None when none is given."""
-    names = ("max_speed", "max_climb", "max_descent", "max_tilt", "max_thrust_rate")
+    names = ("max_speed", "max_climb", "max_descent", "max_tilt", "max_thrust_rate", "max_tracking_error")
     given = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
     if not given and not args.hover_ends:
         return None
+    if "max_tracking_error" in given:
+        from ..sim.tracking import tracking_model
+
+        given["tracking"] = tracking_model(args.tracking_vehicle)
     return Limits(accel_max=args.accel_max, hover_ends=args.hover_ends, **given)
 
 
