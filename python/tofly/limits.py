@@ -12,7 +12,9 @@ follow the gravity vector given to :func:`tofly.steer` or :func:`tofly.plan`.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 from ._validate import positive_float, show
 from .errors import InvalidInputError
@@ -123,6 +125,16 @@ class Limits:
     def state_limited(self) -> bool:
         """True when a bound on the velocity (speed, climb or descent) is set."""
         return any(x is not None for x in (self.max_speed, self.max_climb, self.max_descent))
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fields as JSON's types (``tracking`` as a dict of its fields, its tuples as lists)."""
+
+        def plain(x: Any) -> Any:
+            if isinstance(x, dict):
+                return {k: plain(v) for k, v in x.items()}
+            return [plain(y) for y in x] if isinstance(x, tuple | list) else x
+
+        return plain(dataclasses.asdict(self))
 
     def describe(self) -> str:
         """The limits that are set, as one line: ``accel_max 10.5 m/s², max_speed 8 m/s``."""

@@ -68,3 +68,15 @@ def test_steer_with_tracking_a_flying_start() -> None:
     end = traj.sample(np.array([0.0, traj.duration]))
     np.testing.assert_allclose(end.position, [r0, rf], atol=1e-6)
     np.testing.assert_allclose(end.velocity, [v0, np.zeros(3)], atol=1e-6)
+
+
+def test_as_dict_is_json_and_rebuilds_the_limits() -> None:
+    import json
+
+    lim = tofly.Limits(accel_max=12.0, max_thrust_rate=15.0, tracking=CF, max_tracking_error=0.4)
+    d = lim.as_dict()
+    assert json.loads(json.dumps(d)) == d
+    assert d["tracking"]["kp"] == list(CF.kp) and d["max_tracking_error"] == 0.4
+    again = tofly.Limits(**{**d, "tracking": tofly.TrackingModel(**d["tracking"])})
+    assert again == lim
+    assert tofly.Limits(accel_max=3.0).as_dict()["tracking"] is None

@@ -26,9 +26,10 @@ ROTORPY_G = (0.0, 0.0, -9.81)
 #: written out here rather than taken from tofly.sim.
 CF_THRUST_ACCEL = 4 * 2.3e-08 * 2500.0**2 / 0.03
 #: What the section should fly, as docs/benchmarks.md ("Flown in simulation") gives it: minimum snap at
-#: 0.75 of the thrust, and tofly within tilt 47.5°, thrust rate 11 m/s³, speed 16 m/s and hover ends at 0.85.
+#: 0.75 of the thrust, and tofly within tilt 50°, thrust rate 15 m/s³, hover ends and a predicted tracking
+#: error of 0.45 m at 0.85 (the model is the measured data of tofly.sim.tracking_model, taken as it is).
 MINSNAP_MARGIN = 0.75
-LIMITS = dict(max_tilt=47.5, max_thrust_rate=11.0, max_speed=16.0, hover_ends=True)
+LIMITS = dict(max_tilt=50.0, max_thrust_rate=15.0, hover_ends=True, max_tracking_error=0.45)
 LIMITED_MARGIN = 0.85
 
 
@@ -53,7 +54,7 @@ def _reference(traj, t: np.ndarray) -> np.ndarray:
 def test_the_section_matches_an_independent_flight_and_the_flown_states(plans, flown, tmp_path):
     from rotorpy.vehicles.crazyflie_params import quad_params
     from tofly.minsnap import min_snap_plan
-    from tofly.sim import track
+    from tofly.sim import track, tracking_model
 
     assert flown.flown, flown.note
     summary = write_report(plans, tmp_path / "rep", flown=flown)
@@ -68,9 +69,9 @@ def test_the_section_matches_an_independent_flight_and_the_flown_states(plans, f
     # deterministic (a fixed linear algebra on the same data), and so is rotorpy's solve_ivp; 1e-9 relative
     # on the times and 1e-9 m on the errors leave room only for a reordering of float sums.
     ms = min_snap_plan(SMALL, accel_max=MINSNAP_MARGIN * CF_THRUST_ACCEL, gravity=ROTORPY_G)[0]
-    lim = tofly.plan(
-        SMALL, limits=tofly.Limits(accel_max=LIMITED_MARGIN * CF_THRUST_ACCEL, **LIMITS), gravity=ROTORPY_G
-    )
+    model = tracking_model("crazyflie")
+    limits = tofly.Limits(accel_max=LIMITED_MARGIN * CF_THRUST_ACCEL, tracking=model, **LIMITS)
+    lim = tofly.plan(SMALL, limits=limits, gravity=ROTORPY_G)
     for key, traj in (("minsnap", ms), ("limited", lim)):
         row = s["flights"][key]
         again = track(traj, "crazyflie")
@@ -81,7 +82,8 @@ def test_the_section_matches_an_independent_flight_and_the_flown_states(plans, f
         assert row["rms_error_m"] == pytest.approx(again.rms_error, abs=1e-9), key
         assert row["saturation"] == again.saturation, key
         assert row["trackable"] == (again.max_error <= 0.5 and again.saturation <= 0.05 and again.completed)
-    assert s["flights"]["limited"]["limits"]["max_tilt"] == 47.5
+    assert s["flights"]["limited"]["limits"]["max_tilt"] == 50.0
+    assert s["flights"]["limited"]["limits"]["max_tracking_error"] == 0.45
     faster = (1 - lim.duration / ms.duration) * 100
     assert s["limited_faster_percent"] == pytest.approx(faster, rel=1e-9)
     assert s["target_met"] == (
@@ -103,14 +105,12 @@ def test_the_section_matches_an_independent_flight_and_the_flown_states(plans, f
         assert r.time[-1] == pytest.approx(f.trajectory.duration + 1.0, abs=0.011)  # 1 s of settle, 100 Hz
 
     # 3. The limited plan is within the limits, on dense samples. Its thrust is piecewise linear, so a chord
-    # |Δu| / Δt never exceeds the steepest ramp: the thrust rate holds on samples if it holds at all; tilt
-    # and speed are read at the samples (1e-6 relative: the verifier's own tolerance is tighter).
+    # |Δu| / Δt never exceeds the steepest ramp: the thrust rate holds on samples if it holds at all; the
+    # tilt is read at the samples (1e-6 relative: the verifier's own tolerance is tighter).
     t = np.linspace(0.0, lim.duration, 20_001)
-    smp = flown.flight("limited").trajectory.sample(t)
-    u, v = smp.thrust, smp.velocity
-    assert np.max(np.linalg.norm(v, axis=1)) <= 16.0 * (1 + 1e-6)
-    assert np.degrees(np.max(np.arctan2(np.hypot(u[:, 0], u[:, 1]), u[:, 2]))) <= 47.5 * (1 + 1e-6)
-    assert np.max(np.linalg.norm(np.diff(u, axis=0), axis=1) / np.diff(t)) <= 11.0 * (1 + 1e-6)
+    u = flown.flight("limited").trajectory.sample(t).thrust
+    assert np.degrees(np.max(np.arctan2(np.hypot(u[:, 0], u[:, 1]), u[:, 2]))) <= 50.0 * (1 + 1e-6)
+    assert np.max(np.linalg.norm(np.diff(u, axis=0), axis=1) / np.diff(t)) <= 15.0 * (1 + 1e-6)
 
     # 4. report.md shows those numbers, side by side, in its own section before the figures.
     md = (tmp_path / "rep" / "report.md").read_text(encoding="utf-8")

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import tofly
 from tofly import InvalidInputError
-from tofly.sim import RotorpyTrajectory, Vehicle, recommended_limits, track
+from tofly.sim import RotorpyTrajectory, Vehicle, track
 from tofly.sim._rotorpy import load_params
 from tofly.sim.adapter import RotorDrag
 from tofly.survey import zigzag
@@ -25,6 +25,10 @@ from tofly.survey import zigzag
 pytest.importorskip("rotorpy", reason="rotorpy is the optional extra tofly[sim]")
 
 CF = Vehicle.preset("crazyflie")
+#: The limits recommended until 2026-12-24 (before the tracking model): the drag's tests need a limited
+#: plan, not the recommendation of the day.
+LIMITS = tofly.Limits(accel_max=CF.accel_max(0.85), max_tilt=47.5, max_thrust_rate=11.0, max_speed=16.0,
+                      hover_ends=True)
 G = np.array([0.0, 0.0, -9.81])
 
 
@@ -68,8 +72,7 @@ def test_feedforward_is_rotorpys_own_drag_at_the_reference(seed):
 
 
 def test_the_reference_changes_in_x_ddot_only():
-    lim = recommended_limits("crazyflie")
-    traj = tofly.steer((0, 0, 0), (0, 0, 0), (8, 3, 1), (0, 0, 0), limits=lim, gravity=tuple(G))
+    traj = tofly.steer((0, 0, 0), (0, 0, 0), (8, 3, 1), (0, 0, 0), limits=LIMITS, gravity=tuple(G))
     drag = RotorDrag.from_params(load_params(CF))
     plain = RotorpyTrajectory(traj)
     comp = RotorpyTrajectory(traj, drag=drag)
@@ -96,8 +99,8 @@ def test_the_reference_changes_in_x_ddot_only():
 
 @pytest.mark.slow
 def test_the_survey_tracks_better_with_the_feedforward():
-    """Measured: 0.487 m without, 0.338 m with (19.22 s, no saturation either way)."""
-    traj = tofly.plan(zigzag(), limits=recommended_limits("crazyflie"), gravity=tuple(G))
+    """With LIMITS. Measured: 0.487 m without, 0.338 m with (19.22 s, no saturation either way)."""
+    traj = tofly.plan(zigzag(), limits=LIMITS, gravity=tuple(G))
     off = track(traj, CF)
     on = track(traj, CF, drag_feedforward=True)
     assert not off.drag_feedforward and on.drag_feedforward

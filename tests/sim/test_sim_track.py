@@ -27,6 +27,7 @@ from tofly.sim import (
     Vehicle,
     recommended_limits,
     track,
+    tracking_model,
 )
 from tofly.survey import zigzag
 
@@ -130,26 +131,28 @@ def test_more_thrust_than_the_rotors_have_is_saturated_and_untrackable():
 
 def test_recommended_limits_fly_a_climb_trackably():
     """The measured recommendation (tofly.sim.recommended) on a case of its sweep: the climb, 4 m east and
-    3 m up from rest to rest, measured at 0.209 m (2.44 s); the bound, half the criterion, leaves 0.04 m
-    for a change of the planner's answer."""
+    3 m up from rest to rest, measured at 0.266 m (2.20 s); the bound, 0.3 m, leaves 0.034 m for a change
+    of the planner's answer, and the climb must beat the 2.44 s of the recommendation before the tracking
+    model."""
     lim = recommended_limits("crazyflie")
     assert lim.accel_max == pytest.approx(0.85 * CF.full_thrust_accel, rel=1e-15)
-    assert (lim.max_tilt, lim.max_thrust_rate, lim.max_speed, lim.hover_ends) == (47.5, 11.0, 16.0, True)
+    assert (lim.max_tilt, lim.max_thrust_rate, lim.max_speed, lim.hover_ends) == (50.0, 15.0, None, True)
+    assert lim.max_tracking_error == 0.45 and lim.tracking == tracking_model("crazyflie")
     climb = tofly.steer((0, 0, 0), (0, 0, 0), (4, 0, 3), (0, 0, 0), limits=lim, gravity=G)
     r = track(climb, CF)
-    assert r.trackable() and r.max_error < TRACKABLE_ERROR / 2
+    assert r.trackable() and r.max_error < 0.3 and climb.duration < 2.44
     with pytest.raises(InvalidInputError, match="no measured limits"):
         recommended_limits("hummingbird")
 
 
 @pytest.mark.slow
 def test_recommended_limits_fly_the_survey_trackably():
-    """The survey of the measurement (a few seconds of simulation): trackable, and faster than the fastest
-    trackable minimum-snap plan (20.43 s at a margin of 0.75, benches/bench_sim_tracking.py) and the fastest
-    trackable plan without limits (24.62 s at 0.58). Measured 19.22 s and 0.487 m."""
+    """The survey of the measurement (a few seconds of simulation): trackable, and issue 16's target: at
+    least 10 % faster than the fastest trackable minimum-snap plan (20.43 s at a margin of 0.75,
+    benches/bench_sim_tracking.py). Measured 18.07 s and 0.481 m, no saturation."""
     traj = tofly.plan(zigzag(), limits=recommended_limits("crazyflie"), gravity=G)
     r = track(traj, CF)
-    assert r.trackable() and traj.duration < 20.43
+    assert r.trackable() and traj.duration <= 0.9 * 20.43
 
 
 def test_a_custom_controller_is_called():

@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     if traj.optimizer is not None:
         summary["optimizer"] = dataclasses.asdict(traj.optimizer)
     if traj.limits is not None:
-        summary["limits"] = dataclasses.asdict(traj.limits)
+        summary["limits"] = traj.limits.as_dict()
     if traj.certificate is not None:
         summary["lower_bound_s"] = traj.certificate.lower_bound
     if outputs:

@@ -13,7 +13,6 @@ an autopilot takes for the same mission at its DO_CHANGE_SPEED values
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -186,7 +185,7 @@ def _summary(sp: SurveyPlan) -> dict[str, Any]:
         "max_capture_speed_m_s": float(np.max(q.capture_speeds)),
         "caps_respected": q.caps_respected,
         "method": sp.trajectory.method,
-        "limits": None if sp.trajectory.limits is None else dataclasses.asdict(sp.trajectory.limits),
+        "limits": None if sp.trajectory.limits is None else sp.trajectory.limits.as_dict(),
     }
 
 

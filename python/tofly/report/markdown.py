@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import numpy as np
@@ -44,7 +43,7 @@ def summary(p: ReportPlans, flown: Flown | None = None) -> dict[str, Any]:
         "total_time_s": {"minsnap": t_ms, "nlp": t_nlp, "pmp": t_pmp, "optimal": t_opt,
                          "limited": p.limited.duration},
         "limited": {
-            "limits": dataclasses.asdict(p.limited.limits) if p.limited.limits is not None else None,
+            "limits": p.limited.limits.as_dict() if p.limited.limits is not None else None,
             "method": p.limited.method,
             "lower_bound_s": p.limited.certificate.lower_bound if p.limited.certificate else None,
             "cost_percent": (p.limited.duration / t_opt - 1.0) * 100.0,

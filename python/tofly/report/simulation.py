@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -258,7 +258,7 @@ def flown_summary(flown: Flown | None) -> dict[str, Any]:
             "label": f.label,
             "margin": f.margin,
             "accel_max_m_s2": f.accel_max,
-            "limits": asdict(f.limits) if f.limits is not None else None,
+            "limits": f.limits.as_dict() if f.limits is not None else None,
             "limits_text": _limits_text(f.limits),
             "flight_time_s": f.trajectory.duration,
             "max_error_m": _finite(r.max_error),

@@ -123,6 +123,7 @@ from types import MappingProxyType
 
 from ..errors import InvalidInputError
 from ..limits import Limits
+from .tracking import tracking_model
 from .vehicle import Vehicle, as_vehicle
 
 __all__ = ["MEASURED", "Measurement", "recommended_limits"]
@@ -138,6 +139,9 @@ class Measurement:
     max_thrust_rate: float | None = None
     max_speed: float | None = None
     hover_ends: bool = False
+    #: The bound on the error predicted by the vehicle's :func:`tofly.sim.tracking_model`, m (None: no
+    #: model in the plan).
+    max_tracking_error: float | None = None
     #: The largest margin at which minimum snap (:func:`tofly.minsnap.min_snap_plan`) flew the survey
     #: trackably: the baseline that ``tofly report``'s "Flown in simulation" flies.
     minsnap_margin: float | None = None
@@ -149,14 +153,14 @@ MEASURED: Mapping[str, Measurement] = MappingProxyType(
     {
         "crazyflie": Measurement(
             margin=0.85,
-            max_tilt=47.5,
-            max_thrust_rate=11.0,
-            max_speed=16.0,
+            max_tilt=50.0,
+            max_thrust_rate=15.0,
             hover_ends=True,
+            max_tracking_error=0.45,
             minsnap_margin=0.75,
-            note="benches/bench_sim_tracking.py: the survey in 19.22 s, max error 0.487 m, no saturation "
-            "(trackable at margins 0.8 to 1.0; minimum snap at 0.75: 20.43 s, 0.493 m); SE3Control, aero on, "
-            "100 Hz",
+            note="benches/bench_sim_tracking.py: the survey in 18.07 s, max error 0.481 m, no saturation, "
+            "planned against the measured model of SE3's tracking error (minimum snap at 0.75: 20.43 s, "
+            "0.493 m); SE3Control, aero on, 100 Hz",
         ),
         "px4_sihsim_quadx": Measurement(
             margin=0.8,
@@ -197,4 +201,6 @@ def recommended_limits(vehicle: Vehicle | str = "crazyflie") -> Limits:
         max_thrust_rate=m.max_thrust_rate,
         max_speed=m.max_speed,
         hover_ends=m.hover_ends,
+        tracking=None if m.max_tracking_error is None else tracking_model(v),
+        max_tracking_error=m.max_tracking_error,
     )
