@@ -21,7 +21,7 @@ steers, ``optimal`` is ``tofly.steer`` and the others are skipped) and minimum s
 (``tofly.minsnap.min_snap_plan``, thrust-fitted; for the flying start, whose minimum-snap baseline
 starts at rest, skipped). With ``--limits`` it also plans with ``tofly.plan(..., limits=...)`` and
 ``tofly.steer(..., limits=...)`` (issue 15; method ``optimal``, ``hover_ends=True``) over every combination
-of ``--tilts``, ``--thrust-rates`` and ``--speeds`` (``--limits-only``: those alone).
+of ``--tilts``, ``--thrust-rates``, ``--speeds`` and ``--tracking-bounds`` (``--limits-only``: those alone).
 
 The tables of ``tofly.sim.recommended`` came from these runs (each option list goes on one line)::
 
@@ -58,6 +58,14 @@ The finer sweep of 2026-12-24 behind today's recommendations (each flight ~2.5 s
     --cases survey climb flying --limits --limits-only --margins 0.8 0.85 0.9 1.0
         --tilts 47.5 --thrust-rates 11 --speeds 16 --jobs 2                    (the recommendation)
     --cases survey --limits --limits-only --margins 0.85 --tilts 47.5 --thrust-rates 11 --speeds 16 --no-aero
+
+With the tracking model (``--tracking-bounds``: ``max_tracking_error`` with ``tofly.sim.tracking_model``),
+the recommendation since 2026-12-24 (each plan ~8 s, each flight ~2.5 s)::
+
+    --cases survey --limits --limits-only --margins 0.8 0.85 0.9 --tilts 50 55 --thrust-rates 15 18
+        --tracking-bounds 0.44 0.45 0.46 0.47 --jobs 2
+    --cases climb flying survey --limits --limits-only --margins 0.8 0.82 0.85 0.87 --tilts 50
+        --thrust-rates 15 --tracking-bounds 0.45 --jobs 2                       (the recommendation)
     --cases survey --limits --limits-only --margins 0.9 --tilts 45 --thrust-rates 8 --yaw velocity
     --cases climb flying --planners optimal minsnap --margins 0.6 0.7 0.8 0.85 0.9 0.95 1.0 --jobs 2
     --vehicle px4_sihsim_quadx --planners minsnap --cases survey climb --margins 0.7 0.72 0.74 0.8 --jobs 2

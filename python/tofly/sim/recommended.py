@@ -46,7 +46,7 @@ rate 10 m/s³, speed 12 m/s                  0.8-1.0   21.51 s        0.517 m   
 rate 9.5 m/s³, speed 16 m/s                 0.90      19.57 s        0.498 m      0.0 %       yes
 rate 10 m/s³, speed 16 m/s                  0.90      19.33 s        0.509 m      0.0 %       no
 tilt 45°, rate 10 m/s³, speed 16 m/s        0.8-1.0   19.77-19.79 s  0.479-0.482  0.0 %       yes
-tilt 47.5°, rate 11 m/s³, speed 16 m/s (*)  0.85      19.22 s        0.487 m      0.0 %       yes
+tilt 47.5°, rate 11 m/s³, speed 16 m/s (+)  0.85      19.22 s        0.487 m      0.0 %       yes
 tilt 47.5°, rate 11 m/s³, speed 16 m/s      0.80      19.24 s        0.492 m      0.0 %       yes
 tilt 47.5°, rate 11 m/s³, speed 16 m/s      0.9, 1.0  19.21 s        0.487 m      0.5 %       yes
 tilt 47.5°, rate 12 m/s³, speed 16 m/s      0.80      19.04 s        0.503 m      0.0 %       no
@@ -56,9 +56,22 @@ tilt 50°, rate 12 m/s³, speed 16 m/s        0.90      18.72 s        0.502 m  
 tilt 47.5°, rate 11 m/s³, speed 16.5 m/s    0.90      19.07 s        0.501 m      0.6 %       no
 tilt 50°, rate 13 m/s³, speed 16.5 m/s      0.90      18.36 s        0.518 m      1.7 %       no
 tilt 50°, rate 15 m/s³, speed 16 m/s        0.90      18.21 s        0.519 m      2.7 %       no
+tilt 50°, rate 15 m/s³, model E 0.44 m      0.85      18.15 s        0.468 m      0.8 %       yes
+tilt 50°, rate 15 m/s³, model E 0.45 m (*)  0.85      18.07 s        0.481 m      0.0 %       yes
+tilt 50°, rate 15 m/s³, model E 0.45 m      0.80      18.24 s        0.493 m      0.0 %       yes
+tilt 50°, rate 15 m/s³, model E 0.45 m      0.87      18.03 s        0.481 m      3.0 %       yes
+tilt 50°, rate 15 m/s³, model E 0.45 m      0.90      17.98 s        0.481 m      6.3 %       no
+tilt 50°, rate 15 m/s³, model E 0.46 m      0.85      18.01 s        0.493 m      0.0 %       yes
+tilt 50°, rate 15 m/s³, model E 0.46 m      0.80      18.18 s        0.503 m      0.0 %       no
+tilt 50°, rate 15 m/s³, model E 0.47 m      0.85      17.96 s        0.502 m      0.0 %       no
+tilt 50°, rate 18 m/s³, model E 0.44 m      0.85      17.92 s        0.500 m      3.5 %       yes
+tilt 50°, rate 18 m/s³, model E 0.45 m      0.85      17.84 s        0.522 m      3.9 %       no
+tilt 55°, rate 15 m/s³, model E 0.44 m      0.85      17.85 s        0.492 m      1.2 %       yes
+tilt 55°, rate 15 m/s³, model E 0.45 m      0.85      17.74 s        0.501 m      1.8 %       no
 ==========================================  ========  =============  ===========  ==========  =========
 
-(*) the recommendation.
+(*) the recommendation; (+) the recommendation until 2026-12-24. "model E" is ``max_tracking_error`` with
+:func:`tofly.sim.tracking_model` (every one with hover ends).
 
 What it shows. The bang-bang plans of the paper's model (the thrust at ``accel_max`` throughout, its
 direction jumping at waypoints and flipping at switches) are trackable only with about 42 % of the thrust
@@ -74,16 +87,25 @@ the tilt limited the margin hardly matters (0.8 to 1.0 fly within 0.06 s of each
 velocity instead of a fixed yaw changed nothing (0.474 m against 0.473 m, tilt 45°, rate 8 m/s³; the
 Crazyflie's drag is the same along x and y), and SE3 reads neither jerk nor snap.
 
-The recommendation is the fastest setting found that is trackable at every margin from 0.8 to 1.0 with more
-than 5 mm to spare: ``max_tilt`` 47.5°, ``max_thrust_rate`` 11 m/s³, ``max_speed`` 16 m/s, hover at both ends,
-at a margin of 0.85, the survey in 19.22 s with 0.013 m to spare. That is 15 % faster than the 2026-12
-recommendation (22.74 s), 22 % faster than the fastest trackable thrust-ball plan (24.62 s) and 5.9 % faster
-than minimum snap's 20.43 s (at 0.75, its fastest trackable margin: 0.76 errs by 0.504 m). **Issue 16's
-target, 10 % faster than minimum snap (≤ 18.39 s), is not met**: the settings that fly the survey in 19.0 s
-are trackable with 2-5 mm to spare, and those found at 18.4 s or less err by 0.518 m or more. A probe
-that plans against a linear model of SE3's tracking error (``benches/probe_error_cone.py --model split``)
-flies the survey trackably in 18.24 s, 10.7 % faster than minimum snap; it is not yet part of
-``tofly.plan``, so not a recommendation (docs/benchmarks.md, "The model as a constraint"). The same limits
+The recommendation since 2026-12-24 plans against the measured model of SE3's tracking error
+(:func:`tofly.sim.tracking_model`, :class:`tofly.TrackingModel`: its attitude and rotor lag and the rotor
+drag, fitted to survey flights), with ``max_tracking_error`` 0.45 m, ``max_tilt`` 50°, ``max_thrust_rate``
+15 m/s³ and hover at both ends, at a margin of 0.85: the survey in 18.07 s with a largest error of 0.481 m
+and no saturation, **11.6 % faster than minimum snap's 20.43 s, issue 16's target** (≤ 18.39 s). It is
+the fastest setting found that is trackable at the neighbouring margins and bounds: 0.80 to 0.87 (0.90
+saturates 6.3 % of the time) and bounds 0.44 to 0.46 m at 0.85. The model errs low by 0.02-0.04 m at the
+bound, so the bound sits 0.05 m under the criterion; at a thrust rate of 18 m/s³ it errs low by more. The
+climb takes 2.20 s (0.266 m; minimum snap 2.12 s) and the flying start 2.25 s (0.295 m), both trackable at
+0.80 to 0.87. Planning the survey this way takes about 7.5 s (docs/benchmarks.md, "The model in
+``tofly.plan``").
+
+Before the model, the recommendation was the fastest setting found that is trackable at every margin from
+0.8 to 1.0 with more than 5 mm to spare: ``max_tilt`` 47.5°, ``max_thrust_rate`` 11 m/s³, ``max_speed``
+16 m/s, hover at both ends, at a margin of 0.85, the survey in 19.22 s with 0.013 m to spare. That is 15 %
+faster than the 2026-12 recommendation (22.74 s), 22 % faster than the fastest trackable thrust-ball plan
+(24.62 s) and 5.9 % faster than minimum snap's 20.43 s (at 0.75, its fastest trackable margin: 0.76 errs by
+0.504 m). With limits alone, issue 16's target was not met: the settings that fly the survey in 19.0 s are
+trackable with 2-5 mm to spare, and those found at 18.4 s or less err by 0.518 m or more. Those limits
 fly the climb in 2.44 s (0.209 m; unlimited: 3.03 s at 0.55; minimum snap 2.12 s at 0.85, and at 0.90, 1.99 s,
 it is 5.6 % saturated) and the flying start in 2.54 s (0.210 m; unlimited: 1.73 s at 0.60), both trackable at
 margins 0.8 to 1.0. With rotorpy's aerodynamics off minimum snap tracks up to 0.85 (19.29 s at 0.80, issue
