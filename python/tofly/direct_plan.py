@@ -376,11 +376,11 @@ def _tracking_nlp(
     ns: int,
     limits: Limits,
     gravity: np.ndarray,
-    w: ca.SX,
-    v: ca.SX,
-    delta: ca.SX,
+    w: ca.MX,
+    v: ca.MX,
+    delta: ca.MX,
     s: float,
-) -> tuple[ca.SX, np.ndarray, list[ca.SX], list[ca.SX]]:
+) -> tuple[ca.MX, np.ndarray, list[ca.MX], list[ca.MX]]:
     """The tracking model in :func:`_ipopt`: the new variables (the model's state at nodes 1..K, scaled
     by ``(E, E/τ, A)``), their start (the model run along ``guess``), the equalities (one RK4 ramp,
     :func:`_error_ramp`, each) and ``‖e‖ ≤ s E`` at the nodes, the ramps' middles and over
@@ -397,7 +397,7 @@ def _tracking_nlp(
     k = n - 1
     scale = np.repeat([bound, bound / unit, amax], 3)
     ramp = _error_ramp(model, gravity, _TRACKING_RK_STEPS)
-    y = type(w).sym("Y", 9, k)
+    y = ca.MX.sym("Y", 9, k)
     g = ca.DM(gravity)
     u = amax * w
     vel = amax * unit * v
