@@ -51,6 +51,7 @@ import scipy.sparse as sp
 
 from .errors import SolverError
 from .limits import Limits
+from .tracking import SETTLE_TIMES
 from .trajectory import RampThrustTrajectory
 from .verify import verify, verify_limits
 
@@ -319,11 +320,6 @@ def _assemble(
     return prog
 
 
-#: Times after the end at which the tracking cone holds too, s: the flight's last second at hover
-#: (``tofly.sim.track`` measures the error over it), every 50 ms.
-TRACKING_SETTLE = np.arange(0.05, 1.0001, 0.05)
-
-
 def _with_tracking(
     prog: _Programme,
     grid: Grid,
@@ -335,12 +331,13 @@ def _with_tracking(
     """``prog`` with the tracking error's model (:class:`tofly.tracking.TrackingModel`) and its cone.
 
     New columns: the model's state ``(e, ė, φ)`` at every node, scaled as ``(e, τ ė, φ/A)`` (``τ`` =
-    ``tau_across``, ``A`` = accel_max: every entry O(1)), from zero at the start; per ramp, the exact
+    ``tau_across``, ``A`` = accel_max: every entry O(1)), from the vehicle at hover at the start
+    (``e = ė = 0``, ``φ = −(A W_0 + g)``, :mod:`tofly.tracking`); per ramp, the exact
     propagator of the model frozen at the mid thrust of ``frozen`` ((K + 1, 3), m/s²; default hover)
     carries it, with the reference's velocity, acceleration (``A W + g``) and constant jerk, as
     equalities. The cone ``‖e‖ ≤ t · max_tracking_error`` (scaled like the programme's other limits)
-    holds at every node, at the middle of every ramp and at :data:`TRACKING_SETTLE` after the end, where
-    the model is frozen at hover and the reference at rest (the error's rate and the thrust's error
+    holds at every node, at the middle of every ramp and at :data:`tofly.tracking.SETTLE_TIMES` after the
+    end, where the model is frozen at hover and the reference at rest (the error's rate and the thrust's error
     jump by the reference's last velocity and acceleration there).
     """
     model = limits.tracking
@@ -353,7 +350,7 @@ def _with_tracking(
     hover = -np.asarray(gravity, float)
     if frozen is None:
         frozen = np.tile(hover, (n, 1))
-    mids = list(0.5 * (frozen[:-1] + frozen[1:])) + [hover]
+    mids = 0.5 * (frozen[:-1] + frozen[1:])
     first = prog.a.shape[1]
     scale = np.repeat([1.0, model.tau_across, 1.0 / amax], 3)
 
@@ -381,9 +378,9 @@ def _with_tracking(
                 const += m[r, 12 + ax] * gravity[ax]  # a_ref = A W + g
         return e, const
 
-    for s in range(9):
-        rows.append([(xi(s, 0), 1.0)])
-        rhs.append(0.0)
+    for s in range(9):  # e = ė = 0; φ/A + W_0 = −g/A (the vehicle's thrust at hover)
+        rows.append([(xi(s, 0), 1.0)] + ([(w(s - 6, 0), 1.0)] if s >= 6 else []))
+        rhs.append(-gravity[s - 6] / amax if s >= 6 else 0.0)
     for p in range(k):
         m = model.step(mids[p], float(h[p]))
         for s in range(9):
@@ -409,7 +406,7 @@ def _with_tracking(
         cone([affine(m, ax, p, float(h[p])) for ax in range(3)])
     # After the end the reference is at rest at hover: ė = v − v_ref and φ (the thrust's error) jump by
     # the reference's last velocity and acceleration, ``Ṽ_K`` and ``A W_K + g``.
-    for after in TRACKING_SETTLE:
+    for after in SETTLE_TIMES:
         m = model.step(hover, float(after))
         parts = []
         for ax in range(3):

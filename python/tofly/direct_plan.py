@@ -23,6 +23,7 @@ from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
+from scipy.linalg import expm
 
 from .direct import (
     PEAK_MARGIN,
@@ -36,9 +37,9 @@ from .direct import (
 from .errors import SolverError
 from .limits import Limits
 from .nlp import _Progress, _SigintDuringSolve
-from .tracking import TrackingModel
+from .tracking import CHECK_ATOL, CHECK_RTOL, SETTLE_TIMES, TrackingModel
 from .trajectory import OptimizerReport, RampThrustTrajectory, StopReason
-from .verify import verify, verify_limits
+from .verify import tracking_violation, verify, verify_limits
 
 __all__ = ["PLAN_PIECES", "plan_direct"]
 
@@ -295,39 +296,15 @@ def _ipopt(
 #: Refrozen rounds at most after IPOPT (below), while the returned plan fails the check below, and the
 #: largest stretch of the durations each may make.
 TRACKING_EXTRA_ROUNDS, _TRACKING_MOST_STRETCH = 2, 1.1
-#: The check of the returned plan by :meth:`TrackingModel.predicted_error` (the trajectory's own thrust
-#: at every instant) may exceed ``max_tracking_error`` by this fraction plus :data:`TRACKING_CHECK_ATOL`:
-#: the cone programme freezes the thrust's direction and the rotor speed per ramp at IPOPT's thrust, and
-#: its own thrust differs from it. Measured on the Crazyflie (tilt 50°, thrust rate 15 m/s³, hover ends):
-#: the own-thrust peak over the bound is 0.996 on a 3-waypoint hop (bounds 0.3 and 0.2 m) and 1.0056 on
-#: the 5 × 4 survey (bound 0.45 m): 2 % is 3.5 times the worst seen. Beyond it the programme is refrozen
-#: at its own thrust (:data:`TRACKING_EXTRA_ROUNDS`) and then the plan refused (SolverError): the frozen
-#: model would be too far from the flown one to trust the bound.
-TRACKING_CHECK_RTOL = 0.02
-#: Absolute slack of the check, m: the ODE solver's tolerance (1e-9) and the programme's (1e-9) with room.
-TRACKING_CHECK_ATOL = 1e-6
-#: Sample spacing of the check, s (the model's fastest time constant is tau_along ≈ 0.12 s on the
-#: Crazyflie; 10 ms resolves its peaks to well under 1 %).
-_TRACKING_CHECK_DT = 0.01
-#: Runge–Kutta (4th order) steps per ramp in IPOPT's model of the error. A ramp lasts 0.05–0.1 s on the
-#: Crazyflie's survey and the model's fastest rate is about 1/tau_along ≈ 9 1/s, so a step is ≤ 0.05 s,
-#: ``|λ h| ≤ 0.45``, and RK4's local error ``|λ h|⁵/120`` is under 2e-4 of the state. IPOPT only proposes
-#: the durations: the cone programme at them holds the exact propagator (:func:`tofly.direct.least_peak`).
-_TRACKING_RK_STEPS = 2
-
-
-def tracking_check_times(traj: RampThrustTrajectory) -> np.ndarray:
-    """Where the predicted error of ``traj`` is checked: every node, every 10 ms, and 1 s of hover after."""
-    from .direct import TRACKING_SETTLE
-
-    dense = np.arange(0.0, traj.duration, _TRACKING_CHECK_DT)
-    return np.unique(np.concatenate([traj.node_times, dense, traj.duration + TRACKING_SETTLE]))
-
-
-def tracking_peak(traj: RampThrustTrajectory, model: TrackingModel) -> float:
-    """The largest predicted error of ``traj`` at :func:`tracking_check_times`, m (own thrust, by ODE)."""
-    e = model.predicted_error(traj, tracking_check_times(traj))
-    return float(np.max(np.linalg.norm(e, axis=1)))
+#: Longest Runge–Kutta (4th order) step of IPOPT's model of the error, s, at the start's durations; an
+#: even number of steps per ramp (its middle is a step's end). The model's fastest rate is about
+#: 1/tau_along ≈ 9 1/s on the Crazyflie, so ``|λ h| ≤ 0.45`` and RK4's local error ``|λ h|⁵/120`` is under
+#: 2e-4 of the state (a ramp of the survey, 0.08 s, takes two). IPOPT only proposes the durations: the
+#: cone programme at them holds the exact propagator (:func:`tofly.direct.least_peak`).
+_TRACKING_RK_STEP = 0.05
+#: Added in quadrature to the mid thrust's norm in IPOPT's model, m/s²: a thrust through zero has no
+#: direction (the rates and drag are then those along an arbitrary one, as ``TrackingModel``'s at zero).
+_TINY_THRUST = 1e-6
 
 
 def _error_ramp(model: TrackingModel, gravity: np.ndarray, steps: int) -> ca.Function:
@@ -339,7 +316,7 @@ def _error_ramp(model: TrackingModel, gravity: np.ndarray, steps: int) -> ca.Fun
     h = ca.SX.sym("h")
     g = ca.DM(gravity)
     um = (u0 + u1) / 2
-    mag = ca.norm_2(um)
+    mag = ca.sqrt(ca.sumsqr(um) + _TINY_THRUST**2)  # no 0/0 (nor an infinite derivative) at zero thrust
     nv = um / mag
     lo, hi = model.rotor_speed_range
     omega = ca.fmin(ca.fmax(ca.sqrt(mag * model.mass / (model.num_rotors * model.k_eta)), lo), hi)
@@ -357,6 +334,7 @@ def _error_ramp(model: TrackingModel, gravity: np.ndarray, steps: int) -> ca.Fun
         dpsi = cmd / model.tau_across + (1 / model.tau_along - 1 / model.tau_across) * nv * ca.dot(nv, cmd)
         return ca.vertcat(de, dde, dpsi)
 
+    assert steps % 2 == 0, "the ramp's middle is a step's end"
     ys, y, dsig = [], y0, 1.0 / steps
     for i in range(steps):
         sig = i * dsig
@@ -384,47 +362,40 @@ def _tracking_nlp(
     """The tracking model in :func:`_ipopt`: the new variables (the model's state at nodes 1..K, scaled
     by ``(E, E/τ, A)``), their start (the model run along ``guess``), the equalities (one RK4 ramp,
     :func:`_error_ramp`, each) and ``‖e‖ ≤ s E`` at the nodes, the ramps' middles and over
-    :data:`tofly.direct.TRACKING_SETTLE` after the end (the reference at rest at hover: ``ė`` jumps by
+    :data:`tofly.tracking.SETTLE_TIMES` after the end (the reference at rest at hover: ``ė`` jumps by
     its last velocity, and the model is linear with constant matrices, so its propagator is exact)."""
-    from scipy.linalg import expm
-
-    from .direct import TRACKING_SETTLE
-
     model, bound = limits.tracking, limits.max_tracking_error
     assert model is not None and bound is not None
     amax = limits.accel_max
     n = w.shape[1]
     k = n - 1
     scale = np.repeat([bound, bound / unit, amax], 3)
-    ramp = _error_ramp(model, gravity, _TRACKING_RK_STEPS)
+    h0 = np.repeat(np.asarray(x_start, float) * unit / ns, ns)
+    ramp = _error_ramp(model, gravity, 2 * max(1, math.ceil(float(np.max(h0)) / (2 * _TRACKING_RK_STEP))))
     y = ca.MX.sym("Y", 9, k)
-    g = ca.DM(gravity)
     u = amax * w
     vel = amax * unit * v
     hs = unit * delta
     sc = ca.DM(scale)
     dsc = ca.DM(np.diag(scale))
 
-    def start(u0: object) -> object:
-        return ca.vertcat(ca.DM.zeros(6), u0 + g)  # e = ė = 0, φ = 0: ψ = a_ref
-
-    before = ca.horzcat(start(u[:, 0]), ca.mtimes(dsc, y[:, :-1]))  # the state at each ramp's start
+    # The state at each ramp's start; at the first, the vehicle at hover: e = ė = 0 and ψ = 0.
+    before = ca.horzcat(ca.DM.zeros(9), ca.mtimes(dsc, y[:, :-1]))
     mid, end = ramp.map(k)(before, u[:, :-1], u[:, 1:], vel[:, :-1], hs)
     eqs = [ca.vec(ca.mtimes(ca.DM(np.diag(1 / scale)), end) - y)]
     ineqs = [ca.sum1((mid[0:3, :] / bound) ** 2).T - s**2, ca.sum1(y[0:3, :] ** 2).T - s**2]
     # At rest ψ = φ, and the model on (e, ė, φ) is the top left of its generator.
     a9 = model.generator(-np.asarray(gravity, float))[:9, :9]
     after = y[:, -1] * sc + ca.vertcat(ca.DM.zeros(3), vel[:, k], ca.DM.zeros(3))
-    rows = np.stack([expm(a9 * t)[0:3] for t in TRACKING_SETTLE]).reshape(-1, 9) / bound
+    rows = np.stack([expm(a9 * t)[0:3] for t in SETTLE_TIMES]).reshape(-1, 9) / bound
     settle = ca.mtimes(ca.DM(rows), after)
-    ineqs.append(ca.sum1(ca.reshape(settle, 3, len(TRACKING_SETTLE)) ** 2).T - s**2)
+    ineqs.append(ca.sum1(ca.reshape(settle, 3, len(SETTLE_TIMES)) ** 2).T - s**2)
 
     # The start: the same ramps, evaluated along the guess (one after the other).
     thrust = guess.node_thrust
     _, node_vel = guess.node_states()
-    h0 = np.repeat(np.asarray(x_start, float) * unit / ns, ns)
     y0 = np.zeros((k, 9))
-    cur = np.asarray(start(ca.DM(thrust[0]))).ravel()
+    cur = np.zeros(9)
     for p in range(k):
         cur = np.asarray(ramp(cur, thrust[p], thrust[p + 1], node_vel[p], h0[p])[1]).ravel()
         y0[p] = cur / scale
@@ -451,7 +422,7 @@ def _plan_tracked(
     cone programme at IPOPT's durations, frozen at IPOPT's thrust and with the exact propagator, gives
     the answer (stretched by the least factor that holds, as :func:`plan_direct`). It is verified as
     every plan, and its error is predicted again with the trajectory's own thrust
-    (:meth:`TrackingModel.predicted_error`, :data:`TRACKING_CHECK_RTOL`); where that fails, the
+    (:meth:`TrackingModel.largest_error`, :data:`tofly.tracking.CHECK_RTOL`); where that fails, the
     programme is refrozen at its own thrust, its bound tightened by the ratio of the two errors and the
     durations stretched to meet it (:data:`TRACKING_EXTRA_ROUNDS`).
     """
@@ -477,14 +448,13 @@ def _plan_tracked(
         res = least_peak(grid(x), programme, gravity, unit, frozen=at)
         return res if not math.isnan(res.peak) else dataclasses.replace(res, peak=math.inf)
 
-    frozen = base.node_thrust
-    scale, best = 1.0, solve(x0, frozen)
+    scale, best = 1.0, solve(x0, base.node_thrust)
     for _ in range(_MAX_STRETCH):
         if best.peak <= target:
             break
         m = best.peak
         scale *= min(max(math.sqrt(m), 1.05), 1.5) if math.isfinite(m) else 1.5
-        best = solve(x0 * scale, frozen)
+        best = solve(x0 * scale, base.node_thrust)
     else:
         raise SolverError("the direct method found no durations that meet the tracking bound")
     start = x0 * scale
@@ -493,17 +463,17 @@ def _plan_tracked(
     x_opt, thrust, status, iterations, inf_du = _ipopt(guess, start, unit, ns, limits, gravity, caps)
 
     cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
-    allowed = bound * (1.0 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL
+    allowed = bound * (1.0 + CHECK_RTOL) + CHECK_ATOL
     final_x, frozen, kept = _restore(x_opt, lambda x: solve(x, thrust).peak <= target), thrust, False
     if final_x is None or np.sum(final_x) > np.sum(start):
-        final_x, frozen, kept = start, best.thrust, True
+        final_x, frozen, kept = start, base.node_thrust, True  # as the start was found feasible
     programme = limits
     for rounds in range(TRACKING_EXTRA_ROUNDS + 1):
         final = solve(final_x, frozen, programme)
-        check_status(final, "a tracked plan's durations")
-        assert final.thrust is not None
+        if final.thrust is None or final.peak > target:  # pragma: no cover - final_x was found feasible
+            raise SolverError(f"the direct method's cone programme failed (a tracked plan): {final.status}")
         traj = ramp_trajectory(grid(final_x), final.thrust, limits, gravity, cert)
-        peak = tracking_peak(traj, model)
+        peak = model.largest_error(traj)
         if peak <= allowed or rounds == TRACKING_EXTRA_ROUNDS:
             break
         # The frozen model was optimistic by peak / its bound: refreeze it at the answer's own thrust and
@@ -523,16 +493,13 @@ def _plan_tracked(
         if converged
         else (StopReason.MAX_ITERATIONS if status == "Maximum_Iterations_Exceeded" else StopReason.NO_DESCENT)
     )
-    label = "plan within the other limits, stretched to the tracking bound" + (
-        " (IPOPT's answer not kept)" if kept else ""
-    )
+    label = "plan within the other limits, stretched to the tracking bound"
+    label += " (IPOPT's answer not kept)" if kept else ""
+    label += f" ({rounds} tightened round{'s' if rounds > 1 else ''} after IPOPT)" if rounds else ""
     report = OptimizerReport(label, iterations, count, inf_du, stop, _IPOPT_TOL, inf_du)
     traj = dataclasses.replace(traj, optimizer=report)
     verify(traj, caps)
-    verify_limits(traj, limits)
+    verify_limits(traj, plain)  # and the bound, whose check is done above (it takes a second)
     if peak > allowed:
-        raise SolverError(
-            f"verification failed: the predicted tracking error {peak:.4g} m exceeds max_tracking_error "
-            f"{bound:.4g} m by more than the frozen model's {TRACKING_CHECK_RTOL:.0%}"
-        )
+        raise SolverError(f"verification failed: {tracking_violation(peak, bound)}")
     return traj

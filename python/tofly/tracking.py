@@ -12,7 +12,9 @@ damps its rate. With ``φ`` the specific thrust's error:
     ë = φ − drag_error · ė + drag_gain · W(u_ref) v_ref,
     φ̇ = Λ(u_ref) (−K_p e − K_d ė − φ) − j_ref,
 
-from ``e = ė = φ = 0``. ``W(u)`` is rotorpy's rotor drag (``tofly.sim.adapter.RotorDrag`` with no parasitic
+from the vehicle at the reference's position and velocity with its thrust at hover, as
+:func:`tofly.sim.track` starts it (``e = ė = 0``, ``φ = −a_ref(0)``: its acceleration is zero; with hover
+ends, ``φ = 0``). ``W(u)`` is rotorpy's rotor drag (``tofly.sim.adapter.RotorDrag`` with no parasitic
 drag and no translational lift): rotors at equal speeds ``ω = sqrt(‖u‖ m / (N k_η))`` (clipped to the
 rotor speed range) give ``W = −(N ω / m) (k_d (I − n nᵀ) + k_z n nᵀ)``, which does not depend on the yaw.
 
@@ -36,18 +38,34 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from ._validate import as_float_array, is_integer, non_negative_float, positive_float, show
-from .errors import InvalidInputError
+from .errors import InvalidInputError, SolverError
 
 if TYPE_CHECKING:
     from .trajectory import Flight
 
-__all__ = ["STATE", "TrackingModel"]
+__all__ = ["CHECK_ATOL", "CHECK_RTOL", "SETTLE_TIMES", "STATE", "TrackingModel", "check_times"]
 
 #: Size of :meth:`TrackingModel.step`'s state: ``(e, ė, φ, v_ref, a_ref, j_ref)``, 3 each.
 STATE = 18
 #: :meth:`TrackingModel.predicted_error`'s solver tolerances. The error is ~0.1-1 m and is compared
 #: with bounds to about 1e-3 m, so an absolute 1e-9 m and a relative 1e-9 leave six orders to spare.
 _IVP_RTOL, _IVP_ATOL = 1e-9, 1e-9
+#: Times after the end at which the planners hold the bound too, s: the flight's last second at hover
+#: (``tofly.sim.track`` measures the error over it), every 50 ms.
+SETTLE_TIMES = np.arange(0.05, 1.0001, 0.05)
+#: A plan's own-thrust error (:meth:`TrackingModel.largest_error`) may exceed ``max_tracking_error`` by
+#: this fraction plus :data:`CHECK_ATOL`: the planners freeze the thrust's direction and the rotor speed
+#: per ramp at a nearby thrust, and the answer's own thrust differs from it. Measured on the Crazyflie
+#: (tilt 50°, hover ends): 1.005–1.008 of the bound on a 3-waypoint hop (0.2 and 0.3 m), 1.008 on the
+#: 5 × 4 survey at 0.45 m, thrust rate 15 m/s³; at 18 m/s³ and 0.44 m, 1.028, which the planner's
+#: tightened round brought to 1.003. Beyond it a plan is refused: the frozen model would be too far from
+#: the flown one to trust the bound.
+CHECK_RTOL = 0.02
+#: Absolute slack of the check, m: the ODE solver's tolerance (1e-9) and the programme's (1e-9) with room.
+CHECK_ATOL = 1e-6
+#: Sample spacing of the check, s (the model's fastest time constant is tau_along ≈ 0.12 s on the
+#: Crazyflie; 10 ms resolves its peaks to well under 1 %).
+_CHECK_DT = 0.01
 
 
 def _vector3(name: str, value: Any) -> tuple[float, float, float]:
@@ -181,8 +199,9 @@ class TrackingModel:
 
         In ``ψ = φ + a_ref`` (the vehicle's acceleration, as the model sees it) the jerk drops out,
         ``ψ̇ = Λ (a_ref − K_p e − K_d ė − ψ)``, ``ë = ψ − a_ref − drag_error ė + drag_gain W v_ref``; the
-        integration is split at the trajectory's nodes (where the thrust has kinks) when it has them. At
-        the end, where the reference stops, ``ė`` jumps by its last velocity (``ψ`` is continuous).
+        integration is split at the trajectory's nodes (where the thrust has kinks) when it has them. It
+        starts from ``ψ = 0`` (the vehicle at hover, see the module). At the end, where the reference
+        stops, ``ė`` jumps by its last velocity (``ψ`` is continuous).
         """
         t = as_float_array(times, "times", (None,))
         if t.size == 0:
@@ -209,12 +228,17 @@ class TrackingModel:
 
         node_times = getattr(traj, "node_times", None)
         edges = set(np.asarray(node_times, float)) if node_times is not None else {0.0, duration}
-        edges = {x for x in edges if x <= min(duration, t[-1])} | {0.0, float(t[-1])}
+        # The end is where the cuts say, the last node: the sum of the durations may differ from it
+        # by an ulp, and the jump below must not be missed.
+        end = max(edges)
+        edges = {x for x in edges if x <= min(end, t[-1])} | {0.0, float(t[-1])}
+        if t[-1] > end:
+            edges.add(end)
         cuts = sorted(edges)
-        y = np.concatenate([np.zeros(6), reference(0.0, False)[1]])
+        y = np.zeros(9)  # at hover at the reference's start: e = ė = 0 and the acceleration ψ = 0
         out = np.zeros((t.size, 3))  # e(0) = 0
         for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
-            if lo == duration:  # the reference stops at rest: ė = v − v_ref jumps by its last velocity
+            if lo == end:  # the reference stops at rest: ė = v − v_ref jumps by its last velocity
                 y = y + np.concatenate([np.zeros(3), reference(duration, False)[0], np.zeros(3)])
             before = (t > lo) & (t < hi)
             sol = solve_ivp(
@@ -225,11 +249,25 @@ class TrackingModel:
                 rtol=_IVP_RTOL,
                 atol=_IVP_ATOL,
                 t_eval=np.append(t[before], hi),
-                args=(lo >= duration,),
+                args=(lo >= end,),
             )
             if not sol.success:  # pragma: no cover - a smooth linear ODE
-                raise RuntimeError(f"predicted_error: the ODE solver failed ({sol.message})")
+                raise SolverError(f"predicted_error: the ODE solver failed ({sol.message})")
             out[before] = sol.y[0:3, :-1].T
             out[t == hi] = sol.y[0:3, -1]
             y = sol.y[:, -1]
         return out
+
+    def largest_error(self, traj: Flight) -> float:
+        """The largest norm of :meth:`predicted_error` along ``traj`` at :func:`check_times`, m."""
+        e = self.predicted_error(traj, check_times(traj))
+        return float(np.max(np.linalg.norm(e, axis=1)))
+
+
+def check_times(traj: Flight) -> np.ndarray:
+    """Where a plan's predicted error is checked, s: every node (if it has nodes), every 10 ms along it
+    and over the second of hover after it, and the planners' :data:`SETTLE_TIMES`."""
+    duration = float(traj.duration)
+    dense = np.arange(0.0, duration + 1.0 + _CHECK_DT / 2, _CHECK_DT)
+    nodes = np.asarray(getattr(traj, "node_times", [0.0, duration]), float)
+    return np.unique(np.concatenate([nodes, dense, duration + SETTLE_TIMES]))

@@ -17,9 +17,10 @@ from . import _core
 from .defaults import THRUST_TOL, WAYPOINT_TOL
 from .errors import SolverError
 from .limits import Limits
+from .tracking import CHECK_ATOL, CHECK_RTOL
 from .trajectory import ExactTrajectory, PiecewiseThrustTrajectory, RampThrustTrajectory, Trajectory
 
-__all__ = ["LIMIT_RTOL", "limit_violation", "verify", "verify_limits"]
+__all__ = ["LIMIT_RTOL", "limit_violation", "tracking_violation", "verify", "verify_limits"]
 
 #: Samples of each exact segment checked against the thrust bound, its two ends included.
 _SAMPLES_PER_SEGMENT = 21
@@ -164,18 +165,33 @@ def limit_violation(traj: Trajectory, limits: Limits) -> str | None:
     in closed form, ``accel_max ‖b × a‖ / min ‖d‖²`` (math.md, "Limits beyond the ball"). Ramps
     (:class:`~tofly.trajectory.RampThrustTrajectory`): every node for the ball and the tilt, every ramp
     for the rate, and the nodes' velocities and each ramp's Bézier mid point (re-integrated from the
-    thrust, not taken from the solver) for the speed, climb and descent.
+    thrust, not taken from the solver) for the speed, climb and descent. With ``limits.tracking``, the
+    error the model predicts along the trajectory's own thrust
+    (:meth:`~tofly.tracking.TrackingModel.largest_error`, within :data:`~tofly.tracking.CHECK_RTOL`).
     """
     if isinstance(traj, RampThrustTrajectory):
-        return _first_violation(_ramp_peaks(traj, limits), limits)[0]
-    if not isinstance(traj, ExactTrajectory):
+        problem = _first_violation(_ramp_peaks(traj, limits), limits)[0]
+    elif isinstance(traj, ExactTrajectory):
+        problem = None
+        for k in _LIMIT_SAMPLES:
+            problem, undecided = _first_violation(_exact_peaks(traj, k, limits), limits)
+            if not undecided:
+                break
+    else:
         raise TypeError(f"cannot check the limits of a {type(traj).__name__}")
-    problem = None
-    for k in _LIMIT_SAMPLES:
-        problem, undecided = _first_violation(_exact_peaks(traj, k, limits), limits)
-        if not undecided:
-            break
+    if problem is None and limits.tracking is not None and limits.max_tracking_error is not None:
+        peak = limits.tracking.largest_error(traj)
+        if peak > limits.max_tracking_error * (1.0 + CHECK_RTOL) + CHECK_ATOL:
+            return tracking_violation(peak, limits.max_tracking_error)
     return problem
+
+
+def tracking_violation(peak: float, bound: float) -> str:
+    """The sentence for a predicted tracking error ``peak`` over ``bound`` beyond the check's allowance."""
+    return (
+        f"the predicted tracking error {peak:.4g} m exceeds max_tracking_error {bound:.4g} m by more than "
+        f"the frozen model's allowance of {CHECK_RTOL:.0%}"
+    )
 
 
 def verify_limits(traj: Trajectory, limits: Limits) -> None:

@@ -106,3 +106,5 @@ def test_plan_with_a_tracking_bound(tmp_path, capsys):
     assert main(["plan", str(wp), "--max-thrust-rate", "15", "--max-tracking-error", "0.3",
                  "--tracking-vehicle", "hummingbird"]) == 2
     assert "no measured tracking model" in _error_line(capsys.readouterr().err)
+    assert main(["plan", str(wp), "--max-thrust-rate", "15", "--tracking-vehicle", "crazyflie"]) == 2
+    assert "needs --max-tracking-error" in _error_line(capsys.readouterr().err)

@@ -19,6 +19,7 @@ import pytest
 import tofly
 from test_tracking import CF
 from tofly import direct
+from tofly.tracking import SETTLE_TIMES
 
 G = np.array([0.0, 0.0, -9.81])
 #: The Crazyflie at 0.85 of its thrust (tofly.sim.Vehicle.preset("crazyflie").accel_max(0.85)).
@@ -40,7 +41,7 @@ def _errors(traj: tofly.RampThrustTrajectory, frozen: np.ndarray) -> np.ndarray:
     _, v = traj.node_states()
     u = traj.node_thrust
     hover = -G
-    x = np.zeros(9)
+    x = np.concatenate([np.zeros(6), -(u[0] + G)])  # the vehicle at hover at the start
     out = [0.0]
     for p, h in enumerate(traj.piece_durations):
         full = np.concatenate([x, v[p], u[p] + G, (u[p + 1] - u[p]) / h])
@@ -50,7 +51,7 @@ def _errors(traj: tofly.RampThrustTrajectory, frozen: np.ndarray) -> np.ndarray:
         out.append(float(np.linalg.norm(x[:3])))
     # The reference at rest at the end: ė and φ jump by its last velocity and acceleration.
     rest = np.concatenate([x + np.concatenate([np.zeros(3), v[-1], u[-1] + G]), np.zeros(9)])
-    out += [float(np.linalg.norm((CF.step(hover, s) @ rest)[:3])) for s in direct.TRACKING_SETTLE]
+    out += [float(np.linalg.norm((CF.step(hover, s) @ rest)[:3])) for s in SETTLE_TIMES]
     return np.array(out)
 
 

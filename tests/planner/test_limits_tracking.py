@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import tofly
 from test_tracking import CF
-from tofly.direct_plan import TRACKING_CHECK_ATOL, TRACKING_CHECK_RTOL, tracking_peak
 from tofly.errors import InvalidInputError
+from tofly.tracking import CHECK_ATOL, CHECK_RTOL
 
 
 def test_both_or_neither() -> None:
@@ -54,17 +54,17 @@ def test_steer_with_tracking_a_flying_start() -> None:
     """A flying start (3 m/s east to rest 4 m north): the states, the other limits and the bound hold.
 
     The predicted error is rechecked here with the trajectory's own thrust (the ODE, not the programme's
-    frozen model), at TRACKING_CHECK_RTOL (2 %) as tofly.steer itself allows; the states to 1e-6 (the
+    frozen model), at CHECK_RTOL (2 %) as tofly.steer itself allows; the states to 1e-6 (the
     polish of ramp_trajectory meets them to ~1e-9)."""
     g = np.array([0.0, 0.0, -9.81])
     base = tofly.Limits(accel_max=16.3, max_tilt=50.0, max_thrust_rate=15.0, hover_ends=True)
     lim = dataclasses.replace(base, tracking=CF, max_tracking_error=0.15)
     r0, v0, rf = np.zeros(3), np.array([3.0, 0.0, 0.0]), np.array([0.0, 4.0, 0.0])
     without = tofly.steer(r0, v0, rf, np.zeros(3), limits=base, gravity=g)
-    assert tracking_peak(without, CF) > 0.15  # the bound binds
+    assert CF.largest_error(without) > 0.15  # the bound binds
     traj = tofly.steer(r0, v0, rf, np.zeros(3), limits=lim, gravity=g)
     assert traj.limits == lim and traj.duration > without.duration
-    assert tracking_peak(traj, CF) <= 0.15 * (1 + TRACKING_CHECK_RTOL) + TRACKING_CHECK_ATOL
+    assert CF.largest_error(traj) <= 0.15 * (1 + CHECK_RTOL) + CHECK_ATOL
     end = traj.sample(np.array([0.0, traj.duration]))
     np.testing.assert_allclose(end.position, [r0, rf], atol=1e-6)
     np.testing.assert_allclose(end.velocity, [v0, np.zeros(3)], atol=1e-6)

@@ -122,11 +122,23 @@ def _ramps(node_thrust: np.ndarray, h: float, v0: np.ndarray) -> RampThrustTraje
     )
 
 
-def _chained(model: TrackingModel, traj: RampThrustTrajectory) -> np.ndarray:
-    """The error at the nodes by :meth:`step` frozen at each ramp's mid thrust."""
+def _chained_state(model: TrackingModel, traj: RampThrustTrajectory) -> np.ndarray:
+    """The state ``(e, ė, φ)`` at the last node, as :func:`_chained`."""
     _, v = traj.node_states()
     u = traj.node_thrust
-    x = np.zeros(9)
+    x = np.concatenate([np.zeros(6), -(u[0] + G)])
+    for p, h in enumerate(traj.piece_durations):
+        full = np.concatenate([x, v[p], u[p] + G, (u[p + 1] - u[p]) / h])
+        x = (model.step((u[p] + u[p + 1]) / 2, h) @ full)[:9]
+    return x
+
+
+def _chained(model: TrackingModel, traj: RampThrustTrajectory) -> np.ndarray:
+    """The error at the nodes by :meth:`step` frozen at each ramp's mid thrust, from the vehicle at hover
+    (``φ = −a_ref(0)``)."""
+    _, v = traj.node_states()
+    u = traj.node_thrust
+    x = np.concatenate([np.zeros(6), -(u[0] + G)])
     out = [x[:3]]
     for p, h in enumerate(traj.piece_durations):
         full = np.concatenate([x, v[p], u[p] + G, (u[p + 1] - u[p]) / h])
@@ -160,6 +172,26 @@ def test_predicted_error_after_the_end_settles_at_hover() -> None:
     e = CF.predicted_error(traj, t)
     assert np.linalg.norm(e[-1]) < 1e-3 * np.max(np.linalg.norm(e, axis=1))  # it decays (stable model)
     assert np.array_equal(e[0], np.zeros(3))
+
+
+def test_predicted_error_after_the_end_is_the_jump_then_hover() -> None:
+    """After the end the reference rests at hover: ė jumps by its last velocity and φ by its last
+    acceleration, then the model is linear with constant matrices, so :meth:`step` at hover is exact. Also
+    with the trajectory's duration an ulp past its last node (a sum of durations rounds differently from
+    the nodes' cumulative sum): the jump must not be missed."""
+    traj = _ramps(np.tile([3.0, -2.0, 9.81], (6, 1)), 0.2, np.array([1.0, 2.0, 0.0]))
+    x = _chained_state(CF, traj)
+    _, v = traj.node_states()
+    rest = np.concatenate([x + np.concatenate([np.zeros(3), v[-1], traj.node_thrust[-1] + G]), np.zeros(9)])
+    after = np.array([0.05, 0.3, 1.0])
+    want = np.array([(CF.step(-G, s) @ rest)[:3] for s in after])
+    shifted = dataclasses.replace(traj, segment_durations=np.nextafter(traj.segment_durations, np.inf))
+    assert shifted.duration != traj.node_times[-1]
+    for tr in (traj, shifted):
+        got = CF.predicted_error(tr, traj.node_times[-1] + after)
+        # The ODE at rtol = atol = 1e-9 on errors of ~0.1 m: 1e-7 m is two orders above it.
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-7)
+    assert np.min(np.linalg.norm(want, axis=1)) > 1e-2  # the jump moved it
 
 
 @pytest.mark.parametrize(

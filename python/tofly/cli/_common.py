@@ -58,7 +58,7 @@ def add_limit_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-tracking-error", type=float,
                    help="bound on the tracking error that the vehicle's measured model of its controller "
                         "predicts, m (tofly.sim.tracking_model; needs --max-thrust-rate)")
-    g.add_argument("--tracking-vehicle", default="crazyflie",
+    g.add_argument("--tracking-vehicle",
                    help="the vehicle whose tracking model --max-tracking-error uses (default crazyflie)")
 
 
@@ -68,10 +68,12 @@ def limits_of(args: argparse.Namespace) -> Limits | None:
     given = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
     if not given and not args.hover_ends:
         return None
+    if args.tracking_vehicle is not None and "max_tracking_error" not in given:
+        raise InvalidInputError("--tracking-vehicle needs --max-tracking-error (the bound the model is for)")
     if "max_tracking_error" in given:
         from ..sim.tracking import tracking_model
 
-        given["tracking"] = tracking_model(args.tracking_vehicle)
+        given["tracking"] = tracking_model(args.tracking_vehicle or "crazyflie")
     return Limits(accel_max=args.accel_max, hover_ends=args.hover_ends, **given)
 
 
