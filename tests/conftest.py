@@ -16,6 +16,8 @@ set-ups to tests that take them as arguments; module-level tables (``parametrize
 
 from __future__ import annotations
 
+import signal
+
 import numpy as np
 import pytest
 from cases import PAPER
@@ -24,6 +26,13 @@ from tofly.survey import zigzag
 
 settings.register_profile("tofly", derandomize=True, deadline=None, database=None, max_examples=50)
 settings.load_profile("tofly")
+
+# A run started in the background by a non-interactive shell (``make test &``) inherits SIGINT ignored,
+# and Python then installs no KeyboardInterrupt handler: the Ctrl-C tests (tests/core/test_interrupt.py and
+# the CLIs' exit code 130) would see no signal at all. Python's own handler here, and so the default
+# disposition in the subprocesses they start (a caught signal is reset at exec; an ignored one is not).
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
