@@ -131,7 +131,9 @@ ends, at 0.8: the survey in 20.54 s (0.283 m, 2.6 %), 4.5 % slower than minimum 
 (0.189 m) and the flying start in 2.89 s (0.227 m, 3.6 %). A rate of 10 m/s³ flies the survey in 19.66 s
 (0.319 m, 1.3 %, trackable at 0.75 to 0.9: level with minimum snap), but the flying start saturates (10.7 %);
 the Crazyflie's limits saturate the survey (19.21 s, 0.320 m, 6.5 %) and the flying start (15 %); the
-2026-12 recommendation (tilt 35°, rate 7.5 m/s³) flies the survey in 22.74 s (0.255 m).
+2026-12 recommendation (tilt 35°, rate 7.5 m/s³) flies the survey in 22.74 s (0.255 m). Its recommendation
+has no tracking model: the split model fits PX4 SIH poorly (it lacks the frame drag; predicted peaks a third
+of the flown ones), and bounding its error does not prevent the saturation that binds there.
 Crazyflie Brushless (at 300 Hz, see :data:`tofly.sim.track.MAX_KD_ATT_STEP`): nothing is trackable, not even
 minimum snap at 0.30 (32.8 s, 2.3 m): its rotor drag and translational lift (``k_d`` 5.1e-6, ``k_h`` 1.1e-3)
 are more than SE3, without integral action, rejects at survey speeds; it has no recommendation.
