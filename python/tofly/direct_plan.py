@@ -94,16 +94,7 @@ def plan_direct(
     # The start: the plan without limits, stretched until the programme meets them. IPOPT shrinks
     # it again, so the first stretch that fits will do.
     x0 = np.asarray(durations, float) / unit
-    scale, best = 1.0, solve(x0)
-    for _ in range(_MAX_STRETCH):
-        if best.peak <= target:
-            break
-        m = best.peak
-        scale *= min(max(math.sqrt(m), 1.05), 1.5) if math.isfinite(m) else 1.5
-        best = solve(x0 * scale)
-    else:
-        raise SolverError("the direct method found no durations that meet the limits")
-    start = x0 * scale
+    start, best = _stretched(x0, solve, "the limits")
     assert best.thrust is not None
     guess = ramp_trajectory(grid(start), best.thrust, limits, gravity, None)
 
@@ -114,12 +105,7 @@ def plan_direct(
     final = solve(final_x)
     check_status(final, "a plan's durations")
     assert final.thrust is not None
-    converged = status == "Solve_Succeeded" and not kept
-    stop = (
-        StopReason.CONVERGED
-        if converged
-        else (StopReason.MAX_ITERATIONS if status == "Maximum_Iterations_Exceeded" else StopReason.NO_DESCENT)
-    )
+    stop = _stop_reason(status, kept)
     label = "stretched plan without limits" + (" (IPOPT's answer not kept)" if kept else "")
     report = OptimizerReport(label, iterations, count, inf_du, stop, _IPOPT_TOL, inf_du)
     cert = Certificate(lower_bound=lower_bound, infeasible_at=None, pieces=ns * m_seg)
@@ -129,6 +115,30 @@ def plan_direct(
     verify(traj, caps)
     verify_limits(traj, limits)
     return traj
+
+
+def _stretched(
+    x0: np.ndarray, solve: Callable[[np.ndarray], LeastPeak], what: str
+) -> tuple[np.ndarray, LeastPeak]:
+    """``x0`` stretched by one factor, grown by the root of the least peak, until the programme meets
+    ``what``: the durations and the programme's answer there."""
+    target = 1.0 - PEAK_MARGIN
+    scale, best = 1.0, solve(x0)
+    for _ in range(_MAX_STRETCH):
+        if best.peak <= target:
+            return x0 * scale, best
+        m = best.peak
+        scale *= min(max(math.sqrt(m), 1.05), 1.5) if math.isfinite(m) else 1.5
+        best = solve(x0 * scale)
+    raise SolverError(f"the direct method found no durations that meet {what}")
+
+
+def _stop_reason(status: str, kept: bool) -> StopReason:
+    """How IPOPT stopped (``status``), as the optimizer report says it; not converged if its answer was not
+    kept."""
+    if status == "Solve_Succeeded" and not kept:
+        return StopReason.CONVERGED
+    return StopReason.MAX_ITERATIONS if status == "Maximum_Iterations_Exceeded" else StopReason.NO_DESCENT
 
 
 def _restore(x: np.ndarray, feasible: Callable[[np.ndarray], bool], most: float = 1.01) -> np.ndarray | None:
@@ -448,16 +458,7 @@ def _plan_tracked(
         res = least_peak(grid(x), programme, gravity, unit, frozen=at)
         return res if not math.isnan(res.peak) else dataclasses.replace(res, peak=math.inf)
 
-    scale, best = 1.0, solve(x0, base.node_thrust)
-    for _ in range(_MAX_STRETCH):
-        if best.peak <= target:
-            break
-        m = best.peak
-        scale *= min(max(math.sqrt(m), 1.05), 1.5) if math.isfinite(m) else 1.5
-        best = solve(x0 * scale, base.node_thrust)
-    else:
-        raise SolverError("the direct method found no durations that meet the tracking bound")
-    start = x0 * scale
+    start, best = _stretched(x0, lambda x: solve(x, base.node_thrust), "the tracking bound")
     assert best.thrust is not None
     guess = ramp_trajectory(grid(start), best.thrust, limits, gravity, None)
     x_opt, thrust, status, iterations, inf_du = _ipopt(guess, start, unit, ns, limits, gravity, caps)
@@ -487,12 +488,7 @@ def _plan_tracked(
         if restored is None:
             break
         final_x = restored
-    converged = status == "Solve_Succeeded" and not kept
-    stop = (
-        StopReason.CONVERGED
-        if converged
-        else (StopReason.MAX_ITERATIONS if status == "Maximum_Iterations_Exceeded" else StopReason.NO_DESCENT)
-    )
+    stop = _stop_reason(status, kept)
     label = "plan within the other limits, stretched to the tracking bound"
     label += " (IPOPT's answer not kept)" if kept else ""
     label += f" ({rounds} tightened round{'s' if rounds > 1 else ''} after IPOPT)" if rounds else ""
