@@ -308,10 +308,12 @@ def _ipopt(
 TRACKING_EXTRA_ROUNDS, _TRACKING_MOST_STRETCH = 2, 1.1
 #: Longest Runge–Kutta (4th order) step of IPOPT's model of the error, s, at the start's durations; an
 #: even number of steps per ramp (its middle is a step's end). The model's fastest rate is about
-#: 1/tau_along ≈ 9 1/s on the Crazyflie, so ``|λ h| ≤ 0.45`` and RK4's local error ``|λ h|⁵/120`` is under
-#: 2e-4 of the state (a ramp of the survey, 0.08 s, takes two). IPOPT only proposes the durations: the
-#: cone programme at them holds the exact propagator (:func:`tofly.direct.least_peak`).
-_TRACKING_RK_STEP = 0.05
+#: 1/tau_along ≈ 9 1/s on the Crazyflie, so ``|λ h| ≤ 0.72`` and RK4's local error ``|λ h|⁵/120`` is under
+#: 2e-3 of the state (tests/planner/test_plan_tracking.py measures 8e-4 over a ramp of 0.1 s in two steps).
+#: The survey's longest start ramp, 0.154 s, takes two; four gave the same plan (18.0664 s) and doubled
+#: IPOPT's time (4 → 9.6 s). IPOPT only proposes the durations: the cone programme at them holds the exact
+#: propagator (:func:`tofly.direct.least_peak`).
+_TRACKING_RK_STEP = 0.08
 #: Added in quadrature to the mid thrust's norm in IPOPT's model, m/s²: a thrust through zero has no
 #: direction (the rates and drag are then those along an arbitrary one, as ``TrackingModel``'s at zero).
 _TINY_THRUST = 1e-6
