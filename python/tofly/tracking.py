@@ -213,14 +213,28 @@ class TrackingModel:
         hover = -gravity
         kp, kd = np.asarray(self.kp), np.asarray(self.kd)
 
-        def reference(s: float, after: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        # Thrust ramps (``RampThrustTrajectory``): the reference on ramp p in closed form, from its nodes'
+        # thrust and re-integrated velocities (what ``sample`` computes, without its per-call set-up).
+        ramps = None
+        if hasattr(traj, "node_thrust") and hasattr(traj, "piece_durations"):
+            nodes = np.asarray(traj.node_times)
+            ramps = (nodes, traj.node_states()[1], traj.node_thrust, traj.piece_durations)
+
+        def reference(s: float, after: bool, p: int = -1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             if after:
                 return np.zeros(3), np.zeros(3), hover
-            smp = traj.sample(np.array([min(s, duration)]))
-            return smp.velocity[0], smp.acceleration[0], smp.thrust[0]
+            if ramps is None or p < 0:
+                smp = traj.sample(np.array([min(s, duration)]))
+                return smp.velocity[0], smp.acceleration[0], smp.thrust[0]
+            starts, vel, thrust, h = ramps
+            tau = s - starts[p]
+            du = thrust[p + 1] - thrust[p]
+            frac = tau / h[p] if h[p] > 0 else 0.0
+            u = thrust[p] + du * frac
+            return vel[p] + (thrust[p] + gravity) * tau + du * frac * tau / 2, u + gravity, u
 
-        def rhs(s: float, y: np.ndarray, after: bool) -> np.ndarray:
-            v, a, u = reference(s, after)
+        def rhs(s: float, y: np.ndarray, after: bool, p: int) -> np.ndarray:
+            v, a, u = reference(s, after, p)
             e, de, psi = y[0:3], y[3:6], y[6:9]
             dde = psi - a - self.drag_error * de + self.drag_gain * (self.drag_matrix(u) @ v)
             dpsi = self.rates(u) @ (a - kp * e - kd * de - psi)
@@ -241,6 +255,10 @@ class TrackingModel:
             if lo == end:  # the reference stops at rest: ė = v − v_ref jumps by its last velocity
                 y = y + np.concatenate([np.zeros(3), reference(duration, False)[0], np.zeros(3)])
             before = (t > lo) & (t < hi)
+            # The ramp that [lo, hi] lies on (the cuts include every node).
+            ramp = -1
+            if ramps is not None:
+                ramp = min(int(np.searchsorted(ramps[0], lo, "right")) - 1, len(ramps[3]) - 1)
             sol = solve_ivp(
                 rhs,
                 (lo, hi),
@@ -249,7 +267,7 @@ class TrackingModel:
                 rtol=_IVP_RTOL,
                 atol=_IVP_ATOL,
                 t_eval=np.append(t[before], hi),
-                args=(lo >= end,),
+                args=(lo >= end, ramp),
             )
             if not sol.success:  # pragma: no cover - a smooth linear ODE
                 raise SolverError(f"predicted_error: the ODE solver failed ({sol.message})")

@@ -238,3 +238,24 @@ def test_predicted_error_of_any_flight() -> None:
     # Measured 0.528 m (a 1.36 s bang-bang hop: the thrust reverses at once, which the model lags); the
     # range only rules out a silent zero and a divergence, the values are checked by the tests above.
     assert 0.3 < np.max(np.linalg.norm(e, axis=1)) < 1.0
+
+
+def test_predicted_error_on_ramps_is_that_of_the_sampled_flight() -> None:
+    """On thrust ramps ``predicted_error`` evaluates the reference per ramp in closed form; the same flight
+    seen only through its ``sample`` (any ``Flight``) gives the same errors. Both integrate the same
+    right-hand side to rounding (measured 1e-15 m on the survey); 1e-10 m allows the ODE solver's step
+    choices to differ by that rounding."""
+    rng = np.random.default_rng(11)
+    nodes = np.column_stack([rng.uniform(-3, 3, (9, 2)), 9.81 + rng.uniform(-3, 3, 9)])
+    traj = _ramps(nodes, 0.15, np.array([1.0, -0.5, 0.2]))
+
+    class Sampled:
+        duration, gravity, node_times = traj.duration, traj.gravity, traj.node_times
+
+        def sample(self, t: np.ndarray) -> object:
+            return traj.sample(t)
+
+    t = np.linspace(0.0, traj.duration + 1.0, 200)
+    fast, generic = CF.predicted_error(traj, t), CF.predicted_error(Sampled(), t)
+    np.testing.assert_allclose(fast, generic, rtol=0, atol=1e-10)
+    assert np.max(np.abs(fast)) > 1e-2
