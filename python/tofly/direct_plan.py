@@ -427,7 +427,8 @@ def _plan_tracked(
 ) -> RampThrustTrajectory:
     """:func:`plan_direct` with ``limits.tracking``.
 
-    The start is the plan within the other limits (:func:`plan_direct`), stretched until the cone
+    The plan within the other limits (:func:`plan_direct`) is the answer if its own-thrust error is within
+    the bound. Else it is the start, stretched until the cone
     programme holds the model's bound with the thrust's directions frozen at that plan's. IPOPT then
     optimises the durations with the model in the problem (its state at every node, RK4 over each ramp,
     :func:`_tracking_nlp`; its lag rates and drag at each ramp's mid thrust, which IPOPT varies). The
@@ -446,6 +447,9 @@ def _plan_tracked(
     target = 1.0 - PEAK_MARGIN
     args = (start_velocity, end_velocity, caps, durations, lower_bound, ns)
     base = plan_direct(waypoints, plain, gravity, *args)
+    if model.largest_error(base) <= bound:
+        # The bound does not bind: the plan within the other limits is the answer, checked as it is.
+        return dataclasses.replace(base, limits=limits)
     x0 = np.asarray(base.segment_durations, float)
     unit = float(np.mean(x0))
     x0 = x0 / unit

@@ -119,3 +119,13 @@ def test_the_nlps_ramp_is_the_propagator(h: float) -> None:
             worst = max(worst, float(np.max(np.abs(got - want))))
     assert worst <= {0.05: 2e-4, 0.1: 4e-3}[h]
     assert worst > 0.0  # RK4, not the propagator itself
+
+
+def test_a_bound_that_does_not_bind_changes_nothing(without: tofly.Trajectory) -> None:
+    """A bound above the plan's own predicted error (0.33 m within BASE): the plan within the other limits
+    is returned as it is, with its own converged report, and the tracked limits."""
+    lim = dataclasses.replace(BASE, tracking=CF, max_tracking_error=0.5)
+    traj = tofly.plan(WP, limits=lim, gravity=G)
+    np.testing.assert_array_equal(traj.segment_durations, without.segment_durations)
+    assert traj.limits == lim and traj.optimizer is not None and traj.optimizer.converged
+    assert CF.largest_error(traj) <= 0.5
