@@ -39,7 +39,7 @@ from .limits import Limits
 from .nlp import _Progress, _SigintDuringSolve
 from .tracking import CHECK_ATOL, CHECK_RTOL, SETTLE_TIMES, TrackingModel
 from .trajectory import OptimizerReport, RampThrustTrajectory, StopReason
-from .verify import tracking_violation, verify, verify_limits
+from .verify import limit_violation, tracking_violation, verify, verify_limits
 
 __all__ = ["PLAN_PIECES", "plan_direct"]
 
@@ -71,8 +71,15 @@ def plan_direct(
     lower bound on the total, kept in the certificate.
     """
     if limits.tracking is not None:
-        args = (start_velocity, end_velocity, caps, durations, lower_bound, pieces_per_segment)
-        return _plan_tracked(waypoints, limits, gravity, *args)
+        args = (start_velocity, end_velocity, caps, durations, lower_bound)
+        try:
+            return _plan_tracked(waypoints, limits, gravity, *args, pieces_per_segment)
+        except _TrackingCheckFailed as first:
+            # Twice the ramps: the model's directions, frozen per ramp, then vary less along each.
+            try:
+                return _plan_tracked(waypoints, limits, gravity, *args, 2 * pieces_per_segment)
+            except _TrackingCheckFailed:
+                raise SolverError(str(first)) from None
     m_seg = len(waypoints) - 1
     ns = pieces_per_segment
     unit = float(np.mean(durations))  # a segment's time: every scaled variable is O(1)
@@ -437,7 +444,8 @@ def _plan_tracked(
     every plan, and its error is predicted again with the trajectory's own thrust
     (:meth:`TrackingModel.largest_error`, :data:`tofly.tracking.CHECK_RTOL`); where that fails, the
     programme is refrozen at its own thrust, its bound tightened by the ratio of the two errors and the
-    durations stretched to meet it (:data:`TRACKING_EXTRA_ROUNDS`).
+    durations stretched to meet it (:data:`TRACKING_EXTRA_ROUNDS`), and then IPOPT's own thrust is the
+    answer if it passes every check; else :func:`plan_direct` plans it again on twice the ramps.
     """
     model, bound = limits.tracking, limits.max_tracking_error
     assert model is not None and bound is not None
@@ -498,10 +506,23 @@ def _plan_tracked(
     label = "plan within the other limits, stretched to the tracking bound"
     label += " (IPOPT's answer not kept)" if kept else ""
     label += f" ({rounds} tightened round{'s' if rounds > 1 else ''} after IPOPT)" if rounds else ""
+    if peak > allowed and not kept:
+        # The programme's answer swings between refreezes (its thrust is not unique where the bound
+        # binds); IPOPT's own thrust, which met the model unfrozen, is the answer if it verifies.
+        own = ramp_trajectory(grid(x_opt), thrust, limits, gravity, cert)
+        own_peak = model.largest_error(own)
+        if own_peak <= allowed and limit_violation(own, plain) is None:
+            traj, peak = own, own_peak
+            label += " (IPOPT's own thrust)"
     report = OptimizerReport(label, iterations, count, inf_du, stop, _IPOPT_TOL, inf_du)
     traj = dataclasses.replace(traj, optimizer=report)
     verify(traj, caps)
     verify_limits(traj, plain)  # and the bound, whose check is done above (it takes a second)
     if peak > allowed:
-        raise SolverError(f"verification failed: {tracking_violation(peak, bound)}")
+        raise _TrackingCheckFailed(f"verification failed: {tracking_violation(peak, bound)}")
     return traj
+
+
+class _TrackingCheckFailed(SolverError):
+    """A tracked plan's own-thrust error is over the allowance (:func:`plan_direct` retries it once on
+    twice the ramps)."""

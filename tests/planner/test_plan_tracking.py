@@ -83,14 +83,34 @@ def test_limit_violation_checks_the_bound(without: tofly.Trajectory) -> None:
 
 
 def test_a_plan_that_fails_the_check_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    """With no allowance left (the check's tolerance set below −100 %), every tightened round fails the
-    own-thrust check, and the plan is refused with a SolverError rather than returned."""
+    """With no allowance left (the check's tolerance set below −100 %), every tightened round, IPOPT's own
+    thrust and the retry on twice the ramps fail the own-thrust check, and the plan is refused with a
+    SolverError rather than returned."""
     from tofly import direct_plan
 
     monkeypatch.setattr(direct_plan, "CHECK_RTOL", -2.0)
     lim = tofly.Limits(accel_max=AMAX, max_thrust_rate=15.0, tracking=CF, max_tracking_error=0.3)
-    with pytest.raises(tofly.SolverError, match="predicted tracking error"):
+    with pytest.raises(tofly.SolverError, match="predicted tracking error") as raised:
         tofly.plan(WP[:2], limits=lim, gravity=G)
+    assert type(raised.value) is tofly.SolverError
+
+
+def test_a_swinging_programme_falls_back_on_ipopts_thrust_and_finer_ramps() -> None:
+    """benches/fuzz_tracking.py's case 8 (seed 7): a bound 3.6 times under the plain plan's error on ramps of
+    0.35 s, where the programme's answer swings between refreezes (0.112 m own-thrust error against the
+    programme's 0.082 m). Planned on twice the ramps with IPOPT's own thrust: measured 8.358 s at 1.0072 of
+    the bound; checked here within the allowance, through the states and the other limits."""
+    wp = np.array([[-3.4976327851865423, -5.492625962167522, 1.757725350228671],
+                   [3.8353198513597904, -13.0691924187791, 0.6711687925182845],
+                   [0.5418479535468625, -22.245435935383732, 4.500692854759345]])
+    lim = tofly.Limits(accel_max=15.81135710339828, max_thrust_rate=9.59723491274228,
+                       max_tilt=68.20150442192343, tracking=CF, max_tracking_error=0.08402597998600578)
+    v0 = np.array([-0.6080513801040976, 0.6677659276500113, -0.2535523522692376])
+    traj = tofly.plan(wp, limits=lim, gravity=G, start_velocity=v0)
+    assert CF.largest_error(traj) <= lim.max_tracking_error * (1 + CHECK_RTOL) + CHECK_ATOL
+    assert len(traj.piece_durations) == 2 * 2 * NS and "own thrust" in traj.optimizer.init
+    np.testing.assert_allclose(traj.sample(traj.waypoint_times).position, wp, atol=1e-6)
+    np.testing.assert_allclose(traj.sample(np.array([0.0])).velocity[0], v0, atol=1e-6)
 
 
 @pytest.mark.parametrize("h", [0.05, 0.1])
