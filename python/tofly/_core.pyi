@@ -98,6 +98,23 @@ class OptimizedPlan:
     def segments(self) -> list[Segment]:
         """The N - 1 exact segments between consecutive waypoints."""
     @property
+    def durations(self) -> F64:
+        """(N - 1,) segment durations (s)."""
+    def check(
+        self,
+        waypoints: npt.ArrayLike,
+        *,
+        accel_max: float,
+        samples: int,
+        thrust_tol: float,
+        position_tol: float,
+        position_rtol: float,
+        velocity_rtol: float,
+        velocity_floor: float,
+    ) -> tuple[str, Any]:
+        """``check_segments`` on the plan's own segments and velocities against ``waypoints``
+        (the plan's, (N, 3)): the same check and result."""
+    @property
     def iterations(self) -> int:
         """Newton iterations."""
     @property

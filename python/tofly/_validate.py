@@ -181,6 +181,9 @@ def waypoint_problem(
     negative or NaN caps, end velocities above their caps, consecutive waypoints closer than
     :data:`MIN_SEPARATION` of the path's extent.
     """
+    fast = _plain_problem(waypoints, accel_max, gravity, start_velocity, end_velocity, speed_cap)
+    if fast is not None:
+        return fast
     w = as_float_array(waypoints, "waypoints", (None, 3))
     n = w.shape[0]
     if n < 2:
@@ -238,6 +241,46 @@ def waypoint_problem(
             "time that its thrust moves it by less than the rounding of the positions."
         )
     return w, amax, g, v0, vf, cap
+
+
+def _plain3(x: object) -> list[float] | None:
+    """``x`` as three floats if it is a float64 array of shape (3,) or a tuple or list of three plain
+    floats or ints (of the float range), else None."""
+    if type(x) is np.ndarray:
+        return x.tolist() if x.dtype == np.float64 and x.shape == (3,) else None
+    if (type(x) is tuple or type(x) is list) and len(x) == 3:  # noqa: E721  (exact types: no bools)
+        if all(type(v) is float or (type(v) is int and abs(v) <= MAX_MAGNITUDE) for v in x):  # noqa: E721
+            return [float(v) for v in x]
+    return None
+
+
+def _plain_problem(
+    waypoints: object,
+    accel_max: object,
+    gravity: object,
+    start_velocity: object,
+    end_velocity: object,
+    speed_cap: object,
+) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`waypoint_problem`'s result where the input is of the common plain types and passes every
+    check (float64 arrays or tuples of floats, a float ``accel_max``, no caps), in a few cheap tests: a
+    real-time loop plans a small problem in tens of microseconds. None otherwise: the full checks then
+    run and name what is wrong."""
+    if speed_cap is not None or type(waypoints) is not np.ndarray or type(accel_max) is not float:
+        return None
+    w = waypoints
+    if w.dtype != np.float64 or w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 2:
+        return None
+    vectors = [_plain3(gravity), _plain3(start_velocity), _plain3(end_velocity)]
+    if any(v is None for v in vectors) or not 0 < accel_max <= MAX_MAGNITUDE:
+        return None
+    if not all(math.isfinite(x) and abs(x) <= MAX_MAGNITUDE for v in vectors for x in v):  # type: ignore[union-attr]
+        return None
+    largest, _, close = _core.path_extent(w)
+    if not largest <= MAX_MAGNITUDE or close is not None:  # NaN fails the first
+        return None
+    g, v0, vf = (np.array(v) for v in vectors)
+    return w.copy(), accel_max, g, v0, vf, np.full(w.shape[0], np.inf)
 
 
 # --- Geodetic input: the checks of every latitude and longitude (regions and mission files) -------

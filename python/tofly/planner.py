@@ -61,7 +61,7 @@ from .nlp import (
 )
 from .steering import check_up, check_velocity, limits_from
 from .trajectory import ExactTrajectory, OptimizerReport, PiecewiseThrustTrajectory, StopReason, Trajectory
-from .verify import limit_violation, verify
+from .verify import limit_violation, verify, verify_optimized
 
 __all__ = ["plan"]
 
@@ -184,13 +184,11 @@ def plan(
     problem = _Problem(wp, amax, g, v0, vf, caps, switching_points, progress)
     guess = _hint_velocities(hint, wp, method)
     near = _hint_segments(hint, wp) if guess is not None else None
-    if method == "optimal":
+    if method == "optimal":  # each plan verified as _optimise makes it
         traj: Trajectory = _plan_optimal(problem, init, int(max_iterations), tol, guess, near)
-    elif method == "pmp":
-        traj = _plan_pmp(problem)
     else:
-        traj = _plan_nlp(problem)
-    verify(traj, caps)
+        traj = _plan_pmp(problem) if method == "pmp" else _plan_nlp(problem)
+        verify(traj, caps)
     if lim.is_ball:
         return traj if limits is None else dataclasses.replace(traj, limits=lim)
     return _within_limits(traj, lim, caps)
@@ -285,11 +283,14 @@ def _optimise(
         tol,
         plan.stationarity,
     )
+    # Verified before it becomes a trajectory: the same check as verify()'s of exact segments, on
+    # the segments as the optimiser holds them.
+    verify_optimized(plan, p.waypoints, p.accel_max, p.caps)
     segs = plan.segments
     return ExactTrajectory(
         method="optimal",
         waypoints=p.waypoints,
-        segment_durations=np.array([seg.duration for seg in segs]),
+        segment_durations=plan.durations,
         waypoint_velocities=plan.velocities,
         accel_max=p.accel_max,
         gravity=p.gravity,
@@ -358,7 +359,7 @@ def _hint_velocities(hint: object, waypoints: np.ndarray, method: str) -> np.nda
         )
     ahead = waypoints[1:]
     known = hint.waypoints
-    if len(ahead) > len(known) - 1 or not np.array_equal(known[len(known) - len(ahead) :], ahead):
+    if len(ahead) > len(known) - 1 or not (known[len(known) - len(ahead) :] == ahead).all():
         raise InvalidInputError(
             "hint does not end with these waypoints: a warm replan flies from the vehicle's state now "
             "(waypoints[0]) through the previous plan's remaining waypoints, so waypoints[1:] must equal "

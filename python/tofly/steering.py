@@ -18,6 +18,7 @@ of two waypoints:
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -139,7 +140,7 @@ def limits_from(accel_max: float | None, limits: Limits | None) -> Limits:
     if limits is None:
         if accel_max is None:
             raise InvalidInputError("accel_max= or limits= is needed")
-        return Limits(accel_max=positive_float("accel_max", accel_max))
+        return _ball(positive_float("accel_max", accel_max))
     if not isinstance(limits, Limits):
         raise InvalidInputError(f"limits must be a tofly.Limits, got {type(limits).__name__}")
     if accel_max is not None and accel_max != limits.accel_max:
@@ -147,6 +148,12 @@ def limits_from(accel_max: float | None, limits: Limits | None) -> Limits:
             f"accel_max={accel_max!r} disagrees with limits.accel_max={limits.accel_max!r}: give one of them"
         )
     return limits
+
+
+@functools.lru_cache(maxsize=64)
+def _ball(accel_max: float) -> Limits:
+    """``Limits(accel_max)`` (frozen, so shared: a real-time loop asks for the same one each call)."""
+    return Limits(accel_max=accel_max)
 
 
 def check_velocity(limits: Limits, velocity: np.ndarray, gravity: np.ndarray, name: str) -> None:

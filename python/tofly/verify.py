@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,14 @@ from .limits import Limits
 from .tracking import CHECK_ATOL, CHECK_RTOL
 from .trajectory import ExactTrajectory, PiecewiseThrustTrajectory, RampThrustTrajectory, Trajectory
 
-__all__ = ["LIMIT_RTOL", "limit_violation", "tracking_violation", "verify", "verify_limits"]
+__all__ = [
+    "LIMIT_RTOL",
+    "limit_violation",
+    "tracking_violation",
+    "verify",
+    "verify_limits",
+    "verify_optimized",
+]
 
 #: Samples of each exact segment checked against the thrust bound, its two ends included.
 _SAMPLES_PER_SEGMENT = 21
@@ -49,6 +57,19 @@ def verify(traj: Trajectory, caps: np.ndarray) -> None:
         speeds = _verify_ramps(traj, _position_tol(traj.waypoints))
     else:
         raise TypeError(f"cannot verify a {type(traj).__name__}")
+    _check_caps(speeds, caps)
+
+
+def verify_optimized(
+    plan: _core.OptimizedPlan, waypoints: np.ndarray, accel_max: float, caps: np.ndarray
+) -> None:
+    """:func:`verify` of the optimiser's ``plan`` through ``waypoints`` as it comes from Rust: the
+    same check of its exact segments (:meth:`tofly._core.OptimizedPlan.check`, which is
+    :func:`tofly._core.check_segments` on the plan's own segments and velocities), and the caps."""
+    _check_caps(_flown_speeds(*plan.check(waypoints, accel_max=accel_max, **_SEGMENT_CHECK)), caps)
+
+
+def _check_caps(speeds: np.ndarray, caps: np.ndarray) -> None:
     # Over a cap beyond its allowance only if over it at all: the cheap test first (no cap: never).
     if not np.any(speeds > caps):
         return
@@ -74,22 +95,33 @@ def _check_thrust(thrust: np.ndarray, accel_max: float) -> None:
         raise SolverError(f"verification failed: thrust exceeds accel_max by {worst:.3e} (relative)")
 
 
+#: The tolerances of :func:`tofly._core.check_segments` for every plan of exact segments.
+_SEGMENT_CHECK = {
+    "samples": _SAMPLES_PER_SEGMENT,
+    "thrust_tol": THRUST_TOL,
+    "position_tol": WAYPOINT_TOL,
+    "position_rtol": _WAYPOINT_RTOL,
+    "velocity_rtol": _VELOCITY_RTOL,
+    "velocity_floor": _VELOCITY_FLOOR,
+}
+
+
 def _verify_segments(traj: ExactTrajectory) -> np.ndarray:
     """Exact segments, sampled from themselves in Rust (:func:`tofly._core.check_segments`): the thrust at
     :data:`_SAMPLES_PER_SEGMENT` instants of each, ends included, then both end states of each against
     its waypoints; the waypoint speeds as flown."""
-    kind, found = _core.check_segments(
+    found = _core.check_segments(
         list(traj.segments),
         traj.waypoints,
         traj.waypoint_velocities,
         accel_max=traj.accel_max,
-        samples=_SAMPLES_PER_SEGMENT,
-        thrust_tol=THRUST_TOL,
-        position_tol=WAYPOINT_TOL,
-        position_rtol=_WAYPOINT_RTOL,
-        velocity_rtol=_VELOCITY_RTOL,
-        velocity_floor=_VELOCITY_FLOOR,
+        **_SEGMENT_CHECK,
     )
+    return _flown_speeds(*found)
+
+
+def _flown_speeds(kind: str, found: Any) -> np.ndarray:
+    """The waypoint speeds as flown from what the segment check found, or SolverError naming the miss."""
     if kind == "thrust":
         raise SolverError(f"verification failed: thrust exceeds accel_max by {found:.3e} (relative)")
     if kind == "missed":

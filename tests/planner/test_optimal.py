@@ -318,3 +318,33 @@ def test_verification_catches_a_wrong_trajectory(plans):
     # A bound 1 % below the thrust flown (the segments fly at accel_max throughout).
     with pytest.raises(tofly.SolverError, match=r"thrust exceeds accel_max by 1\.01"):
         _verify(dataclasses.replace(traj, accel_max=traj.accel_max * 0.99), free)
+
+
+def test_the_optimisers_plan_is_checked_as_it_comes_from_rust(plans, monkeypatch):
+    """tofly.plan checks the optimiser's plan on its own segments (verify_optimized, before it becomes a
+    Trajectory): that check fails on waypoints that are off, a lower thrust bound and a cap, as verify()
+    does, and a failing check reaches the caller as SolverError."""
+    from tofly import _core
+    from tofly import verify as verify_module
+
+    traj = plans["survey 5x4"]["optimal"]
+    wp, n = traj.waypoints, len(traj.waypoints)
+    g, zero, free = np.asarray(traj.gravity, float), np.zeros(3), np.full(n, np.inf)
+    plan = _core.optimize_velocities(wp, zero, zero, accel_max=traj.accel_max, gravity=g, speed_caps=free)
+    verify_module.verify_optimized(plan, wp, traj.accel_max, free)  # the real one passes
+    moved = wp.copy()
+    moved[3, 1] += 1e-3  # 1 mm: far above the 1e-6 m tolerance
+    with pytest.raises(tofly.SolverError, match="misses waypoint 3"):
+        verify_module.verify_optimized(plan, moved, traj.accel_max, free)
+    with pytest.raises(tofly.SolverError, match=r"thrust exceeds accel_max by 1\.01"):
+        verify_module.verify_optimized(plan, wp, traj.accel_max * 0.99, free)
+    caps = free.copy()
+    caps[7] = 0.9 * float(np.linalg.norm(plan.velocities[7]))
+    with pytest.raises(tofly.SolverError, match="waypoint 7 exceeds its cap"):
+        verify_module.verify_optimized(plan, wp, traj.accel_max, caps)
+    # The segments' durations as the trajectory holds them: the segments' own.
+    np.testing.assert_array_equal(plan.durations, [s.duration for s in plan.segments])
+    # No thrust passes a tolerance of -1e-3 (the segments fly at accel_max): plan() raises.
+    monkeypatch.setitem(verify_module._SEGMENT_CHECK, "thrust_tol", -1e-3)
+    with pytest.raises(tofly.SolverError, match="verification failed: thrust exceeds accel_max"):
+        tofly.plan(wp, **PAPER)

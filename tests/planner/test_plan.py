@@ -201,3 +201,36 @@ def test_plan_refuses_complex_boolean_and_unrepresentable_numbers():
             warnings.simplefilter("error")
             with pytest.raises(tofly.InvalidInputError, match=match):
                 tofly.plan(args.pop("waypoints"), **args)
+
+
+def test_plain_input_takes_the_cheap_checks_with_the_full_checks_result():
+    """waypoint_problem's cheap path (float64 arrays and tuples of floats: a real-time loop's input)
+    returns what the full checks return for the same values given as lists; any plain input that one
+    of the full checks refuses still gets that check's message."""
+    from tofly._validate import _plain_problem, waypoint_problem
+
+    wp = np.array([[0.0, 0, 10], [10.0, 0, 10], [20.0, 5, 12]])
+    args = (34.32, (0.0, 0.0, -9.8066), np.array([1.0, 0.0, 0.0]), (0.0, 0, 0.0), None)
+    fast = _plain_problem(wp, *args)
+    assert fast is not None
+    full = waypoint_problem(wp.tolist(), 34.32, [0.0, 0.0, -9.8066], [1.0, 0.0, 0.0], [0, 0, 0], None)
+    for a, b in zip(fast, full, strict=True):
+        np.testing.assert_array_equal(a, b)
+        assert type(a) is type(b)
+    assert fast[0] is not wp  # a copy: the caller may change its array after planning
+    bad_wp = wp.copy()
+    bad_wp[1, 2] = np.nan
+    close = wp.copy()
+    close[1] = close[0] + 1e-9
+    refused = [
+        ((bad_wp, *args), "waypoints contain NaN or inf"),
+        ((close, *args), "waypoints 0 and 1 are"),
+        ((wp, 1e308, *args[1:]), "accel_max must be a positive number"),
+        ((wp, 34.32, (0.0, 0.0, np.inf), *args[2:]), "gravity contains NaN or inf"),
+        ((wp, 34.32, args[1], (1.0, True, 0.0), *args[3:]), "start_velocity must hold real numbers"),
+        ((wp, 34.32, args[1], args[2], (0.0, 0.0, 1e200), None), "end_velocity must have components"),
+    ]
+    for call, match in refused:
+        assert _plain_problem(*call) is None
+        with pytest.raises(tofly.InvalidInputError, match=match):
+            waypoint_problem(*call)

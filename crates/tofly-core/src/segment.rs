@@ -84,10 +84,19 @@ impl Segment {
     }
 
     fn direction(&self, t: f64) -> Vec3 {
+        self.direction_at_scale(t, self.direction_scale())
+    }
+
+    /// The size of `d(t)` below which its direction is rounding noise (relative 1e-12).
+    fn direction_scale(&self) -> f64 {
+        1e-12 * (self.b.norm() + self.a.norm() * self.duration)
+    }
+
+    /// [`Segment::direction`] with its [`Segment::direction_scale`] given.
+    fn direction_at_scale(&self, t: f64, small: f64) -> Vec3 {
         let d = self.b + self.a * (self.duration - t);
         let n = d.norm();
-        let size = self.b.norm() + self.a.norm() * self.duration;
-        if n > 1e-12 * size {
+        if n > small {
             d / n
         } else {
             // At the switching instant of a bang-bang arc d ≈ 0 and its direction is
@@ -108,6 +117,22 @@ impl Segment {
         } else {
             self.direction(t) * self.problem.accel_max
         }
+    }
+
+    /// The thrust at `k` equally spaced instants of `[0, T]`, both ends included (`k ≥ 2`; at
+    /// the start only for `k = 1`): the values of [`Segment::thrust`] at `T j/(k − 1)`, with the
+    /// segment's scale computed once (verification samples every segment).
+    pub fn thrust_samples(&self, k: usize) -> impl Iterator<Item = Vec3> + '_ {
+        let small = self.direction_scale();
+        let last = k.saturating_sub(1).max(1) as f64;
+        (0..k).map(move |j| {
+            if self.duration <= 0.0 {
+                Vec3::zeros()
+            } else {
+                let t = self.duration * (j as f64 / last);
+                self.direction_at_scale(t, small) * self.problem.accel_max
+            }
+        })
     }
 
     /// Position, velocity, acceleration and thrust at time `t`, in closed form.

@@ -149,12 +149,10 @@ impl Trajectory {
                 tol.samples
             )));
         }
-        let last = (tol.samples - 1) as f64;
         let mut worst = f64::NEG_INFINITY;
         for seg in &self.segments {
-            for j in 0..tol.samples {
-                let t = seg.duration() * (j as f64 / last);
-                let excess = seg.thrust(t).norm() / accel_max - 1.0;
+            for thrust in seg.thrust_samples(tol.samples) {
+                let excess = thrust.norm() / accel_max - 1.0;
                 // A NaN thrust is the worst of all (`f64::max` would drop it).
                 worst = if excess.is_nan() {
                     excess
@@ -299,6 +297,22 @@ mod tests {
             traj.check_through(&wp[..2], &wv, 10.5, &tol),
             Err(Error::InvalidInput(_))
         ));
+    }
+
+    #[test]
+    fn thrust_samples_are_the_thrust_at_evenly_spaced_instants() {
+        let traj = two_legs();
+        for seg in &traj.segments {
+            let t = seg.duration();
+            for k in [2usize, 5, 21] {
+                let got: Vec<Vec3> = seg.thrust_samples(k).collect();
+                let want: Vec<Vec3> = (0..k)
+                    .map(|j| seg.thrust(t * (j as f64 / (k - 1) as f64)))
+                    .collect();
+                assert_eq!(got, want, "k = {k}");
+            }
+            assert_eq!(seg.thrust_samples(1).collect::<Vec<_>>(), [seg.thrust(0.0)]);
+        }
     }
 
     #[test]

@@ -326,7 +326,63 @@ pub fn sample_segments(
 
 /// What `check_segments` found: `("ok", speeds)` with the speed at each waypoint as flown,
 /// `("thrust", excess)`, or `("missed", (segment, waypoint, position_miss, velocity_miss))`.
-type Checked<'py> = (&'static str, Bound<'py, PyAny>);
+pub type Checked<'py> = (&'static str, Bound<'py, PyAny>);
+
+/// The tolerances of `check_segments` (and `OptimizedPlan.check`), by their keyword names.
+pub struct CheckTolerances {
+    /// Samples of each segment's thrust, its two ends included.
+    pub samples: usize,
+    /// `thrust_tol`: relative excess of the thrust norm over `accel_max`.
+    pub thrust_tol: f64,
+    /// `position_tol`: absolute position miss at a waypoint (m).
+    pub position_tol: f64,
+    /// `position_rtol`: position miss relative to the segment's leg.
+    pub position_rtol: f64,
+    /// `velocity_rtol`: velocity miss relative to `‖v‖ + accel_max T`.
+    pub velocity_rtol: f64,
+    /// `velocity_floor`: the velocity allowance's floor (m/s).
+    pub velocity_floor: f64,
+}
+
+/// Checks the `segments` as flown ([`Trajectory::check_through`], with the GIL released) and
+/// returns what it found as [`Checked`].
+pub fn check_flown<'py>(
+    py: Python<'py>,
+    segments: Vec<tofly_core::Segment>,
+    waypoints: &Bound<'py, PyAny>,
+    velocities: Vec<tofly_core::Vec3>,
+    accel_max: f64,
+    tol: &CheckTolerances,
+) -> PyResult<Checked<'py>> {
+    let waypoints = vec3_rows(waypoints, "waypoints")?;
+    let tol = Tolerances {
+        samples: tol.samples,
+        thrust: tol.thrust_tol,
+        position: tol.position_tol,
+        position_relative: tol.position_rtol,
+        velocity_relative: tol.velocity_rtol,
+        velocity_floor: tol.velocity_floor,
+    };
+    let trajectory = Trajectory::new(segments);
+    let flown = py
+        .detach(|| trajectory.check_through(&waypoints, &velocities, accel_max, &tol))
+        .map_err(to_py_err)?;
+    Ok(match flown {
+        Flown::Speeds(v) => ("ok", numpy::PyArray1::from_vec(py, v).into_any()),
+        Flown::ThrustAbove(x) => ("thrust", x.into_pyobject(py)?.into_any()),
+        Flown::Missed {
+            segment,
+            waypoint,
+            position,
+            velocity,
+        } => (
+            "missed",
+            (segment, waypoint, position, velocity)
+                .into_pyobject(py)?
+                .into_any(),
+        ),
+    })
+}
 
 /// Checks exact segments as flown against their waypoints and velocities, with the GIL
 /// released ([`Trajectory::check_through`]): the thrust norm at `samples` equally spaced
@@ -350,33 +406,15 @@ pub fn check_segments<'py>(
     velocity_rtol: f64,
     velocity_floor: f64,
 ) -> PyResult<Checked<'py>> {
-    let waypoints = vec3_rows(waypoints, "waypoints")?;
-    let velocities = vec3_rows(velocities, "velocities")?;
-    let tol = Tolerances {
+    let tol = CheckTolerances {
         samples,
-        thrust: thrust_tol,
-        position: position_tol,
-        position_relative: position_rtol,
-        velocity_relative: velocity_rtol,
+        thrust_tol,
+        position_tol,
+        position_rtol,
+        velocity_rtol,
         velocity_floor,
     };
-    let trajectory = Trajectory::new(segments.iter().map(|s| s.inner).collect());
-    let flown = py
-        .detach(|| trajectory.check_through(&waypoints, &velocities, accel_max, &tol))
-        .map_err(to_py_err)?;
-    Ok(match flown {
-        Flown::Speeds(v) => ("ok", numpy::PyArray1::from_vec(py, v).into_any()),
-        Flown::ThrustAbove(x) => ("thrust", x.into_pyobject(py)?.into_any()),
-        Flown::Missed {
-            segment,
-            waypoint,
-            position,
-            velocity,
-        } => (
-            "missed",
-            (segment, waypoint, position, velocity)
-                .into_pyobject(py)?
-                .into_any(),
-        ),
-    })
+    let velocities = vec3_rows(velocities, "velocities")?;
+    let segments = segments.iter().map(|s| s.inner).collect();
+    check_flown(py, segments, waypoints, velocities, accel_max, &tol)
 }

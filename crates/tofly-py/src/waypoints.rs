@@ -9,9 +9,9 @@
 use crate::convert::{
     check_rows3, real_rows, row, rows, to_py_err, vec3, vec3_rows, InvalidInputError, SolverError,
 };
-use crate::segment::Segment;
+use crate::segment::{check_flown, CheckTolerances, Checked, Segment};
 use crate::workers;
-use numpy::{AllowTypeChange, PyArray2, PyArrayLike1};
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
 use std::panic::AssertUnwindSafe;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -123,6 +123,41 @@ impl OptimizedPlan {
             .iter()
             .map(|&inner| Segment { inner })
             .collect()
+    }
+
+    /// (N − 1,) segment durations (s).
+    #[getter]
+    fn durations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_iter(py, self.inner.segments.iter().map(|s| s.duration()))
+    }
+
+    /// `check_segments` on the plan's own segments and velocities, against `waypoints`
+    /// (the plan's, (N, 3)): the same check and result, without passing the segments back.
+    #[pyo3(signature = (waypoints, *, accel_max, samples, thrust_tol, position_tol,
+                        position_rtol, velocity_rtol, velocity_floor))]
+    #[allow(clippy::too_many_arguments)]
+    fn check<'py>(
+        &self,
+        py: Python<'py>,
+        waypoints: &Bound<'py, PyAny>,
+        accel_max: f64,
+        samples: usize,
+        thrust_tol: f64,
+        position_tol: f64,
+        position_rtol: f64,
+        velocity_rtol: f64,
+        velocity_floor: f64,
+    ) -> PyResult<Checked<'py>> {
+        let tol = CheckTolerances {
+            samples,
+            thrust_tol,
+            position_tol,
+            position_rtol,
+            velocity_rtol,
+            velocity_floor,
+        };
+        let (segments, velocities) = (self.inner.segments.clone(), self.inner.velocities.clone());
+        check_flown(py, segments, waypoints, velocities, accel_max, &tol)
     }
 
     /// Newton iterations.
