@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--at", type=float, default=0.01, help="replan from the state this many seconds along")
     args = ap.parse_args()
-    print("| track | cold median / worst (ms) | warm median / worst (ms) | warm / cold "
+    print("| track | cold median / worst (µs) | warm median / worst (µs) | warm / cold "
           "| cold total − rest (s) | warm total − rest (s) | warm iterations |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for name in sorted(PMM_TRACKS):
@@ -40,18 +40,18 @@ def main() -> None:
         k = int(np.searchsorted(prev.waypoint_times, args.at, side="right"))
         wp = np.vstack([s.position, prev.waypoints[k:]])
         kw = dict(start_velocity=s.velocity[0], **LIMITS)
-        cold_ms, warm_ms = [], []
+        cold_us, warm_us = [], []
         for _ in range(args.runs):
             t0 = time.perf_counter()
             cold = tofly.plan(wp, **kw)
             t1 = time.perf_counter()
             warm = tofly.plan(wp, hint=prev, **kw)
             t2 = time.perf_counter()
-            cold_ms.append((t1 - t0) * 1e3)
-            warm_ms.append((t2 - t1) * 1e3)
+            cold_us.append((t1 - t0) * 1e6)
+            warm_us.append((t2 - t1) * 1e6)
         rest = prev.duration - args.at
-        c, w = statistics.median(cold_ms), statistics.median(warm_ms)
-        print(f"| {name} | {c:.2f} / {max(cold_ms):.2f} | {w:.2f} / {max(warm_ms):.2f} | {w / c:.2f} | "
+        c, w = statistics.median(cold_us), statistics.median(warm_us)
+        print(f"| {name} | {c:.0f} / {max(cold_us):.0f} | {w:.1f} / {max(warm_us):.0f} | {w / c:.3f} | "
               f"{cold.duration - rest:.1e} | {warm.duration - rest:.1e} | {warm.optimizer.iterations} |")
 
 
