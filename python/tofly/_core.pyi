@@ -101,16 +101,7 @@ class OptimizedPlan:
     def durations(self) -> F64:
         """(N - 1,) segment durations (s)."""
     def check(
-        self,
-        waypoints: npt.ArrayLike,
-        *,
-        accel_max: float,
-        samples: int,
-        thrust_tol: float,
-        position_tol: float,
-        position_rtol: float,
-        velocity_rtol: float,
-        velocity_floor: float,
+        self, waypoints: npt.ArrayLike, *, accel_max: float, tolerances: CheckTolerances
     ) -> tuple[str, Any]:
         """``check_segments`` on the plan's own segments and velocities against ``waypoints``
         (the plan's, (N, 3)): the same check and result."""
@@ -178,25 +169,35 @@ def steer_many(
 def sample_segments(segments: list[Segment], index: npt.NDArray[np.int64], local: F64) -> Sample:
     """Segment ``index[j]`` sampled at its own time ``local[j]`` (clipped to the segment); ``time``
     of the result is ``local``. Used by ``Trajectory.sample``."""
+class CheckTolerances:
+    """The tolerances of ``check_segments`` and ``OptimizedPlan.check`` (Rust ``tofly_core::Tolerances``):
+    ``samples`` of each segment's thrust (ends included, at least 2), its norm at most
+    ``accel_max (1 + thrust_tol)``; end positions within ``max(position_tol, position_rtol ‖leg‖)`` m,
+    end velocities within ``max(velocity_rtol (‖v‖ + accel_max T), velocity_floor)`` m/s."""
+
+    def __init__(
+        self,
+        *,
+        samples: int,
+        thrust_tol: float,
+        position_tol: float,
+        position_rtol: float,
+        velocity_rtol: float,
+        velocity_floor: float,
+    ) -> None: ...
+
 def check_segments(
     segments: list[Segment],
     waypoints: npt.ArrayLike,
     velocities: npt.ArrayLike,
     *,
     accel_max: float,
-    samples: int,
-    thrust_tol: float,
-    position_tol: float,
-    position_rtol: float,
-    velocity_rtol: float,
-    velocity_floor: float,
+    tolerances: CheckTolerances,
 ) -> tuple[str, Any]:
-    """Check exact segments as flown (the thrust norm at ``samples`` instants of each, ends included,
-    against ``accel_max (1 + thrust_tol)``; both end states of each against its waypoints, within
-    ``max(position_tol, position_rtol ‖leg‖)`` m and ``max(velocity_rtol (‖v‖ + accel_max T),
-    velocity_floor)`` m/s): ``("ok",
-    speeds)`` with the (N,) waypoint speeds as flown, ``("thrust", excess)`` or ``("missed", (segment,
-    waypoint, position_miss, velocity_miss))``, the first miss in flight order."""
+    """Check exact segments as flown within ``tolerances``: the thrust norm at its ``samples`` instants of
+    each, ends included, then both end states of each against its waypoints: ``("ok", speeds)`` with the
+    (N,) waypoint speeds as flown, ``("thrust", excess)`` or ``("missed", (segment, waypoint,
+    position_miss, velocity_miss))``, the first miss in flight order."""
 def path_extent(waypoints: npt.ArrayLike) -> tuple[float, float, tuple[int, float] | None]:
     """``(largest, extent, close)`` of an (N, 3) array: the largest coordinate in absolute value (NaN if
     any is NaN), the largest coordinate difference from the first waypoint (m), and the first consecutive

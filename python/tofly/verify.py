@@ -66,7 +66,7 @@ def verify_optimized(
     """:func:`verify` of the optimiser's ``plan`` through ``waypoints`` as it comes from Rust: the
     same check of its exact segments (:meth:`tofly._core.OptimizedPlan.check`, which is
     :func:`tofly._core.check_segments` on the plan's own segments and velocities), and the caps."""
-    _check_caps(_flown_speeds(*plan.check(waypoints, accel_max=accel_max, **_SEGMENT_CHECK)), caps)
+    _check_caps(_flown_speeds(*plan.check(waypoints, accel_max=accel_max, tolerances=_SEGMENT_CHECK)), caps)
 
 
 def _check_caps(speeds: np.ndarray, caps: np.ndarray) -> None:
@@ -95,15 +95,16 @@ def _check_thrust(thrust: np.ndarray, accel_max: float) -> None:
         raise SolverError(f"verification failed: thrust exceeds accel_max by {worst:.3e} (relative)")
 
 
-#: The tolerances of :func:`tofly._core.check_segments` for every plan of exact segments.
-_SEGMENT_CHECK = {
-    "samples": _SAMPLES_PER_SEGMENT,
-    "thrust_tol": THRUST_TOL,
-    "position_tol": WAYPOINT_TOL,
-    "position_rtol": _WAYPOINT_RTOL,
-    "velocity_rtol": _VELOCITY_RTOL,
-    "velocity_floor": _VELOCITY_FLOOR,
-}
+#: The tolerances of every check of exact segments (:func:`tofly._core.check_segments`,
+#: :meth:`tofly._core.OptimizedPlan.check`).
+_SEGMENT_CHECK = _core.CheckTolerances(
+    samples=_SAMPLES_PER_SEGMENT,
+    thrust_tol=THRUST_TOL,
+    position_tol=WAYPOINT_TOL,
+    position_rtol=_WAYPOINT_RTOL,
+    velocity_rtol=_VELOCITY_RTOL,
+    velocity_floor=_VELOCITY_FLOOR,
+)
 
 
 def _verify_segments(traj: ExactTrajectory) -> np.ndarray:
@@ -115,7 +116,7 @@ def _verify_segments(traj: ExactTrajectory) -> np.ndarray:
         traj.waypoints,
         traj.waypoint_velocities,
         accel_max=traj.accel_max,
-        **_SEGMENT_CHECK,
+        tolerances=_SEGMENT_CHECK,
     )
     return _flown_speeds(*found)
 

@@ -345,6 +345,14 @@ def test_the_optimisers_plan_is_checked_as_it_comes_from_rust(plans, monkeypatch
     # The segments' durations as the trajectory holds them: the segments' own.
     np.testing.assert_array_equal(plan.durations, [s.duration for s in plan.segments])
     # No thrust passes a tolerance of -1e-3 (the segments fly at accel_max): plan() raises.
-    monkeypatch.setitem(verify_module._SEGMENT_CHECK, "thrust_tol", -1e-3)
+    tight = _core.CheckTolerances(
+        samples=21,
+        thrust_tol=-1e-3,
+        position_tol=1e-6,
+        position_rtol=1e-12,
+        velocity_rtol=1e-9,
+        velocity_floor=1e-9,
+    )
+    monkeypatch.setattr(verify_module, "_SEGMENT_CHECK", tight)
     with pytest.raises(tofly.SolverError, match="verification failed: thrust exceeds accel_max"):
         tofly.plan(wp, **PAPER)

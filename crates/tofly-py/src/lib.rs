@@ -11,7 +11,7 @@
 //! | file | holds |
 //! |---|---|
 //! | `convert.rs` | argument conversion, the default gravity, error mapping |
-//! | `segment.rs` | `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments`, `check_segments` |
+//! | `segment.rs` | `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments`, `check_segments`, `CheckTolerances` |
 //! | `batch.rs` | `steer_many` and `BatchResult` |
 //! | `waypoints.rs` | `optimize_velocities` and `OptimizedPlan` |
 //! | `workers.rs` | the threads the optimiser runs on, kept between calls |
@@ -37,6 +37,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<segment::Segment>()?;
     m.add_class::<segment::Sample>()?;
     m.add_class::<segment::Sensitivities>()?;
+    m.add_class::<segment::CheckTolerances>()?;
     m.add_class::<batch::BatchResult>()?;
     m.add_class::<waypoints::OptimizedPlan>()?;
     status::add(m)?;

@@ -1,4 +1,5 @@
-//! `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments` and `check_segments`.
+//! `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments`, `check_segments` and
+//! `CheckTolerances`.
 
 use crate::convert::{
     array3, real, repr, rows, times, to_py_err, vec3, vec3_rows, InvalidInputError,
@@ -328,20 +329,54 @@ pub fn sample_segments(
 /// `("thrust", excess)`, or `("missed", (segment, waypoint, position_miss, velocity_miss))`.
 pub type Checked<'py> = (&'static str, Bound<'py, PyAny>);
 
-/// The tolerances of `check_segments` (and `OptimizedPlan.check`), by their keyword names.
+/// The tolerances of `check_segments` and `OptimizedPlan.check` (Rust `tofly_core::Tolerances`),
+/// made once by the verifier: `samples` of each segment's thrust (its two ends included, at
+/// least two), its norm at most `accel_max (1 + thrust_tol)`; each end position within
+/// `max(position_tol, position_rtol ‖leg‖)` m of its waypoint, each end velocity within
+/// `max(velocity_rtol (‖v‖ + accel_max T), velocity_floor)` m/s of its waypoint's.
+#[pyclass(frozen, module = "tofly._core")]
 pub struct CheckTolerances {
-    /// Samples of each segment's thrust, its two ends included.
-    pub samples: usize,
-    /// `thrust_tol`: relative excess of the thrust norm over `accel_max`.
-    pub thrust_tol: f64,
-    /// `position_tol`: absolute position miss at a waypoint (m).
-    pub position_tol: f64,
-    /// `position_rtol`: position miss relative to the segment's leg.
-    pub position_rtol: f64,
-    /// `velocity_rtol`: velocity miss relative to `‖v‖ + accel_max T`.
-    pub velocity_rtol: f64,
-    /// `velocity_floor`: the velocity allowance's floor (m/s).
-    pub velocity_floor: f64,
+    inner: Tolerances,
+}
+
+#[pymethods]
+impl CheckTolerances {
+    #[new]
+    #[pyo3(signature = (*, samples, thrust_tol, position_tol, position_rtol, velocity_rtol,
+                        velocity_floor))]
+    fn new(
+        samples: usize,
+        thrust_tol: f64,
+        position_tol: f64,
+        position_rtol: f64,
+        velocity_rtol: f64,
+        velocity_floor: f64,
+    ) -> Self {
+        CheckTolerances {
+            inner: Tolerances {
+                samples,
+                thrust: thrust_tol,
+                position: position_tol,
+                position_relative: position_rtol,
+                velocity_relative: velocity_rtol,
+                velocity_floor,
+            },
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        let t = &self.inner;
+        format!(
+            "CheckTolerances(samples={}, thrust_tol={:e}, position_tol={:e}, position_rtol={:e}, \
+             velocity_rtol={:e}, velocity_floor={:e})",
+            t.samples,
+            t.thrust,
+            t.position,
+            t.position_relative,
+            t.velocity_relative,
+            t.velocity_floor
+        )
+    }
 }
 
 /// Checks the `segments` as flown ([`Trajectory::check_through`], with the GIL released) and
@@ -355,17 +390,9 @@ pub fn check_flown<'py>(
     tol: &CheckTolerances,
 ) -> PyResult<Checked<'py>> {
     let waypoints = vec3_rows(waypoints, "waypoints")?;
-    let tol = Tolerances {
-        samples: tol.samples,
-        thrust: tol.thrust_tol,
-        position: tol.position_tol,
-        position_relative: tol.position_rtol,
-        velocity_relative: tol.velocity_rtol,
-        velocity_floor: tol.velocity_floor,
-    };
     let trajectory = Trajectory::new(segments);
     let flown = py
-        .detach(|| trajectory.check_through(&waypoints, &velocities, accel_max, &tol))
+        .detach(|| trajectory.check_through(&waypoints, &velocities, accel_max, &tol.inner))
         .map_err(to_py_err)?;
     Ok(match flown {
         Flown::Speeds(v) => ("ok", numpy::PyArray1::from_vec(py, v).into_any()),
@@ -385,36 +412,18 @@ pub fn check_flown<'py>(
 }
 
 /// Checks exact segments as flown against their waypoints and velocities, with the GIL
-/// released ([`Trajectory::check_through`]): the thrust norm at `samples` equally spaced
-/// instants of each segment against `accel_max (1 + thrust_tol)`, then both end states of each
-/// segment against its waypoints (position within `max(position_tol, position_rtol ‖leg‖)`;
-/// velocity within `max(velocity_rtol (‖v‖ + accel_max T), velocity_floor)`).
+/// released ([`Trajectory::check_through`]), within `tolerances` (a `CheckTolerances`).
 #[pyfunction]
-#[pyo3(signature = (segments, waypoints, velocities, *, accel_max, samples, thrust_tol,
-                    position_tol, position_rtol, velocity_rtol, velocity_floor))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (segments, waypoints, velocities, *, accel_max, tolerances))]
 pub fn check_segments<'py>(
     py: Python<'py>,
     segments: Vec<PyRef<'_, Segment>>,
     waypoints: &Bound<'py, PyAny>,
     velocities: &Bound<'py, PyAny>,
     accel_max: f64,
-    samples: usize,
-    thrust_tol: f64,
-    position_tol: f64,
-    position_rtol: f64,
-    velocity_rtol: f64,
-    velocity_floor: f64,
+    tolerances: PyRef<'_, CheckTolerances>,
 ) -> PyResult<Checked<'py>> {
-    let tol = CheckTolerances {
-        samples,
-        thrust_tol,
-        position_tol,
-        position_rtol,
-        velocity_rtol,
-        velocity_floor,
-    };
     let velocities = vec3_rows(velocities, "velocities")?;
     let segments = segments.iter().map(|s| s.inner).collect();
-    check_flown(py, segments, waypoints, velocities, accel_max, &tol)
+    check_flown(py, segments, waypoints, velocities, accel_max, &tolerances)
 }

@@ -133,31 +133,16 @@ impl OptimizedPlan {
 
     /// `check_segments` on the plan's own segments and velocities, against `waypoints`
     /// (the plan's, (N, 3)): the same check and result, without passing the segments back.
-    #[pyo3(signature = (waypoints, *, accel_max, samples, thrust_tol, position_tol,
-                        position_rtol, velocity_rtol, velocity_floor))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (waypoints, *, accel_max, tolerances))]
     fn check<'py>(
         &self,
         py: Python<'py>,
         waypoints: &Bound<'py, PyAny>,
         accel_max: f64,
-        samples: usize,
-        thrust_tol: f64,
-        position_tol: f64,
-        position_rtol: f64,
-        velocity_rtol: f64,
-        velocity_floor: f64,
+        tolerances: PyRef<'_, CheckTolerances>,
     ) -> PyResult<Checked<'py>> {
-        let tol = CheckTolerances {
-            samples,
-            thrust_tol,
-            position_tol,
-            position_rtol,
-            velocity_rtol,
-            velocity_floor,
-        };
         let (segments, velocities) = (self.inner.segments.clone(), self.inner.velocities.clone());
-        check_flown(py, segments, waypoints, velocities, accel_max, &tol)
+        check_flown(py, segments, waypoints, velocities, accel_max, &tolerances)
     }
 
     /// Newton iterations.
