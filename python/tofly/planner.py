@@ -184,8 +184,12 @@ def plan(
     problem = _Problem(wp, amax, g, v0, vf, caps, switching_points, progress)
     guess = _hint_velocities(hint, wp, method)
     near = _hint_segments(hint, wp) if guess is not None else None
-    if method == "optimal":  # each plan verified as _optimise makes it
-        traj: Trajectory = _plan_optimal(problem, init, int(max_iterations), tol, guess, near)
+    traj: Trajectory
+    if method == "optimal":
+        traj, native = _plan_optimal(problem, init, int(max_iterations), tol, guess, near)
+        # The chosen plan's check: verify()'s of exact segments, on the segments as the optimiser holds
+        # them (not converted to Python and back).
+        verify_optimized(native, wp, amax, caps)
     else:
         traj = _plan_pmp(problem) if method == "pmp" else _plan_nlp(problem)
         verify(traj, caps)
@@ -251,6 +255,11 @@ def _nlp(p: _Problem) -> NlpResult:
     return res
 
 
+#: A plan of the ``"optimal"`` method: the trajectory and the optimiser's own plan (``_core.OptimizedPlan``),
+#: which :func:`tofly.verify.verify_optimized` checks.
+_Candidate = tuple[ExactTrajectory, Any]
+
+
 def _optimise(
     p: _Problem,
     guess: np.ndarray | None,
@@ -259,9 +268,10 @@ def _optimise(
     tol: float,
     nlp: NlpResult | None = None,
     near: list | None = None,
-) -> ExactTrajectory:
+) -> _Candidate:
     """Newton in Rust on Σ T_i from the waypoint velocities ``guess`` (or Rust's cheap starts), its first
-    evaluation warm-started from the segments ``near`` if given (a warm replan's)."""
+    evaluation warm-started from the segments ``near`` if given (a warm replan's): the trajectory, and the
+    optimiser's plan for its verification."""
     plan = _core.optimize_velocities(
         p.waypoints,
         p.start_velocity,
@@ -283,11 +293,8 @@ def _optimise(
         tol,
         plan.stationarity,
     )
-    # Verified before it becomes a trajectory: the same check as verify()'s of exact segments, on
-    # the segments as the optimiser holds them.
-    verify_optimized(plan, p.waypoints, p.accel_max, p.caps)
     segs = plan.segments
-    return ExactTrajectory(
+    traj = ExactTrajectory(
         method="optimal",
         waypoints=p.waypoints,
         segment_durations=plan.durations,
@@ -298,9 +305,10 @@ def _optimise(
         segments=tuple(segs),
         optimizer=report,
     )
+    return traj, plan
 
 
-def _from_nlp(p: _Problem, label: str, max_iterations: int, tol: float) -> ExactTrajectory:
+def _from_nlp(p: _Problem, label: str, max_iterations: int, tol: float) -> _Candidate:
     start = _nlp(p)
     return _optimise(p, start.waypoint_velocities, label, max_iterations, tol, nlp=start)
 
@@ -312,7 +320,7 @@ def _plan_optimal(
     tol: float,
     hint: np.ndarray | None = None,
     near: list | None = None,
-) -> ExactTrajectory:
+) -> _Candidate:
     if init == "nlp":
         return _from_nlp(p, "nlp", max_iterations, tol)
     if hint is not None:
@@ -321,11 +329,12 @@ def _plan_optimal(
         # converge, the cold starts run too and the better plan is returned, so a hint never makes
         # the answer worse than a cold plan's.
         warm = _optimise(p, hint, "hint", max_iterations, tol, near=near)
-        if warm.optimizer is not None and warm.optimizer.converged:
+        if warm[0].optimizer is not None and warm[0].optimizer.converged:
             return warm
         cold = _plan_optimal(p, init, max_iterations, tol)
-        return warm if warm.duration < cold.duration else cold
-    traj = _optimise(p, None, "heuristic", max_iterations, tol)
+        return warm if warm[0].duration < cold[0].duration else cold
+    cheap = _optimise(p, None, "heuristic", max_iterations, tol)
+    traj = cheap[0]
     fits = nlp_pieces(len(p.waypoints), p.switching_points) <= MAX_PIECES
     if fits and traj.optimizer is not None and not traj.optimizer.converged:
         # The cheap starts can lead Newton into a corner of Σ T (a segment whose end velocity is the
@@ -336,10 +345,10 @@ def _plan_optimal(
         try:
             retry = _from_nlp(p, "nlp (fallback)", max_iterations, tol)
         except SolverError:
-            return traj
-        if retry.duration < traj.duration:
+            return cheap
+        if retry[0].duration < traj.duration:
             return retry
-    return traj
+    return cheap
 
 
 def _hint_velocities(hint: object, waypoints: np.ndarray, method: str) -> np.ndarray | None:

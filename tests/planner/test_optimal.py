@@ -320,6 +320,38 @@ def test_verification_catches_a_wrong_trajectory(plans):
         _verify(dataclasses.replace(traj, accel_max=traj.accel_max * 0.99), free)
 
 
+@pytest.mark.parametrize("case", ["cold", "warm, not converged", "nlp fallback", "init nlp"])
+def test_the_plan_returned_is_the_plan_checked(plans, monkeypatch, case):
+    """tofly.plan checks the plan it returns, and only that one, on every path of the optimal method:
+    where several plans are made (a warm run that does not converge, then the cold starts, then the NLP's
+    start), the check sees the returned trajectory's own segments."""
+    from tofly import planner
+
+    traj = plans["survey 5x4"]["optimal"]
+    wp = traj.waypoints
+    made, checked = [], []
+    optimise, check = planner._optimise, planner.verify_optimized
+    monkeypatch.setattr(planner, "_optimise", lambda *a, **k: made.append(optimise(*a, **k)) or made[-1])
+    monkeypatch.setattr(planner, "verify_optimized", lambda plan, *a: checked.append(plan) or check(plan, *a))
+    kwargs: dict = {
+        "cold": {},
+        # max_iterations=0: no run converges from a start that is not stationary, so every start runs.
+        "warm, not converged": {"hint": plans["capped survey"]["optimal"], "max_iterations": 0},
+        "nlp fallback": {"max_iterations": 0},
+        "init nlp": {"init": "nlp"},
+    }[case]
+    if case.startswith("warm"):
+        # The hint's own waypoints, ahead of a new start: its velocities are another problem's.
+        hint = kwargs["hint"]
+        wp = np.vstack([hint.waypoints[0] - [0.0, 3.0, 0.0], hint.waypoints[1:]])
+    out = tofly.plan(wp, **PAPER, **kwargs)
+    expected = {"cold": 1, "warm, not converged": 3, "nlp fallback": 2, "init nlp": 1}[case]
+    assert len(made) == expected
+    assert len(checked) == 1
+    np.testing.assert_array_equal(checked[0].durations, out.segment_durations)
+    np.testing.assert_array_equal(checked[0].velocities, out.waypoint_velocities)
+
+
 def test_the_optimisers_plan_is_checked_as_it_comes_from_rust(plans, monkeypatch):
     """tofly.plan checks the optimiser's plan on its own segments (verify_optimized, before it becomes a
     Trajectory): that check fails on waypoints that are off, a lower thrust bound and a cap, as verify()

@@ -217,6 +217,7 @@ def test_plain_input_takes_the_cheap_checks_with_the_full_checks_result():
     for a, b in zip(fast, full, strict=True):
         np.testing.assert_array_equal(a, b)
         assert type(a) is type(b)
+        assert getattr(a, "dtype", None) == getattr(b, "dtype", None)
     assert fast[0] is not wp  # a copy: the caller may change its array after planning
     bad_wp = wp.copy()
     bad_wp[1, 2] = np.nan
