@@ -374,11 +374,21 @@ impl<'a> Shooting<'a> {
     /// the blocks, and a plan of up to [`MIN_PER_TASK`] segments (one task) builds its band in
     /// place: collecting every block's products first cost a tenth of a polish on slalom.
     fn normal_equations(&self, x: &[f64], f: &[f64]) -> Option<(Vec<[f64; BAND + 1]>, Vec<f64>)> {
+        let n = self.size();
         let parts: Vec<Option<Normal>> = (0..self.m)
             .into_par_iter()
             .with_min_len(MIN_PER_TASK)
             .fold(
-                || Some(Normal::default()),
+                || {
+                    // Room for every row a task can reach: grown block by block, its band was
+                    // copied at each reallocation (3 % of slalom's plan).
+                    let rows = n.min(BLOCK * (MIN_PER_TASK + 1));
+                    Some(Normal {
+                        first: 0,
+                        jtj: Vec::with_capacity(rows),
+                        jtf: Vec::with_capacity(rows),
+                    })
+                },
                 |part, i| {
                     let mut part = part?;
                     let jb = self.jacobian_block(x, i)?;
@@ -388,7 +398,6 @@ impl<'a> Shooting<'a> {
                 },
             )
             .collect();
-        let n = self.size();
         let mut parts = parts.into_iter().collect::<Option<Vec<_>>>()?;
         if parts.len() == 1 && parts[0].first == 0 && parts[0].jtj.len() == n {
             let whole = parts.pop()?;
@@ -680,7 +689,6 @@ type BlockProducts = ([[f64; BAND + 1]; SPAN], [f64; SPAN]);
 
 /// The normal equations' rows `first..first + jtj.len()` (unknowns) summed over a run of
 /// consecutive blocks ([`Shooting::normal_equations`]).
-#[derive(Default)]
 struct Normal {
     first: usize,
     jtj: Vec<[f64; BAND + 1]>,
