@@ -32,3 +32,9 @@ python-checks: setup
 	$(PY) -m pytest -q
 
 test: rust-checks python-checks
+
+# The Rust benchmarks (docs/benchmarks.md): the two-point solve's latency and throughput, and the
+# waypoint optimiser on the pmm tracks, cold and warm.
+bench:
+	cargo bench -p tofly-core --bench steer -- zzz
+	cargo bench -p tofly-core --bench waypoints
