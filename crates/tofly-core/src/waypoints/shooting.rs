@@ -393,7 +393,7 @@ impl<'a> Shooting<'a> {
                     let mut part = part?;
                     let jb = self.jacobian_block(x, i)?;
                     let rows = &f[BLOCK * i..BLOCK * i + self.rows(i)];
-                    part.add(self, i, &block_products(&jb, rows));
+                    part.add(self, i, &block_products(&jb, rows, self.capped[i + 1]));
                     Some(part)
                 },
             )
@@ -722,38 +722,64 @@ impl Normal {
     }
 }
 
-/// [`BlockProducts`] of the Jacobian rows `jb` (the first `f.len()` of them) and residuals `f`.
+/// The local columns where row `r` of a block can be nonzero, ascending, with the next
+/// waypoint `capped` ([`Shooting::jacobian_block`]; the test holds the difference Jacobian to
+/// it): the end position's row reads its component of the previous velocity, the costates and
+/// the time; the end velocity's also its component of the next velocity; the Hamiltonian the
+/// previous velocity and the costates; the jump's its components of `q₀`, `p` and the next
+/// `q₀`, the time and, capped, the next velocity and its multiplier; the cap's row the
+/// multiplier and, capped, the next velocity.
+fn row_columns(r: usize, capped: bool) -> &'static [usize] {
+    const END_POSITION: [[usize; 8]; 3] = [
+        [0, 4, 5, 6, 7, 8, 9, 10],
+        [1, 4, 5, 6, 7, 8, 9, 10],
+        [2, 4, 5, 6, 7, 8, 9, 10],
+    ];
+    const END_VELOCITY: [[usize; 9]; 3] = [
+        [0, 4, 5, 6, 7, 8, 9, 10, 11],
+        [1, 4, 5, 6, 7, 8, 9, 10, 12],
+        [2, 4, 5, 6, 7, 8, 9, 10, 13],
+    ];
+    const HAMILTONIAN: [usize; 9] = [0, 1, 2, 4, 5, 6, 7, 8, 9];
+    const JUMP: [[usize; 4]; 3] = [[4, 7, 10, 15], [5, 8, 10, 16], [6, 9, 10, 17]];
+    const JUMP_CAPPED: [[usize; 8]; 3] = [
+        [4, 7, 10, 11, 12, 13, 14, 15],
+        [5, 8, 10, 11, 12, 13, 14, 16],
+        [6, 9, 10, 11, 12, 13, 14, 17],
+    ];
+    const CAP: [usize; 1] = [14];
+    const CAP_CAPPED: [usize; 4] = [11, 12, 13, 14];
+    match (r, capped) {
+        (0..=2, _) => &END_POSITION[r],
+        (3..=5, _) => &END_VELOCITY[r - 3],
+        (6, _) => &HAMILTONIAN,
+        (7..=9, false) => &JUMP[r - 7],
+        (7..=9, true) => &JUMP_CAPPED[r - 7],
+        (_, false) => &CAP,
+        (_, true) => &CAP_CAPPED,
+    }
+}
+
+/// [`BlockProducts`] of the Jacobian rows `jb` (the first `f.len()` of them) and residuals `f`,
+/// the next waypoint `capped`.
 ///
-/// Over each row's nonzero entries only: a block is mostly zeros (the identities of the
+/// Over each row's [`row_columns`] only: a block is mostly zeros (the identities of the
 /// velocities, the jump's diagonal blocks), and the dense products were two thirds of a
-/// polish's time on the pmm tracks. The sums are the dense ones term for term (a zero product
-/// adds nothing), but for a product of zero and a non-finite entry, which the dense sum would
-/// make NaN; the entry's own diagonal is not finite then either, and the factorisation
-/// refuses it.
-fn block_products(jb: &JacobianBlock, f: &[f64]) -> BlockProducts {
+/// polish's time on the pmm tracks; finding each row's nonzero entries as it went cost a fifth
+/// of slalom's plan. The sums are the dense ones term for term (a zero product adds nothing),
+/// but for a product of zero and a non-finite entry, which the dense sum would make NaN; the
+/// entry's own diagonal is not finite then either, and the factorisation refuses it.
+fn block_products(jb: &JacobianBlock, f: &[f64], capped: bool) -> BlockProducts {
     let mut gram = [[0.0; BAND + 1]; SPAN];
     let mut grad = [0.0; SPAN];
-    let mut nonzero = [0; SPAN];
-    for (row, &fr) in jb.iter().zip(f) {
-        let mut k = 0;
-        for (c, &a) in row.iter().enumerate() {
-            grad[c] += a * fr;
-            if a != 0.0 {
-                nonzero[k] = c;
-                k += 1;
-            }
-        }
-        let cols = &nonzero[..k];
+    for (r, (row, &fr)) in jb.iter().zip(f).enumerate() {
+        let cols = row_columns(r, capped);
         for (j, &c1) in cols.iter().enumerate() {
             let a = row[c1];
+            grad[c1] += a * fr;
+            let g = &mut gram[c1];
             for &c2 in &cols[..=j] {
-                debug_assert!(
-                    c1 - c2 <= BAND,
-                    "a row couples columns more than BAND apart"
-                );
-                if let Some(g) = gram[c1].get_mut(c1 - c2) {
-                    *g += a * row[c2];
-                }
+                g[c1 - c2] += a * row[c2];
             }
         }
     }
@@ -986,10 +1012,20 @@ mod tests {
                     else {
                         panic!("block {i} not formed");
                     };
-                    // No row couples columns more than BAND apart (JᵀJ's band).
-                    for c1 in 0..SPAN {
-                        for c2 in 0..c1.saturating_sub(BAND) {
-                            assert!(ours.iter().all(|row| row[c1] * row[c2] == 0.0), "{c1} {c2}");
+                    // Outside its row's columns (the products' pattern) an entry is zero, in
+                    // the closed form and in the differences alike (there the residual does not
+                    // move at all), and no row's columns are more than BAND apart (JᵀJ's band).
+                    for r in 0..s.rows(i) {
+                        let cols = row_columns(r, s.capped[i + 1]);
+                        assert!(cols[cols.len() - 1] - cols[0] <= BAND, "row {r}");
+                        for c in (0..SPAN).filter(|c| !cols.contains(c)) {
+                            assert!(
+                                ours[r][c] == 0.0 && fd[r][c] == 0.0,
+                                "capped {capped} trial {trial} block {i} ({r}, {c}) is outside \
+                                 the row's columns: {} and {}",
+                                ours[r][c],
+                                fd[r][c]
+                            );
                         }
                     }
                     let top = fd.iter().flatten().fold(0.0_f64, |m, a| m.max(a.abs()));
