@@ -17,7 +17,7 @@
 //! system, block banded in segment order. A constant-thrust segment is just `q ∥ d` there,
 //! a point like any other, where the velocities see a kink. Levenberg–Marquardt solves it
 //! from the stalled plan, with the Jacobian of the closed-form end states ([`Segment::sample`])
-//! in closed form too ([`Shooting::jacobian_block`]) and a banded Cholesky solve. The caller re-solves every segment
+//! in closed form too ([`Shooting::jacobian_block`]) and a banded `L D Lᵀ` solve. The caller re-solves every segment
 //! with the certified solver, warm-started from these costates, and keeps the result only if
 //! it verifies and does not raise the total.
 
@@ -801,7 +801,7 @@ fn damped_step(
         c[0] += damping * c[0].max(1e-30 * top);
     }
     let rhs: Vec<f64> = jtf.iter().map(|g| -g).collect();
-    banded_cholesky_solve(work, rhs)
+    banded_ldl_solve(work, rhs)
 }
 
 /// The lower band `band[k][d] = M[k][k − d]` by columns: `col[j][d] = M[j + d][j]` (zero
@@ -818,69 +818,56 @@ fn columns_of(band: &[[f64; BAND + 1]], col: &mut Vec<[f64; BAND + 1]>) {
 }
 
 /// Solves `M x = rhs` for the symmetric positive definite `M` given by its band's columns
-/// (`col[j][d] = M[j + d][j]`, `d ≤ BAND`, [`columns_of`]), factorising it in place (into
-/// `col[j][d] = L[j + d][j]` below the diagonal and `col[j][0] = 1 / L[j][j]`, so that the
-/// substitutions multiply); `None` if a pivot is not positive and finite.
+/// (`col[j][d] = M[j + d][j]`, `d ≤ BAND`, [`columns_of`]), factorising it in place as
+/// `M = L D Lᵀ` (into `col[j][d] = L[j + d][j]` below the unit diagonal and `col[j][0] =
+/// 1 / D[j]`, so that the substitutions multiply); `None` if a pivot is not positive and finite
+/// (exactly where a Cholesky factorisation fails).
 ///
-/// Column by column: each column of the factor updates the next ones by contiguous
-/// multiply-subtracts, with no running sums to wait on.
-fn banded_cholesky_solve(col: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Option<Vec<f64>> {
+/// Column by column, each column of the factor updating the next ones by contiguous
+/// multiply-subtracts; both substitutions too, so that the chain from one unknown to the next
+/// is one multiply-subtract. The pivots chain through one division each: Cholesky's square
+/// root on that chain, and the back substitution's dot products, made the solve a quarter
+/// slower on slalom's system.
+fn banded_ldl_solve(col: &mut [[f64; BAND + 1]], mut rhs: Vec<f64>) -> Option<Vec<f64>> {
     let n = col.len();
     for j in 0..n {
         let pivot = col[j][0];
         if !(pivot > 0.0 && pivot.is_finite()) {
             return None;
         }
-        let inv = 1.0 / pivot.sqrt();
-        let mut lj = col[j];
-        lj[0] = inv;
-        for v in &mut lj[1..] {
-            *v *= inv;
-        }
-        col[j] = lj;
-        // M[j + k + d][j + k] −= L[j + k][j] L[j + k + d][j], for d ≤ BAND − k.
+        let inv = 1.0 / pivot;
+        let a = col[j];
+        // M[j + k + d][j + k] −= L[j + k][j] M[j + k + d][j], for d ≤ BAND − k.
         for (k, target) in col[j + 1..].iter_mut().take(BAND).enumerate() {
             let k = k + 1;
-            let c = lj[k];
-            for (t, &b) in target.iter_mut().zip(&lj[k..]) {
-                *t -= c * b;
+            let l = a[k] * inv;
+            for (t, &b) in target.iter_mut().zip(&a[k..]) {
+                *t -= l * b;
             }
         }
+        let c = &mut col[j];
+        c[0] = inv;
+        for v in &mut c[1..] {
+            *v *= inv;
+        }
     }
-    // L y = rhs, column by column; then Lᵀ x = y, row by row.
+    // L y = rhs, then D z = y, then Lᵀ x = z: each by columns.
     for j in 0..n {
-        let y = rhs[j] * col[j][0];
-        rhs[j] = y;
+        let y = rhs[j];
         for (r, &c) in rhs[j + 1..].iter_mut().zip(&col[j][1..]) {
             *r -= c * y;
         }
     }
-    for j in (0..n).rev() {
-        let s = rhs[j] - dot(&col[j][1..], &rhs[j + 1..]);
-        rhs[j] = s * col[j][0];
+    for (r, c) in rhs.iter_mut().zip(col.iter()) {
+        *r *= c[0];
     }
-    Some(rhs)
-}
-
-/// `a·b` over the shorter of the two, summed in four interleaved parts (one running sum
-/// would wait on every addition).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..4 {
-            acc[k] += x[k] * y[k];
+    for j in (1..n).rev() {
+        let x = rhs[j];
+        for k in 1..=BAND.min(j) {
+            rhs[j - k] -= col[j - k][k] * x;
         }
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    Some(rhs)
 }
 
 fn vec3(x: &[f64], o: usize) -> Vec3 {
@@ -907,7 +894,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_banded_cholesky_solves_against_a_dense_solve() {
+    fn the_banded_ldl_solves_against_a_dense_solve() {
         // Random SPD band matrices (B Bᵀ plus the identity, B banded) of 1 to 40 unknowns (a
         // plan of one or two segments has 7 or 18; 11 and 12 are the band and one past it),
         // solved here, reusing one buffer, and by nalgebra's dense Cholesky: they agree to
@@ -926,7 +913,7 @@ mod tests {
             let m = &b * b.transpose() + nalgebra::DMatrix::<f64>::identity(n, n);
             let rhs: Vec<f64> = (0..n).map(|_| rand()).collect();
             columns_of(&lower_band(&m), &mut col);
-            let ours = banded_cholesky_solve(&mut col, rhs.clone()).unwrap();
+            let ours = banded_ldl_solve(&mut col, rhs.clone()).unwrap();
             let dense = m
                 .cholesky()
                 .unwrap()
@@ -946,10 +933,7 @@ mod tests {
         }
         for m in bad {
             columns_of(&lower_band(&m), &mut col);
-            assert!(
-                banded_cholesky_solve(&mut col, vec![1.0, 1.0]).is_none(),
-                "{m}"
-            );
+            assert!(banded_ldl_solve(&mut col, vec![1.0, 1.0]).is_none(), "{m}");
         }
     }
 
