@@ -165,3 +165,69 @@ def test_a_sigint_handler_that_returns_lets_the_nlp_finish():
     plain = solve_waypoint_nlp(wp, accel_max=20.0, settings=NlpSettings())
     # The same deterministic IPOPT run from the same start: equal to rounding (1e-9 relative).
     assert res.total_time == pytest.approx(plain.total_time, rel=1e-9)
+
+
+#: A plan of at most 128 waypoints (``tofly._core`` works those on the calling thread, where it runs
+#: Python's signal handlers itself, every 10 ms) that takes long: a drone 0.4 % above hover on a random
+#: walk, whose Newton run does not converge (5,000 iterations take ~2 s here, 10,000 ~3.5 s).
+SMALL_AND_SLOW = dict(waypoints=random_walk(128, 2), accel_max=9.85)
+
+#: Largest time from SIGINT to the handler's run (or KeyboardInterrupt) in a plan worked on the calling
+#: thread, s: the handlers run every 10 ms of it and the core stops within a segment solve; 0.5 s
+#: leaves room for a loaded machine, and is far below the seconds the plans here run on unstopped.
+SMALL_LATENCY = 0.5
+
+
+def test_a_small_plan_stops_on_ctrl_c_on_the_calling_thread():
+    # SIGINT at 0.3 s into ~3.5 s of Newton iterations.
+    with sigint_after(0.3) as sig, pytest.raises(KeyboardInterrupt):
+        tofly.plan(**SMALL_AND_SLOW, max_iterations=tofly.defaults.MAX_NEWTON_ITERATIONS)
+    latency = sig.latency()
+    assert latency < SMALL_LATENCY, f"KeyboardInterrupt {latency:.2f} s after SIGINT"
+
+
+def test_a_handler_that_returns_lets_a_small_plan_finish():
+    # The handler runs while the plan is worked (the optimiser runs the handlers itself), does not
+    # raise, and the plan goes on to the answer it gives without the signal (deterministic: equal).
+    from tofly import _core
+
+    wp, amax = SMALL_AND_SLOW["waypoints"], SMALL_AND_SLOW["accel_max"]
+    args = (wp, np.zeros(3), np.zeros(3))
+    kw = dict(
+        accel_max=amax,
+        gravity=np.array([0.0, 0.0, -9.80665]),
+        speed_caps=np.full(len(wp), np.inf),
+        max_iterations=5_000,
+    )
+    calls: list[float] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: calls.append(time.perf_counter()))
+    try:
+        with sigint_after(0.05) as sig:
+            plan = _core.optimize_velocities(*args, **kw)
+            ended = time.perf_counter()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert sig.fired_at is not None and ended - sig.fired_at > 2 * SMALL_LATENCY, "the plan was too quick to tell"
+    assert len(calls) == 1, calls
+    assert calls[0] - sig.fired_at < SMALL_LATENCY, f"the handler ran {calls[0] - sig.fired_at:.2f} s after SIGINT"
+    plain = _core.optimize_velocities(*args, **kw)
+    assert (plan.stop, plan.iterations) == (plain.stop, plain.iterations)
+    assert np.array_equal(plan.durations, plain.durations)
+
+
+def test_ctrl_c_does_not_stop_a_small_plan_on_another_thread():
+    # Signals are the main thread's: a small plan worked on another thread goes on to its answer
+    # while the main thread takes the KeyboardInterrupt.
+    done: list[object] = []
+
+    def other() -> None:
+        done.append(tofly.plan(**SMALL_AND_SLOW, max_iterations=1_000))
+
+    thread = threading.Thread(target=other)
+    thread.start()
+    try:
+        with sigint_after(0.2), pytest.raises(KeyboardInterrupt):
+            time.sleep(0.2 + 2 * LATENCY)
+    finally:
+        thread.join()
+    assert done and isinstance(done[0], tofly.Trajectory), "the other thread's plan did not end in a plan"

@@ -1,10 +1,12 @@
 //! `optimize_velocities`: the costate-continuous waypoint-velocity optimiser, and its result
 //! `OptimizedPlan`.
 //!
-//! The optimiser runs on a thread of its own while the calling thread, without the GIL,
-//! wakes every [`SIGNAL_POLL`] to let Python handle signals: Ctrl-C (or any handler that
-//! raises) sets the core's cancellation flag, the run stops within a segment solve, and
-//! the exception propagates with no result.
+//! A plan of at most [`ON_CALLING_THREAD`] waypoints is worked on the calling thread, without
+//! the GIL ([`on_this_thread`]); it checks for signals itself, every [`SIGNAL_POLL`] once it
+//! has run that long. A longer one runs on a thread of its own while the calling thread, without
+//! the GIL, wakes every [`SIGNAL_POLL`] to let Python handle signals ([`interruptible`]). Either
+//! way, Ctrl-C (or any handler that raises) sets the core's cancellation flag, the run stops
+//! within a segment solve, and the exception propagates with no result.
 
 use crate::convert::{
     check_rows3, real_rows, row, rows, to_py_err, vec3, vec3_rows, InvalidInputError, SolverError,
@@ -13,22 +15,139 @@ use crate::segment::{check_flown, CheckTolerances, Checked, Segment};
 use crate::workers;
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
+use std::cell::Cell;
 use std::panic::AssertUnwindSafe;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc};
+use std::sync::{mpsc, Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 use tofly_core::waypoints::{
     optimize_velocities_from_cheap_starts_cancellable, optimize_velocities_near_cancellable,
+    Cancel, ON_CALLING_THREAD,
 };
 use tofly_core::{OptimizerSettings, PathExtent, WaypointProblem};
 
-/// How often the calling thread checks for signals while the optimiser works: the latency
-/// of Ctrl-C, with the core's own (one segment solve, microseconds).
+/// How often Python's signal handlers run while the optimiser works: the latency of Ctrl-C,
+/// with the core's own (one segment solve, microseconds).
 const SIGNAL_POLL: Duration = Duration::from_millis(10);
 
 /// How long the calling thread spins for the result before it sleeps: small plans end
 /// within it, and so save the wake-up of a sleeping thread.
 const SPIN: Duration = Duration::from_micros(100);
+
+/// Polls of a [`SignalWatch`] on the calling thread between two reads of the clock: a poll
+/// comes about once a microsecond, a read of the clock costs about 25 ns.
+const POLLS_PER_CLOCK: u32 = 64;
+
+thread_local! {
+    /// The [`SignalWatch`] of the plan this thread is working on (its address, 0 for none),
+    /// and its polls since it last read the clock.
+    static WATCHING: Cell<(usize, u32)> = const { Cell::new((0, 0)) };
+}
+
+/// The stop request of a plan worked on the calling thread ([`on_this_thread`]): set when a
+/// signal handler raised. Polled by the core on every thread of the run; on the calling thread
+/// it also runs Python's signal handlers, every [`SIGNAL_POLL`] from the run's start on (so a
+/// plan that ends sooner never takes the GIL), and only on Python's main thread, the one that
+/// handles signals (elsewhere it stops looking after the first time).
+struct SignalWatch {
+    stop: AtomicBool,
+    began: Instant,
+    /// When to run the handlers next, since `began`; `None` once this is found not to be the
+    /// main thread.
+    next: Mutex<Option<Duration>>,
+    /// What a handler raised.
+    raised: Mutex<Option<PyErr>>,
+}
+
+impl SignalWatch {
+    fn new() -> Self {
+        Self {
+            stop: AtomicBool::new(false),
+            began: Instant::now(),
+            next: Mutex::new(Some(SIGNAL_POLL)),
+            raised: Mutex::new(None),
+        }
+    }
+
+    /// On the calling thread: runs the handlers if it is time, and returns whether one raised.
+    fn poll(&self) -> bool {
+        let mut next = self.next.lock().unwrap_or_else(PoisonError::into_inner);
+        let Some(due) = *next else {
+            return false;
+        };
+        let now = self.began.elapsed();
+        if now < due {
+            return false;
+        }
+        let outcome = Python::attach(|py| {
+            let main = is_main_thread(py)?;
+            main.then(|| py.check_signals()).transpose().map(|_| main)
+        });
+        match outcome {
+            Ok(main) => {
+                *next = main.then(|| now + SIGNAL_POLL);
+                false
+            }
+            Err(e) => {
+                *self.raised.lock().unwrap_or_else(PoisonError::into_inner) = Some(e);
+                self.stop.store(true, Ordering::Relaxed);
+                true
+            }
+        }
+    }
+}
+
+impl Cancel for SignalWatch {
+    fn requested(&self) -> bool {
+        if self.stop.load(Ordering::Relaxed) {
+            return true;
+        }
+        let (watching, polls) = WATCHING.get();
+        if watching != std::ptr::from_ref(self) as usize {
+            return false;
+        }
+        if polls + 1 < POLLS_PER_CLOCK {
+            WATCHING.set((watching, polls + 1));
+            return false;
+        }
+        WATCHING.set((watching, 0));
+        self.poll()
+    }
+}
+
+/// Whether this is Python's main thread (`threading.main_thread()`), the one signals are
+/// handled on.
+fn is_main_thread(py: Python<'_>) -> PyResult<bool> {
+    let threading = py.import("threading")?;
+    let main = threading.call_method0("main_thread")?;
+    Ok(main.is(&threading.call_method0("current_thread")?))
+}
+
+/// Runs `work` on the calling thread without the GIL, its [`Cancel`] a [`SignalWatch`]: for
+/// plans of at most [`ON_CALLING_THREAD`] waypoints, which the core works on the calling
+/// thread, so that a call costs no hand-over to another thread (about 5 µs of a small plan's
+/// 30–150 µs, docs/benchmarks.md, "Session 16"). If a handler raised, its exception is
+/// returned instead of the result.
+fn on_this_thread<R: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&dyn Cancel) -> R + Send,
+) -> PyResult<R> {
+    let watch = SignalWatch::new();
+    let result = py.detach(|| {
+        let before = WATCHING.replace((std::ptr::from_ref(&watch) as usize, 0));
+        let result = work(&watch);
+        WATCHING.set(before);
+        result
+    });
+    match watch
+        .raised
+        .into_inner()
+        .unwrap_or_else(PoisonError::into_inner)
+    {
+        Some(e) => Err(e),
+        None => Ok(result),
+    }
+}
 
 /// Runs `work` on a thread of its own ([`workers::run`]: an idle one if any, so a call costs
 /// a hand-over rather than a thread's start) and polls Python's signal handlers every
@@ -222,8 +341,10 @@ pub fn optimize_velocities<'py>(
     let caps: PyArrayLike1<'_, f64, AllowTypeChange> = speed_caps
         .extract()
         .map_err(|_| InvalidInputError::new_err("speed_caps must be an (N,) array of numbers"))?;
+    let waypoints = vec3_rows(waypoints, "waypoints")?;
+    let n = waypoints.len();
     let problem = WaypointProblem {
-        waypoints: vec3_rows(waypoints, "waypoints")?,
+        waypoints,
         start_velocity: vec3(start_velocity, "start_velocity")?,
         end_velocity: vec3(end_velocity, "end_velocity")?,
         accel_max,
@@ -243,12 +364,17 @@ pub fn optimize_velocities<'py>(
             "hint_segments need init: the velocities they were solved for",
         ));
     }
-    let run = interruptible(py, move |cancel| match &start {
+    let plan = move |cancel: &dyn Cancel| match &start {
         Some(v) => {
             optimize_velocities_near_cancellable(&problem, v, near.as_deref(), &settings, cancel)
         }
         None => optimize_velocities_from_cheap_starts_cancellable(&problem, &settings, cancel),
-    })?;
+    };
+    let run = if n <= ON_CALLING_THREAD {
+        on_this_thread(py, plan)?
+    } else {
+        interruptible(py, move |cancel| plan(cancel))?
+    };
     // The flag is only set together with an exception, returned above.
     let Some(result) = run else {
         return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(

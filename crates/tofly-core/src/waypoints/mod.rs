@@ -42,6 +42,7 @@ mod stationarity;
 mod tests;
 
 use self::newton::Newton;
+use crate::parallel::MIN_PER_TASK;
 use crate::{Error, Segment, Vec3};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -71,9 +72,34 @@ pub const MAX_TRIALS: usize = 40;
 /// it of the cap is on the cap.
 const CAP_ROUNDING: f64 = 1e-12;
 
+/// Plans of at most this many waypoints are worked on the calling thread (and in the race of
+/// the cheap starts, the racing line on one of rayon's workers): each evaluation solves its
+/// segments in one task, so the calling thread polls its [`Cancel`] throughout the run. Longer
+/// plans split their evaluations across rayon's threads, and run both starts on the pool.
+pub const ON_CALLING_THREAD: usize = MIN_PER_TASK;
+
+/// A caller's request to stop a run, polled before every segment solve and every
+/// Levenberg–Marquardt iteration, on every thread of the run. Once it has returned `true`
+/// it must go on returning `true`.
+///
+/// An [`AtomicBool`] set from another thread is one. A caller can also do its own polling in
+/// [`Cancel::requested`] (Python's bindings check for signals there, every few milliseconds,
+/// while the calling thread works the plan), provided it stays cheap: it is called about once
+/// a microsecond.
+pub trait Cancel: Sync {
+    /// Whether the run is to stop.
+    fn requested(&self) -> bool;
+}
+
+impl Cancel for AtomicBool {
+    fn requested(&self) -> bool {
+        self.load(Ordering::Relaxed)
+    }
+}
+
 /// Whether a caller asked the run to stop.
-fn cancelled(cancel: &AtomicBool) -> bool {
-    cancel.load(Ordering::Relaxed)
+fn cancelled(cancel: &dyn Cancel) -> bool {
+    cancel.requested()
 }
 
 /// The requests to stop a Newton run, polled before every segment solve: the caller's
@@ -81,13 +107,13 @@ fn cancelled(cancel: &AtomicBool) -> bool {
 /// that this one can no longer win.
 #[derive(Clone, Copy)]
 struct Halt<'a> {
-    caller: &'a AtomicBool,
+    caller: &'a dyn Cancel,
     lost: Option<&'a AtomicBool>,
 }
 
 impl<'a> Halt<'a> {
     /// The caller's request alone.
-    fn caller(cancel: &'a AtomicBool) -> Self {
+    fn caller(cancel: &'a dyn Cancel) -> Self {
         Self {
             caller: cancel,
             lost: None,
@@ -389,16 +415,17 @@ pub fn optimize_velocities(
         .unwrap_or_else(|| Err(Error::Solver("cancelled".into())))
 }
 
-/// [`optimize_velocities`] that stops when `cancel` is set (from another thread).
+/// [`optimize_velocities`] that stops when `cancel` is requested (an [`AtomicBool`] set from
+/// another thread, or any [`Cancel`]).
 ///
 /// `cancel` is polled before every segment solve, so the call returns within about one
-/// solve (microseconds) of the request. Returns `None` if it was set before the run ended:
-/// no partial plan, even if one was nearly done.
+/// solve (microseconds) of the request. Returns `None` if it was requested before the run
+/// ended: no partial plan, even if one was nearly done.
 pub fn optimize_velocities_cancellable(
     p: &WaypointProblem,
     init: &[Vec3],
     settings: &OptimizerSettings,
-    cancel: &AtomicBool,
+    cancel: &dyn Cancel,
 ) -> Option<Result<OptimizedPlan, Error>> {
     optimize_velocities_near_cancellable(p, init, None, settings, cancel)
 }
@@ -414,7 +441,7 @@ pub fn optimize_velocities_near_cancellable(
     init: &[Vec3],
     near: Option<&[Segment]>,
     settings: &OptimizerSettings,
-    cancel: &AtomicBool,
+    cancel: &dyn Cancel,
 ) -> Option<Result<OptimizedPlan, Error>> {
     if let Err(e) = p
         .validate()
@@ -458,7 +485,7 @@ pub fn optimize_velocities_from_cheap_starts(
 pub fn optimize_velocities_from_cheap_starts_cancellable(
     p: &WaypointProblem,
     settings: &OptimizerSettings,
-    cancel: &AtomicBool,
+    cancel: &dyn Cancel,
 ) -> Option<Result<OptimizedPlan, Error>> {
     if let Err(e) = p.validate().and_then(|()| check_settings(settings)) {
         return Some(Err(e));

@@ -8,7 +8,7 @@
 //! [`from_cheap_starts`] races a Newton run from each.
 
 use super::newton::Newton;
-use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
+use super::{Cancel, Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use crate::parallel::MIN_PER_TASK;
 use crate::{Error, Vec3};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -250,7 +250,7 @@ fn roots_in(c: &[f64], lo: f64, hi: f64) -> Vec<f64> {
 pub(super) fn from_cheap_starts(
     p: &WaypointProblem,
     settings: &OptimizerSettings,
-    cancel: &AtomicBool,
+    cancel: &dyn Cancel,
 ) -> Result<OptimizedPlan, Error> {
     if p.waypoints.len() > MIN_PER_TASK {
         return lockstep(p, settings, cancel);
@@ -311,7 +311,7 @@ pub(super) fn from_cheap_starts(
 fn lockstep(
     p: &WaypointProblem,
     settings: &OptimizerSettings,
-    cancel: &AtomicBool,
+    cancel: &dyn Cancel,
 ) -> Result<OptimizedPlan, Error> {
     let halt = Halt::caller(cancel);
     let (a, b) = rayon::join(
@@ -400,7 +400,7 @@ impl Race {
         init: &[Vec3],
         polish_first: bool,
         settings: &OptimizerSettings,
-        cancel: &AtomicBool,
+        cancel: &dyn Cancel,
     ) -> Result<Newton, Error> {
         let halt = Halt {
             caller: cancel,
