@@ -662,3 +662,42 @@ fn a_replan_from_a_flying_start_keeps_its_momentum() {
     .unwrap();
     reaches(&p, t + last.duration(), 1.0);
 }
+
+/// A [`Cancel`] that asks to stop from its `after`-th poll on, counting its polls.
+struct AfterPolls {
+    after: usize,
+    polls: std::sync::atomic::AtomicUsize,
+}
+
+impl Cancel for AfterPolls {
+    fn requested(&self) -> bool {
+        self.polls.fetch_add(1, Ordering::Relaxed) + 1 >= self.after
+    }
+}
+
+#[test]
+fn a_callers_own_cancel_is_polled_through_the_run_and_stops_it() {
+    // The zigzag's race, polled by a caller's own Cancel: never asking, it polls at least once a
+    // segment solve (the plan's evaluations each solve every segment) and gives the plain plan;
+    // asking from its 100th poll on, the run returns no plan and stops within a few polls (the
+    // two runs each poll once more before a solve or an iteration, and at the end).
+    let p = zigzag();
+    let settings = OptimizerSettings::default();
+    let plain = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
+    let never = AfterPolls {
+        after: usize::MAX,
+        polls: 0.into(),
+    };
+    let run = optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &never);
+    assert_eq!(run.unwrap().unwrap().velocities, plain.velocities);
+    let polls = never.polls.load(Ordering::Relaxed);
+    let solves = plain.evaluations * plain.segments.len();
+    assert!(polls >= solves, "{polls} polls for {solves} segment solves");
+    let soon = AfterPolls {
+        after: 100,
+        polls: 0.into(),
+    };
+    assert!(optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &soon).is_none());
+    let polls = soon.polls.load(Ordering::Relaxed);
+    assert!((100..120).contains(&polls), "{polls} polls");
+}
