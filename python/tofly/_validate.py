@@ -254,6 +254,11 @@ def _plain3(x: object) -> list[float] | None:
     return None
 
 
+#: numpy's float64 dtype, one object for every native float64 array (an identity test is a third of
+#: ``dtype != np.float64``'s 0.1 µs; any other dtype object takes the full checks).
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _plain_problem(
     waypoints: object,
     accel_max: object,
@@ -269,7 +274,7 @@ def _plain_problem(
     if speed_cap is not None or type(waypoints) is not np.ndarray or type(accel_max) is not float:
         return None
     w = waypoints
-    if w.dtype != np.float64 or w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 2:
+    if w.dtype is not _FLOAT64 or w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 2:
         return None
     vectors = [_plain3(gravity), _plain3(start_velocity), _plain3(end_velocity)]
     if any(v is None for v in vectors) or not 0 < accel_max <= MAX_MAGNITUDE:

@@ -189,7 +189,7 @@ def plan(
         traj, native = _plan_optimal(problem, init, int(max_iterations), tol, guess, near)
         # The chosen plan's check: verify()'s of exact segments, on the segments as the optimiser holds
         # them (not converted to Python and back).
-        verify_optimized(native, wp, amax, caps)
+        verify_optimized(native, wp, amax, None if speed_cap is None else caps)
     else:
         traj = _plan_pmp(problem) if method == "pmp" else _plan_nlp(problem)
         verify(traj, caps)
@@ -255,6 +255,9 @@ def _nlp(p: _Problem) -> NlpResult:
     return res
 
 
+#: Each :class:`StopReason` by its value (the enum's own lookup, ``StopReason(value)``, costs 0.5 µs).
+_STOP_REASONS = {s.value: s for s in StopReason}
+
 #: A plan of the ``"optimal"`` method: the trajectory and the optimiser's own plan (``_core.OptimizedPlan``),
 #: which :func:`tofly.verify.verify_optimized` checks.
 _Candidate = tuple[ExactTrajectory, Any]
@@ -289,7 +292,7 @@ def _optimise(
         plan.iterations,
         plan.evaluations,
         plan.projected_gradient,
-        StopReason(plan.stop),
+        _STOP_REASONS[plan.stop],
         tol,
         plan.stationarity,
     )

@@ -61,12 +61,15 @@ def verify(traj: Trajectory, caps: np.ndarray) -> None:
 
 
 def verify_optimized(
-    plan: _core.OptimizedPlan, waypoints: np.ndarray, accel_max: float, caps: np.ndarray
+    plan: _core.OptimizedPlan, waypoints: np.ndarray, accel_max: float, caps: np.ndarray | None
 ) -> None:
     """:func:`verify` of the optimiser's ``plan`` through ``waypoints`` as it comes from Rust: the
     same check of its exact segments (:meth:`tofly._core.OptimizedPlan.check`, which is
-    :func:`tofly._core.check_segments` on the plan's own segments and velocities), and the caps."""
-    _check_caps(_flown_speeds(*plan.check(waypoints, accel_max=accel_max, tolerances=_SEGMENT_CHECK)), caps)
+    :func:`tofly._core.check_segments` on the plan's own segments and velocities), and the caps
+    (None: no caps, whose check of every speed against infinity would only cost time)."""
+    speeds = _flown_speeds(*plan.check(waypoints, accel_max=accel_max, tolerances=_SEGMENT_CHECK))
+    if caps is not None:
+        _check_caps(speeds, caps)
 
 
 def _check_caps(speeds: np.ndarray, caps: np.ndarray) -> None:
