@@ -446,7 +446,11 @@ impl Newton {
         let mut search = self.line_search(p, &direction, 0..first, halt);
         if matches!(search, Search::NoDescent) {
             // A snap or polish cut short by `halt` proves nothing: the run is discarded.
-            if self.snap(p, halt) || self.polish(p, MAX_STEPS, halt) || halt.requested() {
+            if halt.requested() {
+                return;
+            }
+            if self.snap(p, halt) || self.polish(p, MAX_STEPS, halt) {
+                self.converge_if_stationary(settings, halt);
                 return;
             }
             if short {
@@ -454,9 +458,23 @@ impl Newton {
             }
         }
         match search {
-            Search::Accepted(trial) => self.accept(p, trial),
+            Search::Accepted(trial) => {
+                self.accept(p, trial);
+                self.converge_if_stationary(settings, halt);
+            }
             Search::NoDescent => self.stop = Some(StopReason::NoDescent),
             Search::Cancelled => {}
+        }
+    }
+
+    /// Converged at the iteration that made the iterate stationary, not at the next one's check:
+    /// in the race of the cheap starts the step a run converges at decides (`starts.rs`), and a
+    /// run one step behind waited for the other's whole next step (with a stall's polish, up to
+    /// 23 ms of a 24 ms plan, where the winner had converged at 11 ms: docs/benchmarks.md,
+    /// "Session 16"). The plan is the same, with the same iterations.
+    fn converge_if_stationary(&mut self, settings: &OptimizerSettings, halt: Halt<'_>) {
+        if !halt.requested() && self.stationarity <= settings.tolerance {
+            self.stop = Some(StopReason::Converged);
         }
     }
 

@@ -678,9 +678,11 @@ impl Cancel for AfterPolls {
 #[test]
 fn a_callers_own_cancel_is_polled_through_the_run_and_stops_it() {
     // The zigzag's race, polled by a caller's own Cancel: never asking, it polls at least once a
-    // segment solve (the plan's evaluations each solve every segment) and gives the plain plan;
-    // asking from its 100th poll on, the run returns no plan and stops within a few polls (the
-    // two runs each poll once more before a solve or an iteration, and at the end).
+    // segment solve (the plan's evaluations each solve every segment) and gives the plain plan.
+    // Asking from the poll after the first evaluation's (any run's, so in every schedule of the
+    // two threads before the winner's second evaluation ends), the run returns no plan and stops
+    // within a few polls (the two runs each poll once more before a solve or an iteration, and
+    // at the end).
     let p = zigzag();
     let settings = OptimizerSettings::default();
     let plain = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
@@ -691,13 +693,17 @@ fn a_callers_own_cancel_is_polled_through_the_run_and_stops_it() {
     let run = optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &never);
     assert_eq!(run.unwrap().unwrap().velocities, plain.velocities);
     let polls = never.polls.load(Ordering::Relaxed);
-    let solves = plain.evaluations * plain.segments.len();
-    assert!(polls >= solves, "{polls} polls for {solves} segment solves");
+    let m = plain.segments.len();
+    let solves = plain.evaluations * m;
+    assert!(
+        plain.evaluations >= 2 && polls >= solves,
+        "{polls} polls for {solves} segment solves"
+    );
     let soon = AfterPolls {
-        after: 100,
+        after: m + 1,
         polls: 0.into(),
     };
     assert!(optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &soon).is_none());
     let polls = soon.polls.load(Ordering::Relaxed);
-    assert!((100..120).contains(&polls), "{polls} polls");
+    assert!((m + 1..m + 20).contains(&polls), "{polls} polls");
 }
