@@ -51,6 +51,15 @@ const BAND: usize = 11;
 /// stall far from the optimum it converges only linearly at first (a 402-waypoint grid from
 /// its cheap start's stall, 15 s slower than the optimum, takes about 30).
 pub(super) const MAX_STEPS: usize = 300;
+/// The polish gives up when its cost (the residuals' sum of squares) fell by less than
+/// [`STALL_DECREASE`] of itself over the last this many iterations: stuck at a local minimum of
+/// the cost, not a root, as the slow tail of `benches/bench_random_plans.py` was (weak drones
+/// on climbing rows: 300 iterations at one cost to 7 digits, 17–23 ms a polish). The slowest
+/// polish that converges there fell by 6 % in its slowest window (random plan 44, 290
+/// iterations).
+const STALL_WINDOW: usize = 20;
+/// See [`STALL_WINDOW`].
+const STALL_DECREASE: f64 = 0.01;
 /// Trial steps per iteration at most, the damping raised fourfold after each.
 const MAX_TRIALS: usize = 12;
 /// Fractions of a damped step tried in turn before the damping grows (measured on the
@@ -591,9 +600,16 @@ impl<'a> Shooting<'a> {
         let mut cost = norm2(&f);
         let mut damping = 1e-3_f64;
         let mut work = Vec::new();
-        for _ in 0..max_steps {
+        let mut window = cost;
+        for step in 0..max_steps {
             if max_abs(&f) <= RESIDUAL_TOL || halt.requested() {
                 break;
+            }
+            if step > 0 && step % STALL_WINDOW == 0 {
+                if cost > (1.0 - STALL_DECREASE) * window {
+                    break;
+                }
+                window = cost;
             }
             let Some((jtj, jtf)) = self.normal_equations(x, &f) else {
                 break;
