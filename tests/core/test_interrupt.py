@@ -169,7 +169,7 @@ def test_a_sigint_handler_that_returns_lets_the_nlp_finish():
 
 #: A plan of at most 128 waypoints (``tofly._core`` works those on the calling thread, where it runs
 #: Python's signal handlers itself, every 10 ms) that takes long: a drone 0.4 % above hover on a random
-#: walk, whose Newton run does not converge (5,000 iterations take ~2 s here, 10,000 ~3.5 s).
+#: walk, whose Newton run does not converge (10,000 iterations, the most, take ~3.5 s here).
 SMALL_AND_SLOW = dict(waypoints=random_walk(128, 2), accel_max=9.85)
 
 #: Largest time from SIGINT to the handler's run (or KeyboardInterrupt) in a plan worked on the calling
@@ -197,7 +197,7 @@ def test_a_handler_that_returns_lets_a_small_plan_finish():
         accel_max=amax,
         gravity=np.array([0.0, 0.0, -9.80665]),
         speed_caps=np.full(len(wp), np.inf),
-        max_iterations=5_000,
+        max_iterations=tofly.defaults.MAX_NEWTON_ITERATIONS,
     )
     calls: list[float] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: calls.append(time.perf_counter()))
@@ -207,27 +207,32 @@ def test_a_handler_that_returns_lets_a_small_plan_finish():
             ended = time.perf_counter()
     finally:
         signal.signal(signal.SIGINT, previous)
-    assert sig.fired_at is not None and ended - sig.fired_at > 2 * SMALL_LATENCY, "the plan was too quick to tell"
+    assert sig.fired_at is not None and ended - sig.fired_at > 2 * SMALL_LATENCY, "too quick to tell"
     assert len(calls) == 1, calls
-    assert calls[0] - sig.fired_at < SMALL_LATENCY, f"the handler ran {calls[0] - sig.fired_at:.2f} s after SIGINT"
+    late = calls[0] - sig.fired_at
+    assert late < SMALL_LATENCY, f"the handler ran {late:.2f} s after SIGINT"
     plain = _core.optimize_velocities(*args, **kw)
     assert (plan.stop, plan.iterations) == (plain.stop, plain.iterations)
     assert np.array_equal(plan.durations, plain.durations)
 
 
 def test_ctrl_c_does_not_stop_a_small_plan_on_another_thread():
-    # Signals are the main thread's: a small plan worked on another thread goes on to its answer
-    # while the main thread takes the KeyboardInterrupt.
-    done: list[object] = []
+    # Signals are the main thread's: a small plan worked on another thread, still running when SIGINT
+    # comes, goes on to its answer while the main thread takes the KeyboardInterrupt.
+    done: list[tuple[object, float]] = []
 
     def other() -> None:
-        done.append(tofly.plan(**SMALL_AND_SLOW, max_iterations=1_000))
+        plan = tofly.plan(**SMALL_AND_SLOW, max_iterations=tofly.defaults.MAX_NEWTON_ITERATIONS)
+        done.append((plan, time.perf_counter()))
 
     thread = threading.Thread(target=other)
     thread.start()
     try:
-        with sigint_after(0.2), pytest.raises(KeyboardInterrupt):
+        with sigint_after(0.2) as sig, pytest.raises(KeyboardInterrupt):
             time.sleep(0.2 + 2 * LATENCY)
     finally:
         thread.join()
-    assert done and isinstance(done[0], tofly.Trajectory), "the other thread's plan did not end in a plan"
+    assert done, "the other thread's plan did not end in a plan"
+    plan, ended = done[0]
+    assert isinstance(plan, tofly.Trajectory)
+    assert sig.fired_at is not None and ended > sig.fired_at + SMALL_LATENCY, "the plan ended before SIGINT"

@@ -13,8 +13,8 @@
 //! | `convert.rs` | argument conversion, the default gravity, error mapping |
 //! | `segment.rs` | `steer`, `Segment`, `Sample`, `Sensitivities`, `sample_segments`, `check_segments`, `CheckTolerances` |
 //! | `batch.rs` | `steer_many` and `BatchResult` |
-//! | `waypoints.rs` | `optimize_velocities` and `OptimizedPlan` |
-//! | `workers.rs` | the threads the optimiser runs on, kept between calls |
+//! | `waypoints.rs` | `optimize_velocities` and `OptimizedPlan`; the signal checks of a plan worked on the calling thread |
+//! | `workers.rs` | the threads plans of more than 128 waypoints run on, kept between calls |
 //! | `status.rs` | `BATCH_STATUS` and `STOP_REASONS`, the core's enums variant for variant |
 
 mod batch;

@@ -3,7 +3,7 @@
 //!
 //! A plan of at most [`ON_CALLING_THREAD`] waypoints is worked on the calling thread, without
 //! the GIL ([`on_this_thread`]); it checks for signals itself, every [`SIGNAL_POLL`] once it
-//! has run that long. A longer one runs on a thread of its own while the calling thread, without
+//! has run that long (and so does the calling thread while it waits for the race's other run). A longer one runs on a thread of its own while the calling thread, without
 //! the GIL, wakes every [`SIGNAL_POLL`] to let Python handle signals ([`interruptible`]). Either
 //! way, Ctrl-C (or any handler that raises) sets the core's cancellation flag, the run stops
 //! within a segment solve, and the exception propagates with no result.
@@ -79,9 +79,11 @@ impl SignalWatch {
         if now < due {
             return false;
         }
+        // The handlers first (a no-op off the main thread), then which thread this is: a handler
+        // can also run, and raise, while that runs Python's code. Either exception is raised.
         let outcome = Python::attach(|py| {
-            let main = is_main_thread(py)?;
-            main.then(|| py.check_signals()).transpose().map(|_| main)
+            py.check_signals()?;
+            is_main_thread(py)
         });
         match outcome {
             Ok(main) => {
@@ -123,6 +125,22 @@ fn is_main_thread(py: Python<'_>) -> PyResult<bool> {
     Ok(main.is(&threading.call_method0("current_thread")?))
 }
 
+/// This thread's [`WATCHING`] while it works a plan, and what it was before, restored on drop
+/// (a panic included: a handler of an outer plan can run a plan of its own).
+struct Watching((usize, u32));
+
+impl Watching {
+    fn start(watch: &SignalWatch) -> Self {
+        Self(WATCHING.replace((std::ptr::from_ref(watch) as usize, 0)))
+    }
+}
+
+impl Drop for Watching {
+    fn drop(&mut self) {
+        WATCHING.set(self.0);
+    }
+}
+
 /// Runs `work` on the calling thread without the GIL, its [`Cancel`] a [`SignalWatch`]: for
 /// plans of at most [`ON_CALLING_THREAD`] waypoints, which the core works on the calling
 /// thread, so that a call costs no hand-over to another thread (about 5 µs of a small plan's
@@ -134,10 +152,8 @@ fn on_this_thread<R: Send>(
 ) -> PyResult<R> {
     let watch = SignalWatch::new();
     let result = py.detach(|| {
-        let before = WATCHING.replace((std::ptr::from_ref(&watch) as usize, 0));
-        let result = work(&watch);
-        WATCHING.set(before);
-        result
+        let _watching = Watching::start(&watch);
+        work(&watch)
     });
     match watch
         .raised

@@ -74,8 +74,9 @@ const CAP_ROUNDING: f64 = 1e-12;
 
 /// Plans of at most this many waypoints are worked on the calling thread (and in the race of
 /// the cheap starts, the racing line on one of rayon's workers): each evaluation solves its
-/// segments in one task, so the calling thread polls its [`Cancel`] throughout the run. Longer
-/// plans split their evaluations across rayon's threads, and run both starts on the pool.
+/// segments in one task, so the calling thread polls its [`Cancel`] throughout the run (and,
+/// once its own run is over, while it waits for the racing line: every 200 µs). Longer plans
+/// split their evaluations across rayon's threads, and run both starts on the pool.
 pub const ON_CALLING_THREAD: usize = MIN_PER_TASK;
 
 /// A caller's request to stop a run, polled before every segment solve and every
@@ -95,11 +96,6 @@ impl Cancel for AtomicBool {
     fn requested(&self) -> bool {
         self.load(Ordering::Relaxed)
     }
-}
-
-/// Whether a caller asked the run to stop.
-fn cancelled(cancel: &dyn Cancel) -> bool {
-    cancel.requested()
 }
 
 /// The requests to stop a Newton run, polled before every segment solve: the caller's
@@ -122,7 +118,7 @@ impl<'a> Halt<'a> {
 
     /// Whether the run is to stop: the caller cancelled it, or it lost the race.
     fn requested(&self) -> bool {
-        cancelled(self.caller) || self.lost.is_some_and(|l| l.load(Ordering::Relaxed))
+        self.caller.requested() || self.lost.is_some_and(|l| l.load(Ordering::Relaxed))
     }
 }
 
@@ -455,7 +451,7 @@ pub fn optimize_velocities_near_cancellable(
     let result = Newton::start_near(p, init, near, halt).map(|run| run.run(p, settings, halt));
     // The flag only ever goes from false to true: set now means it was set during the run,
     // and whatever the run returned may be cut short.
-    (!cancelled(cancel)).then_some(result)
+    (!cancel.requested()).then_some(result)
 }
 
 /// [`optimize_velocities`] from the two cheap starts at once, with no initial guess needed.
@@ -491,5 +487,5 @@ pub fn optimize_velocities_from_cheap_starts_cancellable(
         return Some(Err(e));
     }
     let result = starts::from_cheap_starts(p, settings, cancel);
-    (!cancelled(cancel)).then_some(result)
+    (!cancel.requested()).then_some(result)
 }

@@ -445,11 +445,12 @@ impl Newton {
         };
         let mut search = self.line_search(p, &direction, 0..first, halt);
         if matches!(search, Search::NoDescent) {
+            let taken = self.snap(p, halt) || self.polish(p, MAX_STEPS, halt);
             // A snap or polish cut short by `halt` proves nothing: the run is discarded.
             if halt.requested() {
                 return;
             }
-            if self.snap(p, halt) || self.polish(p, MAX_STEPS, halt) {
+            if taken {
                 self.converge_if_stationary(settings, halt);
                 return;
             }

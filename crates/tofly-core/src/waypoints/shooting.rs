@@ -588,7 +588,8 @@ impl<'a> Shooting<'a> {
     }
 
     /// Levenberg–Marquardt on the system from `x` (in place), until it is solved, no trial
-    /// step lowers the residual, `max_steps` or `halt`; the largest residual at the end.
+    /// step lowers the residual, the cost stalls ([`STALL_WINDOW`]), `max_steps` or `halt`; the
+    /// largest residual at the end.
     /// `None` if the residuals at `x` cannot be formed.
     fn levenberg_marquardt(
         &self,
@@ -782,9 +783,10 @@ fn row_columns(r: usize, capped: bool) -> &'static [usize] {
 /// Over each row's [`row_columns`] only: a block is mostly zeros (the identities of the
 /// velocities, the jump's diagonal blocks), and the dense products were two thirds of a
 /// polish's time on the pmm tracks; finding each row's nonzero entries as it went cost a fifth
-/// of slalom's plan. The sums are the dense ones term for term (a zero product adds nothing),
-/// but for a product of zero and a non-finite entry, which the dense sum would make NaN; the
-/// entry's own diagonal is not finite then either, and the factorisation refuses it.
+/// of slalom's plan. Outside those columns every entry is zero (the test holds both Jacobians
+/// to it), so the sums are the dense ones term for term (a zero product adds nothing). A
+/// non-finite entry inside them makes its own diagonal non-finite, and the factorisation
+/// refuses it.
 fn block_products(jb: &JacobianBlock, f: &[f64], capped: bool) -> BlockProducts {
     let mut gram = [[0.0; BAND + 1]; SPAN];
     let mut grad = [0.0; SPAN];
@@ -837,7 +839,7 @@ fn columns_of(band: &[[f64; BAND + 1]], col: &mut Vec<[f64; BAND + 1]>) {
 /// (`col[j][d] = M[j + d][j]`, `d ≤ BAND`, [`columns_of`]), factorising it in place as
 /// `M = L D Lᵀ` (into `col[j][d] = L[j + d][j]` below the unit diagonal and `col[j][0] =
 /// 1 / D[j]`, so that the substitutions multiply); `None` if a pivot is not positive and finite
-/// (exactly where a Cholesky factorisation fails).
+/// (where a Cholesky factorisation fails, up to rounding).
 ///
 /// Column by column, each column of the factor updating the next ones by contiguous
 /// multiply-subtracts; both substitutions too, so that the chain from one unknown to the next

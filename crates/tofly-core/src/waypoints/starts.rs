@@ -269,11 +269,19 @@ pub(super) fn from_cheap_starts(
         });
         let a = race.run(0, p, &cautious_start(p), true, settings, cancel);
         // Outside the pool the scope's end would sleep until the racing line's worker wakes
-        // it; that run stops within a segment solve of losing, so wait for it awake.
+        // it; that run stops within a segment solve of losing, so wait for it awake. Where the
+        // cautious run ended without converging, nothing stops the racing line but its own end
+        // or `cancel`: wait for it in short sleeps, polling `cancel` on this thread meanwhile,
+        // where a caller that checks for signals in its polls (Python's bindings) needs it.
         if rayon::current_thread_index().is_none() {
             let began = Instant::now();
-            while !done.load(Ordering::Acquire) && began.elapsed() < END_SPIN {
-                std::hint::spin_loop();
+            while !done.load(Ordering::Acquire) {
+                if began.elapsed() < END_SPIN {
+                    std::hint::spin_loop();
+                } else {
+                    cancel.requested();
+                    std::thread::sleep(WAIT_POLL);
+                }
             }
         }
         a
@@ -356,6 +364,10 @@ fn lockstep(
 /// How long a caller outside the pool waits awake for the racing line once its own run is over
 /// ([`from_cheap_starts`]), before it sleeps until the scope ends.
 const END_SPIN: Duration = Duration::from_micros(200);
+
+/// How often a caller outside the pool polls its `cancel` while it waits for the racing line
+/// past [`END_SPIN`] ([`from_cheap_starts`]).
+const WAIT_POLL: Duration = Duration::from_micros(200);
 
 /// "Not converged" in [`Race::converged_at`].
 const NEVER: usize = usize::MAX;

@@ -707,3 +707,63 @@ fn a_callers_own_cancel_is_polled_through_the_run_and_stops_it() {
     let polls = soon.polls.load(Ordering::Relaxed);
     assert!((m + 1..m + 20).contains(&polls), "{polls} polls");
 }
+
+/// A [`Cancel`] that never asks to stop, records when the calling thread polls it, and holds up
+/// the first poll from any other thread (the racing line's) for `nap`, recording when.
+struct SlowRival {
+    caller: std::thread::ThreadId,
+    nap: std::time::Duration,
+    napped: std::sync::atomic::AtomicBool,
+    window: std::sync::Mutex<Option<(std::time::Instant, std::time::Instant)>>,
+    caller_polls: std::sync::Mutex<Vec<std::time::Instant>>,
+}
+
+impl Cancel for SlowRival {
+    fn requested(&self) -> bool {
+        let now = std::time::Instant::now();
+        if std::thread::current().id() == self.caller {
+            self.caller_polls.lock().unwrap().push(now);
+        } else if !self.napped.swap(true, Ordering::SeqCst) {
+            std::thread::sleep(self.nap);
+            *self.window.lock().unwrap() = Some((now, std::time::Instant::now()));
+        }
+        false
+    }
+}
+
+#[test]
+fn a_caller_waiting_for_the_racing_line_goes_on_polling() {
+    // The zigzag's race with the racing line held up 100 ms at its first poll: the cautious run
+    // wins long before, and the calling thread waits for the racing line to stop. It goes on
+    // polling its Cancel meanwhile (a caller that checks for signals there needs it; it had slept
+    // in rayon's scope until the racing line ended): in the middle 60 ms of the hold-up, one poll
+    // in every 10 ms at least, where they come every 200 µs. The plan is the plain one.
+    use std::time::Duration;
+    let p = zigzag();
+    let settings = OptimizerSettings::default();
+    let plain = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
+    let rival = SlowRival {
+        caller: std::thread::current().id(),
+        nap: Duration::from_millis(100),
+        napped: false.into(),
+        window: None.into(),
+        caller_polls: Vec::new().into(),
+    };
+    let run = optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &rival);
+    assert_eq!(run.unwrap().unwrap().velocities, plain.velocities);
+    let (began, ended) = rival
+        .window
+        .lock()
+        .unwrap()
+        .expect("the racing line polled");
+    let (from, to) = (
+        began + Duration::from_millis(20),
+        ended - Duration::from_millis(20),
+    );
+    let polls = rival.caller_polls.lock().unwrap();
+    let inside = polls.iter().filter(|&&t| t > from && t < to).count();
+    assert!(
+        inside >= 6,
+        "{inside} polls by the caller in the middle 60 ms of its wait"
+    );
+}
