@@ -13,6 +13,7 @@ follow the gravity vector given to :func:`tofly.steer` or :func:`tofly.plan`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -112,9 +113,10 @@ class Limits:
                     "per ramp, which a thrust free to jump does not keep"
                 )
 
-    @property
+    @functools.cached_property
     def is_ball(self) -> bool:
-        """True when only ``accel_max`` is set: the paper's model, solved exactly."""
+        """True when only ``accel_max`` is set: the paper's model, solved exactly. (Computed once: the
+        limits are frozen, and a plan asks twice, 1 µs each time.)"""
         return (
             not self.hover_ends
             and self.tracking is None

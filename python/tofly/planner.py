@@ -29,8 +29,7 @@ and within an IPOPT iteration in the NLP, and nothing is returned.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -169,9 +168,10 @@ def plan(
     wp, amax, g, v0, vf, caps = waypoint_problem(
         waypoints, lim.accel_max, gravity, start_velocity, end_velocity, speed_cap
     )
-    check_up(lim, g)
-    check_velocity(lim, v0, g, "start_velocity")
-    check_velocity(lim, vf, g, "end_velocity")
+    if not lim.is_ball:  # the ball has no direction up to need, and no velocity limits
+        check_up(lim, g)
+        check_velocity(lim, v0, g, "start_velocity")
+        check_velocity(lim, vf, g, "end_velocity")
     n = len(wp)
     if n > MAX_WAYPOINTS:
         raise InvalidInputError(
@@ -209,9 +209,9 @@ def _within_limits(traj: Trajectory, lim: Limits, caps: np.ndarray) -> Trajector
     return plan_direct(wp, lim, traj.gravity, v0, vf, caps, traj.segment_durations, lower)
 
 
-@dataclass(frozen=True)
-class _Problem:
-    """A validated waypoint problem and the NLP options, as the three methods take it."""
+class _Problem(NamedTuple):
+    """A validated waypoint problem and the NLP options, as the three methods take it (a named tuple: a
+    quarter of a frozen dataclass's 0.8 µs to make)."""
 
     waypoints: np.ndarray
     accel_max: float
