@@ -31,9 +31,10 @@ mod verify;
 use self::certificate::T_HORIZON;
 use self::continuation::{extrapolate_drift, predict_costate};
 use self::scaling::{check_scale, speed_scale, time_scale, Scaled, RESCALE_ABOVE};
+/// The end-state check of every certified solve ([`verify`]) without its message, for
+/// candidates and for segments built elsewhere.
+pub(crate) use self::verify::reaches_goal;
 use self::verify::verify;
-/// The end-state check of every certified solve ([`verify`]), for segments built elsewhere.
-pub(crate) use self::verify::verify as verify_segment;
 use crate::linalg::plane_basis;
 use crate::problem::show;
 use crate::reachable::{energy_optimal_normal, gauge, Gauge};
@@ -129,7 +130,7 @@ pub fn steer_with_hint(problem: &Problem, hint: &Segment) -> Result<Segment, Err
         iterations: 0,
         ..*hint
     };
-    if usable && answer.duration > hint.duration * (1.0 + TANGENT_JUMP) && verify(&flown).is_ok() {
+    if usable && answer.duration > hint.duration * (1.0 + TANGENT_JUMP) && reaches_goal(&flown) {
         if let Ok(cold) = solve(problem, None) {
             if cold.duration < answer.duration {
                 return Ok(cold);
@@ -230,7 +231,7 @@ fn constant_thrust(p: &Problem, duration: f64, iterations: usize) -> Option<Segm
         b: thrust / norm,
         iterations,
     };
-    verify(&segment).ok().map(|()| segment)
+    reaches_goal(&segment).then_some(segment)
 }
 
 /// Near hover the gauge m(T) is flat in T (its slope falls with the margin), so its
@@ -355,7 +356,7 @@ fn tangent_segment(p: &Problem, s: &Scaled, c: &Tangent) -> Option<Segment> {
         iterations: c.iterations,
     };
     let segment = of(c.normal);
-    if verify(&segment).is_ok() {
+    if reaches_goal(&segment) {
         return Some(segment);
     }
     // The iteration's gauge normal there took a couple of Newton steps only (the gauge was
@@ -367,7 +368,7 @@ fn tangent_segment(p: &Problem, s: &Scaled, c: &Tangent) -> Option<Segment> {
     let start = plane.coordinates(&c.normal.0, &c.normal.1);
     let converged = gauge(&plane.delta, c.t, &start, GAUGE_STEPS_TO_CONVERGE)
         .map(|g| of(plane.embed(&g.normal)))
-        .filter(|seg| verify(seg).is_ok());
+        .filter(reaches_goal);
     converged.or_else(|| constant_thrust(p, duration, c.iterations))
 }
 

@@ -22,7 +22,7 @@
 //! direction only), so the Jacobian has a null direction; the step is the least-squares one
 //! of smallest norm (a truncated SVD).
 
-use super::verify::verify;
+use super::verify::reaches_goal;
 use crate::linalg::plane_basis;
 use crate::line_integrals::plane_support_moments;
 use crate::{Problem, Segment, Vec3};
@@ -80,7 +80,7 @@ pub(super) fn refine(seg: &Segment) -> Option<Segment> {
             (r.norm() < res.norm()).then_some((c, r))
         })?;
         (s, res) = (next, next_res);
-        if verify(&s).is_ok() {
+        if reaches_goal(&s) {
             return Some(s);
         }
     }

@@ -33,6 +33,50 @@ const TERMS_TOL: f64 = 3e-11;
 /// ill-conditioned for float64 and the error is
 /// [`Error::Precision`].
 pub(crate) fn verify(seg: &Segment) -> Result<(), Error> {
+    let Some(m) = miss(seg) else {
+        return Ok(());
+    };
+    let (tol_r, tol_v, t, terms_r, length) = (m.tol_r, m.tol_v, seg.duration, m.terms_r, m.length);
+    let miss = format!(
+        "the end position misses by {:.3e} m (tolerance {tol_r:.3e} m), the end velocity by \
+         {:.3e} m/s (tolerance {tol_v:.3e} m/s), T = {t:.6e} s",
+        m.er * tol_r,
+        m.ev * tol_v
+    );
+    if !(m.er.is_finite() && m.ev.is_finite() && m.capped) {
+        return Err(Error::Solver(format!("verification failed: {miss}")));
+    }
+    let p = &seg.problem;
+    let margin = p.accel_max / p.gravity.norm() - 1.0;
+    Err(Error::Precision(format!(
+        "the answer cannot be resolved in float64: {miss}. The end state is a difference of \
+         terms up to {terms_r:.3e} m for a move of scale {length:.3e} m, because the thrust \
+         margin over gravity, accel_max/|g| − 1 = {margin:.3e}, is so small (every problem \
+         is solved above a margin of {PRECISION_MARGIN:.0e}; below it, some are refused)"
+    )))
+}
+
+/// Whether `seg` reaches its goal within [`verify`]'s tolerance: its test without the message,
+/// for the callers that only try a candidate (formatting it was a tenth of the racing line's
+/// time on the pmm slalom, where line searches try segments that miss).
+pub(crate) fn reaches_goal(seg: &Segment) -> bool {
+    miss(seg).is_none()
+}
+
+/// A miss of the goal beyond [`verify`]'s tolerance: the misses in units of their tolerances.
+struct Miss {
+    er: f64,
+    ev: f64,
+    tol_r: f64,
+    tol_v: f64,
+    /// Whether the tolerance is the loosest ever accepted.
+    capped: bool,
+    terms_r: f64,
+    length: f64,
+}
+
+/// [`verify`]'s test: `None` if `seg` reaches its goal.
+fn miss(seg: &Segment) -> Option<Miss> {
     let p = &seg.problem;
     let t = seg.duration;
     let am = p.accel_max;
@@ -56,24 +100,15 @@ pub(crate) fn verify(seg: &Segment) -> Result<(), Error> {
     let er2 = ((end.position - p.end_position) / tol_r).norm_squared();
     let ev2 = ((end.velocity - p.end_velocity) / tol_v).norm_squared();
     if er2 <= 1.0 && ev2 <= 1.0 {
-        return Ok(());
+        return None;
     }
-    let (er, ev) = (er2.sqrt(), ev2.sqrt());
-    let miss = format!(
-        "the end position misses by {:.3e} m (tolerance {tol_r:.3e} m), the end velocity by \
-         {:.3e} m/s (tolerance {tol_v:.3e} m/s), T = {t:.6e} s",
-        er * tol_r,
-        ev * tol_v
-    );
-    let capped = rel_r.max(rel_v) >= END_STATE_TOL_MAX;
-    if !(er.is_finite() && ev.is_finite() && capped) {
-        return Err(Error::Solver(format!("verification failed: {miss}")));
-    }
-    let margin = am / p.gravity.norm() - 1.0;
-    Err(Error::Precision(format!(
-        "the answer cannot be resolved in float64: {miss}. The end state is a difference of \
-         terms up to {terms_r:.3e} m for a move of scale {length:.3e} m, because the thrust \
-         margin over gravity, accel_max/|g| − 1 = {margin:.3e}, is so small (every problem \
-         is solved above a margin of {PRECISION_MARGIN:.0e}; below it, some are refused)"
-    )))
+    Some(Miss {
+        er: er2.sqrt(),
+        ev: ev2.sqrt(),
+        tol_r,
+        tol_v,
+        capped: rel_r.max(rel_v) >= END_STATE_TOL_MAX,
+        terms_r,
+        length,
+    })
 }

@@ -15,7 +15,7 @@ use super::{Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem}
 use super::{CAP_ROUNDING, MAX_TRIALS};
 use crate::linalg::{solve_block_tridiagonal, ShiftSchedule, ARMIJO_FRACTION};
 use crate::parallel::MIN_PER_TASK;
-use crate::steer::verify_segment;
+use crate::steer::reaches_goal;
 use crate::trajectory::{velocity_allowance, PLAN_VELOCITY_FLOOR, PLAN_VELOCITY_RTOL};
 use crate::{steer, steer_with_hint, Error, Problem, Segment, Vec3, VelocityHessian};
 use nalgebra::Matrix3;
@@ -113,14 +113,7 @@ impl WaypointProblem {
             if halt.requested() {
                 return Err(Error::Solver("cancelled".into()));
             }
-            let problem = Problem {
-                start_position: self.waypoints[i],
-                start_velocity: v[i],
-                end_position: self.waypoints[i + 1],
-                end_velocity: v[i + 1],
-                accel_max: self.accel_max,
-                gravity: self.gravity,
-            };
+            let problem = self.segment_problem(v, i);
             match near {
                 // The same problem, bit for bit: its certified solve is already at hand.
                 Some(segs) if reuse == Reuse::Identical && segs[i].problem == problem => {
@@ -135,7 +128,19 @@ impl WaypointProblem {
             .with_min_len(MIN_PER_TASK)
             .map(solve)
             .collect::<Result<Vec<_>, _>>()?;
-        Ok((segments.iter().map(|s| s.duration()).sum(), segments))
+        Ok((total_time(&segments), segments))
+    }
+
+    /// Segment `i`'s two-point problem at the velocities `v`.
+    pub(super) fn segment_problem(&self, v: &[Vec3], i: usize) -> Problem {
+        Problem {
+            start_position: self.waypoints[i],
+            start_velocity: v[i],
+            end_position: self.waypoints[i + 1],
+            end_velocity: v[i + 1],
+            accel_max: self.accel_max,
+            gravity: self.gravity,
+        }
     }
 
     /// `accel_max · max_i ‖P(v − g) − v‖_i` over the interior waypoints.
@@ -322,19 +327,32 @@ impl Newton {
         near: Option<&[Segment]>,
         halt: Halt<'_>,
     ) -> Result<Self, Error> {
+        let v = Self::start_velocities(p, init);
+        let (f, segs) = match near {
+            Some(near) => p.solve_all(&v, Some(near), Reuse::Identical, halt)?,
+            None => p.evaluate(&v, None, halt)?,
+        };
+        Ok(Self::at(p, v, f, segs))
+    }
+
+    /// The velocities a run from `init` starts at: the end velocities set to the user's and
+    /// the interior ones clipped to their caps.
+    pub(super) fn start_velocities(p: &WaypointProblem, init: &[Vec3]) -> Vec<Vec3> {
         let n = p.waypoints.len();
         let mut v = init.to_vec();
         v[0] = p.start_velocity;
         v[n - 1] = p.end_velocity;
         p.project(&mut v);
-        let (f, segs) = match near {
-            Some(near) => p.solve_all(&v, Some(near), Reuse::Identical, halt)?,
-            None => p.evaluate(&v, None, halt)?,
-        };
+        v
+    }
+
+    /// The run at velocities `v` ([`Newton::start_velocities`]) with their segments `segs`
+    /// solved and their total `f`.
+    pub(super) fn at(p: &WaypointProblem, v: Vec<Vec3>, f: f64, segs: Vec<Segment>) -> Self {
         let m = Model::gradient(&segs);
         let pg = p.projected_gradient(&v, &m.grad);
         let measure = p.measure(&v, &segs, pg);
-        Ok(Self {
+        Self {
             velocities: v,
             total_time: f,
             segments: segs,
@@ -349,7 +367,7 @@ impl Newton {
             polishes: 0,
             polish_first: false,
             stop: None,
-        })
+        }
     }
 
     /// The run with its first iteration a polish alone, from the start itself: there the
@@ -681,7 +699,7 @@ impl Newton {
             .zip(found.hints)
             .map(|(s, h)| {
                 let same = (h.duration - s.duration).abs() <= SAME_TIME * s.duration;
-                if found.solved && same && in_family(&h) && verify_segment(&h).is_ok() {
+                if found.solved && same && in_family(&h) && reaches_goal(&h) {
                     adopted += 1;
                     Segment {
                         iterations: s.iterations,
@@ -698,7 +716,7 @@ impl Newton {
         // The total of the segments kept (the shooting's times agree with the certified ones to
         // SAME_TIME, either way: so this total can exceed the certified segments' by that fraction,
         // beyond the noise the check above allowed).
-        let ft: f64 = st.iter().map(|s| s.duration()).sum();
+        let ft = total_time(&st);
         let grad = Model::gradient(&st);
         self.projected_gradient = p.projected_gradient(&v, &grad.grad);
         // With every segment the shooting's, each costate is a valid one (no family to search):
@@ -744,6 +762,11 @@ impl Newton {
             stop: self.stop.unwrap_or(StopReason::MaxIterations),
         }
     }
+}
+
+/// The total time of `segs`, summed in order.
+pub(super) fn total_time(segs: &[Segment]) -> f64 {
+    segs.iter().map(|s| s.duration()).sum()
 }
 
 /// Whether every segment ends at its waypoint's velocity within a plan's verification

@@ -7,11 +7,12 @@
 //! velocity the one the fastest flight to that waypoint arrives with ([`carry_the_start`]).
 //! [`from_cheap_starts`] races a Newton run from each.
 
-use super::newton::Newton;
+use super::newton::{total_time, Newton};
 use super::{Cancel, Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use crate::parallel::MIN_PER_TASK;
-use crate::{Error, Vec3};
+use crate::{steer, Error, Segment, Vec3};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 /// A turn within this of a reversal (in `1 + cos θ`, or in the length of the bisector of
@@ -260,14 +261,19 @@ pub(super) fn from_cheap_starts(
     // pool a `join` would hand both to its workers and wait to be woken, 16 µs of the pmm
     // slalom's 174 µs (docs/benchmarks.md, "Session 13"). Neither run ever waits for the
     // other, so they may also run one after the other (a busy pool, a caller on a worker).
+    // The worker first helps with the cautious start's segments ([`SharedStart`]).
+    let cautious = SharedStart::new(p, Newton::start_velocities(p, &cautious_start(p)));
     let mut racing = None;
     let done = AtomicBool::new(false);
     let a = rayon::in_place_scope(|s| {
         s.spawn(|_| {
-            racing = Some(race.run(1, p, &racing_line_start(p), false, settings, cancel));
+            cautious.help(Halt::caller(cancel));
+            let start = Newton::start(p, &racing_line_start(p), race.halt(1, cancel));
+            racing = Some(race.run(1, p, start, false, settings, cancel));
             done.store(true, Ordering::Release);
         });
-        let a = race.run(0, p, &cautious_start(p), true, settings, cancel);
+        let start = cautious.finish(Halt::caller(cancel));
+        let a = race.run(0, p, start, true, settings, cancel);
         // Outside the pool the scope's end would sleep until the racing line's worker wakes
         // it; that run stops within a segment solve of losing, so wait for it awake. Where the
         // cautious run ended without converging, nothing stops the racing line but its own end
@@ -361,6 +367,67 @@ fn lockstep(
     }
 }
 
+/// The cautious start's segments, solved by whichever thread takes each next: the calling
+/// thread, and the pool's worker until it starts the racing line. Both are on the calling
+/// thread's way to its first polish, and the worker, woken as the scope spawns it, would only
+/// begin the racing line's own segments meanwhile. Each segment is claimed once; the calling
+/// thread solves again any claimed one still unsolved when it runs out (it never waits for a
+/// worker that the system has set aside), and the first result stands: a segment's solve is a
+/// function of its problem alone, so the start is the same, bit for bit, whoever solves what.
+struct SharedStart<'a> {
+    p: &'a WaypointProblem,
+    velocities: Vec<Vec3>,
+    next: AtomicUsize,
+    solved: Vec<OnceLock<Result<Segment, Error>>>,
+}
+
+impl<'a> SharedStart<'a> {
+    fn new(p: &'a WaypointProblem, velocities: Vec<Vec3>) -> Self {
+        Self {
+            p,
+            velocities,
+            next: AtomicUsize::new(0),
+            solved: (1..p.waypoints.len()).map(|_| OnceLock::new()).collect(),
+        }
+    }
+
+    /// Segment `i`'s solve, unless `halt` is requested.
+    fn solve(&self, i: usize, halt: Halt<'_>) -> Result<Segment, Error> {
+        if halt.requested() {
+            return Err(Error::Solver("cancelled".into()));
+        }
+        steer(&self.p.segment_problem(&self.velocities, i))
+    }
+
+    /// Solves the segments no thread has claimed yet, one at a time.
+    fn help(&self, halt: Halt<'_>) {
+        loop {
+            let i = self.next.fetch_add(1, Ordering::Relaxed);
+            let Some(slot) = self.solved.get(i) else {
+                return;
+            };
+            let _ = slot.set(self.solve(i, halt));
+        }
+    }
+
+    /// The run at the start, once every segment is solved (by this thread where another has not
+    /// finished it), or the first error in segment order.
+    fn finish(&self, halt: Halt<'_>) -> Result<Newton, Error> {
+        self.help(halt);
+        let segs = self
+            .solved
+            .iter()
+            .enumerate()
+            .map(|(i, slot)| match slot.get() {
+                Some(r) => r.clone(),
+                None => self.solve(i, halt),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let v = self.velocities.clone();
+        Ok(Newton::at(self.p, v, total_time(&segs), segs))
+    }
+}
+
 /// How long a caller outside the pool waits awake for the racing line once its own run is over
 /// ([`from_cheap_starts`]), before it sleeps until the scope ends.
 const END_SPIN: Duration = Duration::from_micros(200);
@@ -401,24 +468,29 @@ impl Race {
         step < other || (k == 0 && step == other)
     }
 
-    /// Run `k` from `init` (its first step a polish alone if `polish_first`) until it stops, is
-    /// cancelled or can no longer win. A start that is already stationary converges at step 0.
-    /// A run that errs at its start leaves the other to go on alone (it never converges, so it
-    /// never halts the other).
+    /// The requests that stop run `k`: the caller's `cancel`, and its loss of the race.
+    fn halt<'a>(&'a self, k: usize, cancel: &'a dyn Cancel) -> Halt<'a> {
+        Halt {
+            caller: cancel,
+            lost: Some(&self.lost[k]),
+        }
+    }
+
+    /// Run `k` from `start` (its first step a polish alone if `polish_first`) until it stops,
+    /// is cancelled or can no longer win. A start that is already stationary converges at step
+    /// 0. A run that errs at its start leaves the other to go on alone (it never converges, so
+    /// it never halts the other).
     fn run(
         &self,
         k: usize,
         p: &WaypointProblem,
-        init: &[Vec3],
+        start: Result<Newton, Error>,
         polish_first: bool,
         settings: &OptimizerSettings,
         cancel: &dyn Cancel,
     ) -> Result<Newton, Error> {
-        let halt = Halt {
-            caller: cancel,
-            lost: Some(&self.lost[k]),
-        };
-        let mut run = Newton::start(p, init, halt)?;
+        let halt = self.halt(k, cancel);
+        let mut run = start?;
         if polish_first {
             run = run.polishing_first(p);
         }
@@ -471,6 +543,46 @@ mod tests {
             c = next;
         }
         c
+    }
+
+    #[test]
+    fn the_shared_start_is_the_start_whoever_solves_its_segments() {
+        // The cautious start of a 12-waypoint zigzag solved by this thread alone, with another
+        // thread helping at once, and with its first three segments claimed by a helper that
+        // never solves them (a worker the system has set aside): each is the run of
+        // `Newton::start`'s own solves, bit for bit (segment solves are functions of their
+        // problems alone, so nothing less than equality is right). Once cancelled, it errs.
+        let p = crate::waypoints::tests::zigzag();
+        let cancel = AtomicBool::new(false);
+        let halt = Halt::caller(&cancel);
+        let want = Newton::start(&p, &cautious_start(&p), halt)
+            .unwrap()
+            .finish();
+        let v = Newton::start_velocities(&p, &cautious_start(&p));
+        let alone = SharedStart::new(&p, v.clone());
+        let helped = SharedStart::new(&p, v.clone());
+        let stalled = SharedStart::new(&p, v.clone());
+        stalled.next.store(3, Ordering::Relaxed);
+        let runs = [
+            alone.finish(halt),
+            std::thread::scope(|s| {
+                s.spawn(|| helped.help(halt));
+                helped.finish(halt)
+            }),
+            stalled.finish(halt),
+        ];
+        for run in runs {
+            let got = run.unwrap().finish();
+            assert_eq!(got.segments, want.segments);
+            assert_eq!(got.velocities, want.velocities);
+            assert_eq!(
+                got.projected_gradient.to_bits(),
+                want.projected_gradient.to_bits()
+            );
+            assert_eq!(got.stationarity.to_bits(), want.stationarity.to_bits());
+        }
+        cancel.store(true, Ordering::Relaxed);
+        assert!(SharedStart::new(&p, v).finish(halt).is_err());
     }
 
     #[test]
