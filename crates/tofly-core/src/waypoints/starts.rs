@@ -12,7 +12,7 @@ use super::{Cancel, Halt, OptimizedPlan, OptimizerSettings, StopReason, Waypoint
 use crate::parallel::MIN_PER_TASK;
 use crate::{steer, Error, Segment, Vec3};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::OnceLock;
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 /// A turn within this of a reversal (in `1 + cos θ`, or in the length of the bisector of
@@ -256,49 +256,53 @@ pub(super) fn from_cheap_starts(
     if p.waypoints.len() > MIN_PER_TASK {
         return lockstep(p, settings, cancel);
     }
-    let race = Race::default();
     // The cautious run on the calling thread, the racing line on the pool: from outside the
     // pool a `join` would hand both to its workers and wait to be woken, 16 µs of the pmm
     // slalom's 174 µs (docs/benchmarks.md, "Session 13"). Neither run ever waits for the
     // other, so they may also run one after the other (a busy pool, a caller on a worker).
-    // The worker first helps with the cautious start's segments ([`SharedStart`]).
-    let cautious = SharedStart::new(p, Newton::start_velocities(p, &cautious_start(p)));
-    let mut racing = None;
-    let done = AtomicBool::new(false);
-    let a = rayon::in_place_scope(|s| {
-        s.spawn(|_| {
-            cautious.help(Halt::caller(cancel));
-            let start = Newton::start(p, &racing_line_start(p), race.halt(1, cancel));
-            racing = Some(race.run(1, p, start, false, settings, cancel));
-            done.store(true, Ordering::Release);
-        });
-        let start = cautious.finish(Halt::caller(cancel));
-        let a = race.run(0, p, start, true, settings, cancel);
-        // Outside the pool the scope's end would sleep until the racing line's worker wakes
-        // it; that run stops within a segment solve of losing, so wait for it awake. Where the
-        // cautious run ended without converging, nothing stops the racing line but its own end
-        // or `cancel`: wait for it in short sleeps, polling `cancel` on this thread meanwhile,
-        // where a caller that checks for signals in its polls (Python's bindings) needs it.
-        if rayon::current_thread_index().is_none() {
-            let began = Instant::now();
-            while !done.load(Ordering::Acquire) {
-                if began.elapsed() < END_SPIN {
-                    std::hint::spin_loop();
-                } else {
-                    cancel.requested();
-                    std::thread::sleep(WAIT_POLL);
-                }
+    let race = Arc::new(Shared::new(p, settings));
+    let fwd = Forward {
+        cancel,
+        stop: &race.stop,
+    };
+    let a = if rayon::current_thread_index().is_none() {
+        // Detached: the caller never waits for a worker that the system has set aside where the
+        // racing line cannot win ([`Shared::settle_alone`]); it is stopped when the call ends.
+        let job = Arc::clone(&race);
+        rayon::spawn(move || job.racing_line());
+        let a = race.cautious_run(p, settings, &fwd);
+        let a = match a.map(|run| race.settle_alone(p, settings, run, &fwd)) {
+            Ok(Ok(plan)) => {
+                race.stop.store(true, Ordering::Relaxed);
+                return Ok(plan);
             }
-        }
+            Ok(Err(run)) => Ok(*run),
+            Err(e) => Err(e),
+        };
+        race.wait(&fwd);
         a
-    });
-    let b = racing.expect("a scope ends after the jobs it spawned");
+    } else {
+        // On a worker of the pool the scope's end runs the racing line itself if no other
+        // worker has taken it.
+        rayon::in_place_scope(|s| {
+            s.spawn(|_| race.racing_line());
+            race.cautious_run(p, settings, &fwd)
+        })
+    };
+    race.stop.store(true, Ordering::Relaxed);
+    let b = race
+        .racing
+        .lock()
+        .map_err(|_| Error::Solver("the racing line panicked".into()))?
+        .take()
+        .ok_or_else(|| Error::Solver("the racing line ended without a result".into()))?;
     let (a, b) = match (a, b) {
         (Ok(a), Ok(b)) => (a, b),
         (Ok(run), Err(_)) | (Err(_), Ok(run)) => return Ok(run.finish()),
         (Err(e), Err(_)) => return Err(e),
     };
     let [ca, cb] = race
+        .race
         .converged_at
         .each_ref()
         .map(|c| c.load(Ordering::SeqCst));
@@ -308,6 +312,125 @@ pub(super) fn from_cheap_starts(
         b.total_time.partial_cmp(&a.total_time) != Some(std::cmp::Ordering::Less)
     };
     Ok(if a_wins { a.finish() } else { b.finish() })
+}
+
+/// A caller's `cancel`, passed on to the racing line's `stop` whenever it is found set (the
+/// racing line polls `stop` alone, so that it needs nothing of the caller's once detached).
+struct Forward<'a> {
+    cancel: &'a dyn Cancel,
+    stop: &'a AtomicBool,
+}
+
+impl Cancel for Forward<'_> {
+    fn requested(&self) -> bool {
+        let asked = self.cancel.requested();
+        if asked {
+            self.stop.store(true, Ordering::Relaxed);
+        }
+        asked
+    }
+}
+
+/// What the two runs of [`from_cheap_starts`] share (run 0 cautious on the calling thread, run 1
+/// the racing line on the pool), owned, so that the racing line may outlive the call.
+struct Shared {
+    p: WaypointProblem,
+    settings: OptimizerSettings,
+    race: Race,
+    cautious: SharedStart,
+    racing_start: SharedStart,
+    /// Set once the caller no longer needs the racing line (or cancels).
+    stop: AtomicBool,
+    /// The racing line's run, once it ended; `done` is set after.
+    racing: Mutex<Option<Result<Newton, Error>>>,
+    done: AtomicBool,
+}
+
+impl Shared {
+    fn new(p: &WaypointProblem, settings: &OptimizerSettings) -> Self {
+        Self {
+            cautious: SharedStart::new(p, Newton::start_velocities(p, &cautious_start(p))),
+            racing_start: SharedStart::new(p, Newton::start_velocities(p, &racing_line_start(p))),
+            p: p.clone(),
+            settings: *settings,
+            race: Race::default(),
+            stop: AtomicBool::new(false),
+            racing: Mutex::new(None),
+            done: AtomicBool::new(false),
+        }
+    }
+
+    /// The cautious run, from its start ([`SharedStart`]).
+    fn cautious_run(
+        &self,
+        p: &WaypointProblem,
+        settings: &OptimizerSettings,
+        cancel: &dyn Cancel,
+    ) -> Result<Newton, Error> {
+        let start = self.cautious.finish(p, Halt::caller(cancel));
+        self.race.run(0, p, start, true, settings, cancel)
+    }
+
+    /// The pool's job: help with the cautious start, then the racing line.
+    fn racing_line(&self) {
+        let (p, stop) = (&self.p, &self.stop);
+        self.cautious.help(p, Halt::caller(stop));
+        let start = self.racing_start.finish(p, self.race.halt(1, stop));
+        let run = self.race.run(1, p, start, false, &self.settings, stop);
+        if let Ok(mut slot) = self.racing.lock() {
+            *slot = Some(run);
+        }
+        self.done.store(true, Ordering::Release);
+    }
+
+    /// The plan, where the cautious run `a` settles the race whatever the racing line does: it
+    /// converged at step 0 (it wins ties), or at step 1 and the racing line's start is not
+    /// stationary (its only way to win). The calling thread tests that start itself if the racing
+    /// line has not yet ([`SharedStart`]: the same start, bit for bit). Else `a` back.
+    fn settle_alone(
+        &self,
+        p: &WaypointProblem,
+        settings: &OptimizerSettings,
+        a: Newton,
+        cancel: &dyn Cancel,
+    ) -> Result<OptimizedPlan, Box<Newton>> {
+        let race = &self.race;
+        match race.converged_at[0].load(Ordering::SeqCst) {
+            0 => return Ok(a.finish()),
+            1 => {}
+            _ => return Err(Box::new(a)),
+        }
+        // Past step 0 without converging there.
+        if race.in_step[1].load(Ordering::SeqCst) >= 1
+            && race.converged_at[1].load(Ordering::SeqCst) != 0
+        {
+            return Ok(a.finish());
+        }
+        match self.racing_start.finish(p, Halt::caller(cancel)) {
+            Ok(mut b) => Ok(if b.stop_if_stationary(p, settings) {
+                b.finish()
+            } else {
+                a.finish()
+            }),
+            Err(_) => Ok(a.finish()),
+        }
+    }
+
+    /// Waits for the racing line's end, awake for [`END_SPIN`] (it stops within a segment solve
+    /// of losing), then in short sleeps, polling `cancel` on this thread meanwhile: where the
+    /// cautious run ended without converging, nothing stops the racing line but its own end or
+    /// `cancel`, and a caller that checks for signals in its polls (Python's bindings) needs it.
+    fn wait(&self, cancel: &dyn Cancel) {
+        let began = Instant::now();
+        while !self.done.load(Ordering::Acquire) {
+            if began.elapsed() < END_SPIN {
+                std::hint::spin_loop();
+            } else {
+                cancel.requested();
+                std::thread::sleep(WAIT_POLL);
+            }
+        }
+    }
 }
 
 /// The lockstep rounds of the race for plans long enough that every evaluation already splits
@@ -374,17 +497,15 @@ fn lockstep(
 /// thread solves again any claimed one still unsolved when it runs out (it never waits for a
 /// worker that the system has set aside), and the first result stands: a segment's solve is a
 /// function of its problem alone, so the start is the same, bit for bit, whoever solves what.
-struct SharedStart<'a> {
-    p: &'a WaypointProblem,
+struct SharedStart {
     velocities: Vec<Vec3>,
     next: AtomicUsize,
     solved: Vec<OnceLock<Result<Segment, Error>>>,
 }
 
-impl<'a> SharedStart<'a> {
-    fn new(p: &'a WaypointProblem, velocities: Vec<Vec3>) -> Self {
+impl SharedStart {
+    fn new(p: &WaypointProblem, velocities: Vec<Vec3>) -> Self {
         Self {
-            p,
             velocities,
             next: AtomicUsize::new(0),
             solved: (1..p.waypoints.len()).map(|_| OnceLock::new()).collect(),
@@ -392,39 +513,39 @@ impl<'a> SharedStart<'a> {
     }
 
     /// Segment `i`'s solve, unless `halt` is requested.
-    fn solve(&self, i: usize, halt: Halt<'_>) -> Result<Segment, Error> {
+    fn solve(&self, p: &WaypointProblem, i: usize, halt: Halt<'_>) -> Result<Segment, Error> {
         if halt.requested() {
             return Err(Error::Solver("cancelled".into()));
         }
-        steer(&self.p.segment_problem(&self.velocities, i))
+        steer(&p.segment_problem(&self.velocities, i))
     }
 
     /// Solves the segments no thread has claimed yet, one at a time.
-    fn help(&self, halt: Halt<'_>) {
+    fn help(&self, p: &WaypointProblem, halt: Halt<'_>) {
         loop {
             let i = self.next.fetch_add(1, Ordering::Relaxed);
             let Some(slot) = self.solved.get(i) else {
                 return;
             };
-            let _ = slot.set(self.solve(i, halt));
+            let _ = slot.set(self.solve(p, i, halt));
         }
     }
 
     /// The run at the start, once every segment is solved (by this thread where another has not
     /// finished it), or the first error in segment order.
-    fn finish(&self, halt: Halt<'_>) -> Result<Newton, Error> {
-        self.help(halt);
+    fn finish(&self, p: &WaypointProblem, halt: Halt<'_>) -> Result<Newton, Error> {
+        self.help(p, halt);
         let segs = self
             .solved
             .iter()
             .enumerate()
             .map(|(i, slot)| match slot.get() {
                 Some(r) => r.clone(),
-                None => self.solve(i, halt),
+                None => self.solve(p, i, halt),
             })
             .collect::<Result<Vec<_>, _>>()?;
         let v = self.velocities.clone();
-        Ok(Newton::at(self.p, v, total_time(&segs), segs))
+        Ok(Newton::at(p, v, total_time(&segs), segs))
     }
 }
 
@@ -564,12 +685,12 @@ mod tests {
         let stalled = SharedStart::new(&p, v.clone());
         stalled.next.store(3, Ordering::Relaxed);
         let runs = [
-            alone.finish(halt),
+            alone.finish(&p, halt),
             std::thread::scope(|s| {
-                s.spawn(|| helped.help(halt));
-                helped.finish(halt)
+                s.spawn(|| helped.help(&p, halt));
+                helped.finish(&p, halt)
             }),
-            stalled.finish(halt),
+            stalled.finish(&p, halt),
         ];
         for run in runs {
             let got = run.unwrap().finish();
@@ -582,7 +703,7 @@ mod tests {
             assert_eq!(got.stationarity.to_bits(), want.stationarity.to_bits());
         }
         cancel.store(true, Ordering::Relaxed);
-        assert!(SharedStart::new(&p, v).finish(halt).is_err());
+        assert!(SharedStart::new(&p, v).finish(&p, halt).is_err());
     }
 
     #[test]

@@ -708,24 +708,81 @@ fn a_callers_own_cancel_is_polled_through_the_run_and_stops_it() {
     assert!((m + 1..m + 20).contains(&polls), "{polls} polls");
 }
 
-/// A [`Cancel`] that never asks to stop, records when the calling thread polls it, and holds up
-/// the first poll from any other thread (the racing line's) for `nap`, recording when.
-struct SlowRival {
-    caller: std::thread::ThreadId,
-    nap: std::time::Duration,
-    napped: std::sync::atomic::AtomicBool,
-    window: std::sync::Mutex<Option<(std::time::Instant, std::time::Instant)>>,
-    caller_polls: std::sync::Mutex<Vec<std::time::Instant>>,
+/// Every worker of rayon's pool held by a job of its own until [`HeldPool::release`] (or drop),
+/// or 10 s at most: a guard that turns a caller waiting for the pool into a failed test rather
+/// than a hung one.
+struct HeldPool {
+    release: std::sync::Arc<AtomicBool>,
+    held: std::sync::Arc<std::sync::atomic::AtomicUsize>,
 }
 
-impl Cancel for SlowRival {
+impl HeldPool {
+    fn hold() -> Self {
+        use std::sync::Arc;
+        use std::time::{Duration, Instant};
+        let release = Arc::new(AtomicBool::new(false));
+        let held = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let workers = rayon::current_num_threads();
+        for _ in 0..workers {
+            let (release, held) = (Arc::clone(&release), Arc::clone(&held));
+            rayon::spawn(move || {
+                held.fetch_add(1, Ordering::SeqCst);
+                let began = Instant::now();
+                while !release.load(Ordering::SeqCst) && began.elapsed() < Duration::from_secs(10) {
+                    std::thread::sleep(Duration::from_micros(200));
+                }
+                held.fetch_sub(1, Ordering::SeqCst);
+            });
+        }
+        while held.load(Ordering::SeqCst) < workers {
+            std::thread::yield_now();
+        }
+        Self { release, held }
+    }
+
+    /// Whether every worker is still held.
+    fn holding(&self) -> bool {
+        self.held.load(Ordering::SeqCst) == rayon::current_num_threads()
+    }
+
+    fn release(&self) {
+        self.release.store(true, Ordering::SeqCst);
+    }
+}
+
+impl Drop for HeldPool {
+    fn drop(&mut self) {
+        self.release();
+    }
+}
+
+#[test]
+fn a_caller_whose_run_settles_the_race_never_waits_for_the_pool() {
+    // With every worker of the pool held, so that the racing line cannot even start: the zigzag's
+    // cautious run converges at its first step (its polish), where only a racing line stationary
+    // from its start could win, and the five-waypoint row's start is stationary itself. The
+    // calling thread tests the racing line's start itself and returns the plain plan, bit for
+    // bit, while the pool is still held (it had waited for the racing line to stop).
+    let settings = OptimizerSettings::default();
+    for (p, steps) in [(zigzag(), 1), (zero_g_row(), 0)] {
+        let plain = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
+        assert_eq!(plain.iterations, steps);
+        let pool = HeldPool::hold();
+        let held = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
+        assert!(pool.holding(), "the plan waited for the pool");
+        pool.release();
+        assert_eq!(held.segments, plain.segments);
+        assert_eq!(held.velocities, plain.velocities);
+    }
+}
+
+/// A [`Cancel`] that never asks to stop and records when it is polled.
+struct PollTimes(std::sync::Mutex<Vec<std::time::Instant>>);
+
+impl Cancel for PollTimes {
     fn requested(&self) -> bool {
-        let now = std::time::Instant::now();
-        if std::thread::current().id() == self.caller {
-            self.caller_polls.lock().unwrap().push(now);
-        } else if !self.napped.swap(true, Ordering::SeqCst) {
-            std::thread::sleep(self.nap);
-            *self.window.lock().unwrap() = Some((now, std::time::Instant::now()));
+        if let Ok(mut times) = self.0.lock() {
+            times.push(std::time::Instant::now());
         }
         false
     }
@@ -733,35 +790,34 @@ impl Cancel for SlowRival {
 
 #[test]
 fn a_caller_waiting_for_the_racing_line_goes_on_polling() {
-    // The zigzag's race with the racing line held up 100 ms at its first poll: the cautious run
-    // wins long before, and the calling thread waits for the racing line to stop. It goes on
-    // polling its Cancel meanwhile (a caller that checks for signals there needs it; it had slept
-    // in rayon's scope until the racing line ended): in the middle 60 ms of the hold-up, one poll
-    // in every 10 ms at least, where they come every 200 µs. The plan is the plain one.
-    use std::time::Duration;
-    let p = zigzag();
+    // A 12-waypoint climb at 60° for a drone that barely hovers, whose winner converges at its
+    // sixth step: the racing line's result decides, and the caller waits for it. With every worker
+    // of the pool held for 100 ms, the calling thread goes on polling its Cancel meanwhile (a
+    // caller that checks for signals there needs it; it had slept in rayon's scope until the
+    // racing line ended): in the middle 60 ms of the hold, one poll in every 10 ms at least, where
+    // they come every 200 µs. The plan is the plain one.
+    use std::time::{Duration, Instant};
+    let p = climbing(12, 60.0);
     let settings = OptimizerSettings::default();
     let plain = optimize_velocities_from_cheap_starts(&p, &settings).unwrap();
-    let rival = SlowRival {
-        caller: std::thread::current().id(),
-        nap: Duration::from_millis(100),
-        napped: false.into(),
-        window: None.into(),
-        caller_polls: Vec::new().into(),
-    };
-    let run = optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &rival);
+    assert!(plain.iterations >= 2, "{}", plain.iterations);
+    let polls = PollTimes(Vec::new().into());
+    let pool = HeldPool::hold();
+    let began = Instant::now();
+    let run = std::thread::scope(|s| {
+        s.spawn(|| {
+            std::thread::sleep(Duration::from_millis(100));
+            pool.release();
+        });
+        optimize_velocities_from_cheap_starts_cancellable(&p, &settings, &polls)
+    });
     assert_eq!(run.unwrap().unwrap().velocities, plain.velocities);
-    let (began, ended) = rival
-        .window
-        .lock()
-        .unwrap()
-        .expect("the racing line polled");
     let (from, to) = (
         began + Duration::from_millis(20),
-        ended - Duration::from_millis(20),
+        began + Duration::from_millis(80),
     );
-    let polls = rival.caller_polls.lock().unwrap();
-    let inside = polls.iter().filter(|&&t| t > from && t < to).count();
+    let times = polls.0.lock().unwrap();
+    let inside = times.iter().filter(|&&t| t > from && t < to).count();
     assert!(
         inside >= 6,
         "{inside} polls by the caller in the middle 60 ms of its wait"
