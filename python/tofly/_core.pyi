@@ -106,6 +106,10 @@ class OptimizedPlan:
         """``check_segments`` on the plan's own segments and velocities against ``waypoints``
         (the plan's, (N, 3)): the same check and result."""
     @property
+    def checked(self) -> tuple[str, Any] | None:
+        """What the check made with the plan found (``optimize_velocities(..., check=)``), as ``check``
+        returns it; None without one."""
+    @property
     def iterations(self) -> int:
         """Newton iterations."""
     @property
@@ -215,11 +219,14 @@ def optimize_velocities(
     max_iterations: int = ...,
     tolerance: float = ...,
     hint_segments: list[Segment] | None = ...,
+    check: CheckTolerances | None = ...,
 ) -> OptimizedPlan:
     """Newton's method on the interior waypoint velocities, minimising the sum of exact two-point
     times (gradient = costate jumps, exact block-tridiagonal Hessian). `init=None` starts from the
     cheap Rust guesses. `hint_segments` (with `init`): a previous plan's segments, one per segment, for
-    a warm replan; those whose problem is exactly this plan's are reused. At most 10,000 waypoints and
+    a warm replan; those whose problem is exactly this plan's are reused. `check`: the plan is checked
+    as `OptimizedPlan.check` checks it, against its own waypoints and `accel_max`, before it is
+    returned; the result is `OptimizedPlan.checked`. At most 10,000 waypoints and
     10,000 iterations (InvalidInputError beyond).
     Runs on a thread of its own while the caller checks for signals every 10 ms: Ctrl-C raises
     KeyboardInterrupt within milliseconds and returns nothing. Used by `tofly.plan`."""

@@ -245,13 +245,24 @@ def waypoint_problem(
 
 def _plain3(x: object) -> list[float] | None:
     """``x`` as three floats if it is a float64 array of shape (3,) or a tuple or list of three plain
-    floats or ints (of the float range), else None."""
-    if type(x) is np.ndarray:
-        return x.tolist() if x.dtype == np.float64 and x.shape == (3,) else None
-    if (type(x) is tuple or type(x) is list) and len(x) == 3:  # noqa: E721  (exact types: no bools)
-        if all(type(v) is float or (type(v) is int and abs(v) <= MAX_MAGNITUDE) for v in x):  # noqa: E721
-            return [float(v) for v in x]
-    return None
+    floats or ints (of the float range), each within ±MAX_MAGNITUDE (so finite), else None."""
+    if type(x) is tuple or type(x) is list:  # noqa: E721  (exact types: no bools)
+        if len(x) != 3:
+            return None
+        a, b, c = x
+        if type(a) is float and type(b) is float and type(c) is float:  # noqa: E721  (the common case)
+            v = [a, b, c]
+        elif all(type(u) is float or (type(u) is int and abs(u) <= MAX_MAGNITUDE) for u in x):  # noqa: E721
+            v = [float(u) for u in x]
+        else:
+            return None
+    elif type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == (3,):
+        v = x.tolist()
+    else:
+        return None
+    # One chain of comparisons: NaN fails every one, and so does an infinity.
+    m = MAX_MAGNITUDE
+    return v if -m <= v[0] <= m and -m <= v[1] <= m and -m <= v[2] <= m else None
 
 
 #: numpy's float64 dtype, one object for every native float64 array (an identity test is a third of
@@ -276,16 +287,13 @@ def _plain_problem(
     w = waypoints
     if w.dtype is not _FLOAT64 or w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 2:
         return None
-    vectors = [_plain3(gravity), _plain3(start_velocity), _plain3(end_velocity)]
-    if any(v is None for v in vectors) or not 0 < accel_max <= MAX_MAGNITUDE:
-        return None
-    if not all(math.isfinite(x) and abs(x) <= MAX_MAGNITUDE for v in vectors for x in v):  # type: ignore[union-attr]
+    g, v0, vf = _plain3(gravity), _plain3(start_velocity), _plain3(end_velocity)
+    if g is None or v0 is None or vf is None or not 0 < accel_max <= MAX_MAGNITUDE:
         return None
     largest, _, close = _core.path_extent(w)
     if not largest <= MAX_MAGNITUDE or close is not None:  # NaN fails the first
         return None
-    g, v0, vf = (np.array(v) for v in vectors)
-    return w.copy(), accel_max, g, v0, vf, np.full(w.shape[0], np.inf)
+    return w.copy(), accel_max, np.array(g), np.array(v0), np.array(vf), np.full(w.shape[0], np.inf)
 
 
 # --- Geodetic input: the checks of every latitude and longitude (regions and mission files) -------

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _core
+from . import verify as _verify
 from ._validate import is_integer, positive_float, waypoint_problem
 from .defaults import (
     GRAVITY,
@@ -60,7 +61,7 @@ from .nlp import (
 )
 from .steering import check_up, check_velocity, limits_from
 from .trajectory import ExactTrajectory, OptimizerReport, PiecewiseThrustTrajectory, StopReason, Trajectory
-from .verify import limit_violation, verify, verify_optimized
+from .verify import limit_violation, verify, verify_as_made
 
 __all__ = ["plan"]
 
@@ -188,8 +189,8 @@ def plan(
     if method == "optimal":
         traj, native = _plan_optimal(problem, init, int(max_iterations), tol, guess, near)
         # The chosen plan's check: verify()'s of exact segments, on the segments as the optimiser holds
-        # them (not converted to Python and back).
-        verify_optimized(native, wp, amax, None if speed_cap is None else caps)
+        # them (not converted to Python and back), made in Rust as the plan was returned.
+        verify_as_made(native, None if speed_cap is None else caps)
     else:
         traj = _plan_pmp(problem) if method == "pmp" else _plan_nlp(problem)
         verify(traj, caps)
@@ -259,7 +260,7 @@ def _nlp(p: _Problem) -> NlpResult:
 _STOP_REASONS = {s.value: s for s in StopReason}
 
 #: A plan of the ``"optimal"`` method: the trajectory and the optimiser's own plan (``_core.OptimizedPlan``),
-#: which :func:`tofly.verify.verify_optimized` checks.
+#: which :func:`tofly.verify.verify_as_made` checks.
 _Candidate = tuple[ExactTrajectory, Any]
 
 
@@ -286,6 +287,7 @@ def _optimise(
         max_iterations=max_iterations,
         tolerance=tol,
         hint_segments=near,
+        check=_verify.SEGMENT_CHECK,
     )
     report = OptimizerReport(
         label,

@@ -67,7 +67,22 @@ def verify_optimized(
     same check of its exact segments (:meth:`tofly._core.OptimizedPlan.check`, which is
     :func:`tofly._core.check_segments` on the plan's own segments and velocities), and the caps
     (None: no caps, whose check of every speed against infinity would only cost time)."""
-    speeds = _flown_speeds(*plan.check(waypoints, accel_max=accel_max, tolerances=_SEGMENT_CHECK))
+    _check_flown(plan.check(waypoints, accel_max=accel_max, tolerances=SEGMENT_CHECK), caps)
+
+
+def verify_as_made(plan: _core.OptimizedPlan, caps: np.ndarray | None) -> None:
+    """:func:`verify_optimized` of a plan made with ``check=SEGMENT_CHECK``
+    (:func:`tofly._core.optimize_velocities`), against its own waypoints and ``accel_max``: the same
+    check, made in Rust as the plan was returned (a second call into Rust cost about 4 µs of a 130 µs
+    plan). SolverError if the plan was made without it."""
+    found = plan.checked
+    if found is None:
+        raise SolverError("verification failed: the plan was made without its check")
+    _check_flown(found, caps)
+
+
+def _check_flown(found: tuple[str, Any], caps: np.ndarray | None) -> None:
+    speeds = _flown_speeds(*found)
     if caps is not None:
         _check_caps(speeds, caps)
 
@@ -99,8 +114,8 @@ def _check_thrust(thrust: np.ndarray, accel_max: float) -> None:
 
 
 #: The tolerances of every check of exact segments (:func:`tofly._core.check_segments`,
-#: :meth:`tofly._core.OptimizedPlan.check`).
-_SEGMENT_CHECK = _core.CheckTolerances(
+#: :meth:`tofly._core.OptimizedPlan.check`, ``check=`` of :func:`tofly._core.optimize_velocities`).
+SEGMENT_CHECK = _core.CheckTolerances(
     samples=_SAMPLES_PER_SEGMENT,
     thrust_tol=THRUST_TOL,
     position_tol=WAYPOINT_TOL,
@@ -119,7 +134,7 @@ def _verify_segments(traj: ExactTrajectory) -> np.ndarray:
         traj.waypoints,
         traj.waypoint_velocities,
         accel_max=traj.accel_max,
-        tolerances=_SEGMENT_CHECK,
+        tolerances=SEGMENT_CHECK,
     )
     return _flown_speeds(*found)
 

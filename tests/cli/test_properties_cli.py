@@ -568,7 +568,7 @@ def test_cli_interrupted_leaves_nothing(tmp_path, command, when):
         ]
     # tofly.plan is the function; its module is reached through sys.modules.
     owner, name = {
-        "plan": (sys.modules["tofly.planner"], "verify_optimized"),
+        "plan": (sys.modules["tofly.planner"], "verify_as_made"),
         "write": (os, "fsync"),
         "move": (os, "replace"),
     }[when]

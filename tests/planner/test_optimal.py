@@ -330,9 +330,9 @@ def test_the_plan_returned_is_the_plan_checked(plans, monkeypatch, case):
     traj = plans["survey 5x4"]["optimal"]
     wp = traj.waypoints
     made, checked = [], []
-    optimise, check = planner._optimise, planner.verify_optimized
+    optimise, check = planner._optimise, planner.verify_as_made
     monkeypatch.setattr(planner, "_optimise", lambda *a, **k: made.append(optimise(*a, **k)) or made[-1])
-    monkeypatch.setattr(planner, "verify_optimized", lambda plan, *a: checked.append(plan) or check(plan, *a))
+    monkeypatch.setattr(planner, "verify_as_made", lambda plan, *a: checked.append(plan) or check(plan, *a))
     kwargs: dict = {
         "cold": {},
         # max_iterations=0: no run converges from a start that is not stationary, so every start runs.
@@ -353,7 +353,7 @@ def test_the_plan_returned_is_the_plan_checked(plans, monkeypatch, case):
 
 
 def test_the_optimisers_plan_is_checked_as_it_comes_from_rust(plans, monkeypatch):
-    """tofly.plan checks the optimiser's plan on its own segments (verify_optimized, before it becomes a
+    """tofly.plan checks the optimiser's plan on its own segments (verify_as_made, before it becomes a
     Trajectory): that check fails on waypoints that are off, a lower thrust bound and a cap, as verify()
     does, and a failing check reaches the caller as SolverError."""
     from tofly import _core
@@ -374,6 +374,22 @@ def test_the_optimisers_plan_is_checked_as_it_comes_from_rust(plans, monkeypatch
     caps[7] = 0.9 * float(np.linalg.norm(plan.velocities[7]))
     with pytest.raises(tofly.SolverError, match="waypoint 7 exceeds its cap"):
         verify_module.verify_optimized(plan, wp, traj.accel_max, caps)
+    # Made with its check (as tofly.plan makes it): the same result as the check called after, and
+    # verify_as_made passes it and refuses the same cap; a plan made without one is refused.
+    check = verify_module.SEGMENT_CHECK
+    made = _core.optimize_velocities(
+        wp, zero, zero, accel_max=traj.accel_max, gravity=g, speed_caps=free, check=check
+    )
+    kind, speeds = made.checked
+    again = made.check(wp, accel_max=traj.accel_max, tolerances=check)
+    assert kind == again[0] == "ok"
+    np.testing.assert_array_equal(speeds, again[1])
+    verify_module.verify_as_made(made, free)
+    with pytest.raises(tofly.SolverError, match="waypoint 7 exceeds its cap"):
+        verify_module.verify_as_made(made, caps)
+    assert plan.checked is None
+    with pytest.raises(tofly.SolverError, match="made without its check"):
+        verify_module.verify_as_made(plan, free)
     # The segments' durations as the trajectory holds them: the segments' own.
     np.testing.assert_array_equal(plan.durations, [s.duration for s in plan.segments])
     # No thrust passes a tolerance of -1e-3 (the segments fly at accel_max): plan() raises.
@@ -385,6 +401,6 @@ def test_the_optimisers_plan_is_checked_as_it_comes_from_rust(plans, monkeypatch
         velocity_rtol=1e-9,
         velocity_floor=1e-9,
     )
-    monkeypatch.setattr(verify_module, "_SEGMENT_CHECK", tight)
+    monkeypatch.setattr(verify_module, "SEGMENT_CHECK", tight)
     with pytest.raises(tofly.SolverError, match="verification failed: thrust exceeds accel_max"):
         tofly.plan(wp, **PAPER)

@@ -336,7 +336,7 @@ pub type Checked<'py> = (&'static str, Bound<'py, PyAny>);
 /// `max(velocity_rtol (‖v‖ + accel_max T), velocity_floor)` m/s of its waypoint's.
 #[pyclass(frozen, module = "tofly._core")]
 pub struct CheckTolerances {
-    inner: Tolerances,
+    pub(crate) inner: Tolerances,
 }
 
 #[pymethods]
@@ -394,6 +394,11 @@ pub fn check_flown<'py>(
     let flown = py
         .detach(|| trajectory.check_through(&waypoints, &velocities, accel_max, &tol.inner))
         .map_err(to_py_err)?;
+    checked(py, flown)
+}
+
+/// What a check found ([`Flown`]) as Python's `Checked` tuple.
+pub fn checked(py: Python<'_>, flown: Flown) -> PyResult<Checked<'_>> {
     Ok(match flown {
         Flown::Speeds(v) => ("ok", numpy::PyArray1::from_vec(py, v).into_any()),
         Flown::ThrustAbove(x) => ("thrust", x.into_pyobject(py)?.into_any()),

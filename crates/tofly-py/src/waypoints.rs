@@ -11,7 +11,7 @@
 use crate::convert::{
     check_rows3, real_rows, row, rows, to_py_err, vec3, vec3_rows, InvalidInputError, SolverError,
 };
-use crate::segment::{check_flown, CheckTolerances, Checked, Segment};
+use crate::segment::{check_flown, checked, CheckTolerances, Checked, Segment};
 use crate::workers;
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
@@ -24,7 +24,7 @@ use tofly_core::waypoints::{
     optimize_velocities_from_cheap_starts_cancellable, optimize_velocities_near_cancellable,
     Cancel, ON_CALLING_THREAD,
 };
-use tofly_core::{OptimizerSettings, PathExtent, WaypointProblem};
+use tofly_core::{Flown, OptimizerSettings, PathExtent, Trajectory, WaypointProblem};
 
 /// How often Python's signal handlers run while the optimiser works: the latency of Ctrl-C,
 /// with the core's own (one segment solve, microseconds).
@@ -240,6 +240,8 @@ fn interruptible<R: Send + 'static>(
 #[pyclass(frozen, module = "tofly._core")]
 pub struct OptimizedPlan {
     inner: tofly_core::OptimizedPlan,
+    /// The check made as the plan was returned (`check=` of `optimize_velocities`).
+    flown: Option<Flown>,
 }
 
 #[pymethods]
@@ -278,6 +280,13 @@ impl OptimizedPlan {
     ) -> PyResult<Checked<'py>> {
         let (segments, velocities) = (self.inner.segments.clone(), self.inner.velocities.clone());
         check_flown(py, segments, waypoints, velocities, accel_max, &tolerances)
+    }
+
+    /// What the check made with the plan found (`optimize_velocities(..., check=)`): the same
+    /// result as `check` against the plan's own waypoints and `accel_max`; None without one.
+    #[getter]
+    fn checked<'py>(&self, py: Python<'py>) -> PyResult<Option<Checked<'py>>> {
+        self.flown.clone().map(|f| checked(py, f)).transpose()
     }
 
     /// Newton iterations.
@@ -339,7 +348,8 @@ impl OptimizedPlan {
 /// Returns an `OptimizedPlan`.
 #[pyfunction]
 #[pyo3(signature = (waypoints, start_velocity, end_velocity, *, accel_max, gravity, speed_caps,
-                    init = None, max_iterations = None, tolerance = None, hint_segments = None))]
+                    init = None, max_iterations = None, tolerance = None, hint_segments = None,
+                    check = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn optimize_velocities<'py>(
     py: Python<'py>,
@@ -353,6 +363,7 @@ pub fn optimize_velocities<'py>(
     max_iterations: Option<usize>,
     tolerance: Option<f64>,
     hint_segments: Option<Vec<PyRef<'py, Segment>>>,
+    check: Option<PyRef<'py, CheckTolerances>>,
 ) -> PyResult<OptimizedPlan> {
     let caps: PyArrayLike1<'_, f64, AllowTypeChange> = speed_caps
         .extract()
@@ -380,11 +391,33 @@ pub fn optimize_velocities<'py>(
             "hint_segments need init: the velocities they were solved for",
         ));
     }
-    let plan = move |cancel: &dyn Cancel| match &start {
-        Some(v) => {
-            optimize_velocities_near_cancellable(&problem, v, near.as_deref(), &settings, cancel)
-        }
-        None => optimize_velocities_from_cheap_starts_cancellable(&problem, &settings, cancel),
+    let tolerances = check.map(|c| c.inner.clone());
+    let plan = move |cancel: &dyn Cancel| {
+        let found = match &start {
+            Some(v) => optimize_velocities_near_cancellable(
+                &problem,
+                v,
+                near.as_deref(),
+                &settings,
+                cancel,
+            ),
+            None => optimize_velocities_from_cheap_starts_cancellable(&problem, &settings, cancel),
+        };
+        // The plan's check while the GIL is still released, as `OptimizedPlan.check` makes it.
+        found.map(|result| {
+            result.and_then(|inner| {
+                let flown = match &tolerances {
+                    Some(tol) => Some(Trajectory::new(inner.segments.clone()).check_through(
+                        &problem.waypoints,
+                        &inner.velocities,
+                        problem.accel_max,
+                        tol,
+                    )?),
+                    None => None,
+                };
+                Ok(OptimizedPlan { inner, flown })
+            })
+        })
     };
     let run = if n <= ON_CALLING_THREAD {
         on_this_thread(py, plan)?
@@ -397,8 +430,7 @@ pub fn optimize_velocities<'py>(
             "the waypoint optimiser was cancelled",
         ));
     };
-    let inner = result.map_err(to_py_err)?;
-    Ok(OptimizedPlan { inner })
+    result.map_err(to_py_err)
 }
 
 /// `path_extent`'s result: `(largest, extent, close)`.

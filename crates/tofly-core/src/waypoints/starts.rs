@@ -338,7 +338,8 @@ struct Shared {
     settings: OptimizerSettings,
     race: Race,
     cautious: SharedStart,
-    racing_start: SharedStart,
+    /// Made by whichever thread needs it first (the worker, as it begins the racing line).
+    racing_start: OnceLock<SharedStart>,
     /// Set once the caller no longer needs the racing line (or cancels).
     stop: AtomicBool,
     /// The racing line's run, once it ended; `done` is set after.
@@ -350,7 +351,7 @@ impl Shared {
     fn new(p: &WaypointProblem, settings: &OptimizerSettings) -> Self {
         Self {
             cautious: SharedStart::new(p, Newton::start_velocities(p, &cautious_start(p))),
-            racing_start: SharedStart::new(p, Newton::start_velocities(p, &racing_line_start(p))),
+            racing_start: OnceLock::new(),
             p: p.clone(),
             settings: *settings,
             race: Race::default(),
@@ -371,11 +372,18 @@ impl Shared {
         self.race.run(0, p, start, true, settings, cancel)
     }
 
+    /// The racing line's start.
+    fn racing_start(&self) -> &SharedStart {
+        let p = &self.p;
+        self.racing_start
+            .get_or_init(|| SharedStart::new(p, Newton::start_velocities(p, &racing_line_start(p))))
+    }
+
     /// The pool's job: help with the cautious start, then the racing line.
     fn racing_line(&self) {
         let (p, stop) = (&self.p, &self.stop);
         self.cautious.help(p, Halt::caller(stop));
-        let start = self.racing_start.finish(p, self.race.halt(1, stop));
+        let start = self.racing_start().finish(p, self.race.halt(1, stop));
         let run = self.race.run(1, p, start, false, &self.settings, stop);
         if let Ok(mut slot) = self.racing.lock() {
             *slot = Some(run);
@@ -406,7 +414,7 @@ impl Shared {
         {
             return Ok(a.finish());
         }
-        match self.racing_start.finish(p, Halt::caller(cancel)) {
+        match self.racing_start().finish(p, Halt::caller(cancel)) {
             Ok(mut b) => Ok(if b.stop_if_stationary(p, settings) {
                 b.finish()
             } else {
