@@ -11,6 +11,7 @@ use super::newton::{total_time, Newton};
 use super::{Cancel, Halt, OptimizedPlan, OptimizerSettings, StopReason, WaypointProblem};
 use crate::parallel::MIN_PER_TASK;
 use crate::{steer, Error, Segment, Vec3};
+use std::panic::AssertUnwindSafe;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
@@ -269,7 +270,7 @@ pub(super) fn from_cheap_starts(
         // Detached: the caller never waits for a worker that the system has set aside where the
         // racing line cannot win ([`Shared::settle_alone`]); it is stopped when the call ends.
         let job = Arc::clone(&race);
-        rayon::spawn(move || job.racing_line());
+        rayon::spawn(move || job.racing_line(&job.stop));
         let a = race.cautious_run(p, settings, &fwd);
         let a = match a.map(|run| race.settle_alone(p, settings, run, &fwd)) {
             Ok(Ok(plan)) => {
@@ -285,7 +286,7 @@ pub(super) fn from_cheap_starts(
         // On a worker of the pool the scope's end runs the racing line itself if no other
         // worker has taken it.
         rayon::in_place_scope(|s| {
-            s.spawn(|_| race.racing_line());
+            s.spawn(|_| race.racing_line(&fwd));
             race.cautious_run(p, settings, &fwd)
         })
     };
@@ -379,12 +380,19 @@ impl Shared {
             .get_or_init(|| SharedStart::new(p, Newton::start_velocities(p, &racing_line_start(p))))
     }
 
-    /// The pool's job: help with the cautious start, then the racing line.
-    fn racing_line(&self) {
-        let (p, stop) = (&self.p, &self.stop);
-        self.cautious.help(p, Halt::caller(stop));
-        let start = self.racing_start().finish(p, self.race.halt(1, stop));
-        let run = self.race.run(1, p, start, false, &self.settings, stop);
+    /// The pool's job: help with the cautious start, then the racing line, polling `cancel`
+    /// (`stop` when detached; with the caller's own forwarded when scoped, where nothing else
+    /// passes it on once the cautious run is over). A panic becomes the racing line's error:
+    /// detached, it would abort the process (rayon's pool has no handler) or, with one, leave
+    /// the caller waiting.
+    fn racing_line(&self, cancel: &dyn Cancel) {
+        let p = &self.p;
+        let run = std::panic::catch_unwind(AssertUnwindSafe(|| {
+            self.cautious.help(p, Halt::caller(cancel));
+            let start = self.racing_start().finish(p, self.race.halt(1, cancel));
+            self.race.run(1, p, start, false, &self.settings, cancel)
+        }))
+        .unwrap_or_else(|_| Err(Error::Solver("the racing line panicked".into())));
         if let Ok(mut slot) = self.racing.lock() {
             *slot = Some(run);
         }
@@ -408,13 +416,21 @@ impl Shared {
             1 => {}
             _ => return Err(Box::new(a)),
         }
-        // Past step 0 without converging there.
-        if race.in_step[1].load(Ordering::SeqCst) >= 1
-            && race.converged_at[1].load(Ordering::SeqCst) != 0
-        {
+        // Past step 0, which it reaches only with a start that is not stationary.
+        if race.in_step[1].load(Ordering::SeqCst) >= 1 {
             return Ok(a.finish());
         }
-        match self.racing_start().finish(p, Halt::caller(cancel)) {
+        // The worker's start if it made one, else one made here (the same: never wait for the
+        // worker that may be making it).
+        let made;
+        let start = match self.racing_start.get() {
+            Some(start) => start,
+            None => {
+                made = SharedStart::new(p, Newton::start_velocities(p, &racing_line_start(p)));
+                &made
+            }
+        };
+        match start.finish(p, Halt::caller(cancel)) {
             Ok(mut b) => Ok(if b.stop_if_stationary(p, settings) {
                 b.finish()
             } else {
@@ -428,13 +444,15 @@ impl Shared {
     /// of losing), then in short sleeps, polling `cancel` on this thread meanwhile: where the
     /// cautious run ended without converging, nothing stops the racing line but its own end or
     /// `cancel`, and a caller that checks for signals in its polls (Python's bindings) needs it.
+    /// Returns at once when `cancel` is set: the result is then discarded.
     fn wait(&self, cancel: &dyn Cancel) {
         let began = Instant::now();
         while !self.done.load(Ordering::Acquire) {
             if began.elapsed() < END_SPIN {
                 std::hint::spin_loop();
+            } else if cancel.requested() {
+                return;
             } else {
-                cancel.requested();
                 std::thread::sleep(WAIT_POLL);
             }
         }
@@ -558,11 +576,11 @@ impl SharedStart {
 }
 
 /// How long a caller outside the pool waits awake for the racing line once its own run is over
-/// ([`from_cheap_starts`]), before it sleeps until the scope ends.
+/// ([`Shared::wait`]), before it waits in short sleeps.
 const END_SPIN: Duration = Duration::from_micros(200);
 
 /// How often a caller outside the pool polls its `cancel` while it waits for the racing line
-/// past [`END_SPIN`] ([`from_cheap_starts`]).
+/// past [`END_SPIN`] ([`Shared::wait`]).
 const WAIT_POLL: Duration = Duration::from_micros(200);
 
 /// "Not converged" in [`Race::converged_at`].

@@ -678,7 +678,8 @@ impl Cancel for AfterPolls {
 #[test]
 fn a_callers_own_cancel_is_polled_through_the_run_and_stops_it() {
     // The zigzag's race, polled by a caller's own Cancel: never asking, it polls at least once a
-    // segment solve (the plan's evaluations each solve every segment) and gives the plain plan.
+    // segment solve of the calling thread's (every evaluation of the winner after its start, whose
+    // segments the pool's worker may share, solves every segment there) and gives the plain plan.
     // Asking from the poll after the first evaluation's (any run's, so in every schedule of the
     // two threads before the winner's second evaluation ends), the run returns no plan and stops
     // within a few polls (the two runs each poll once more before a solve or an iteration, and
@@ -694,7 +695,7 @@ fn a_callers_own_cancel_is_polled_through_the_run_and_stops_it() {
     assert_eq!(run.unwrap().unwrap().velocities, plain.velocities);
     let polls = never.polls.load(Ordering::Relaxed);
     let m = plain.segments.len();
-    let solves = plain.evaluations * m;
+    let solves = (plain.evaluations - 1) * m;
     assert!(
         plain.evaluations >= 2 && polls >= solves,
         "{polls} polls for {solves} segment solves"
@@ -710,16 +711,24 @@ fn a_callers_own_cancel_is_polled_through_the_run_and_stops_it() {
 
 /// Every worker of rayon's pool held by a job of its own until [`HeldPool::release`] (or drop),
 /// or 10 s at most: a guard that turns a caller waiting for the pool into a failed test rather
-/// than a hung one.
+/// than a hung one. One hold at a time ([`HOLDS`]): two tests holding at once could each get
+/// some of the workers and wait for the rest.
 struct HeldPool {
     release: std::sync::Arc<AtomicBool>,
     held: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    _one: std::sync::MutexGuard<'static, ()>,
 }
+
+/// Serialises [`HeldPool`]s.
+static HOLDS: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 impl HeldPool {
     fn hold() -> Self {
         use std::sync::Arc;
         use std::time::{Duration, Instant};
+        let one = HOLDS
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         let release = Arc::new(AtomicBool::new(false));
         let held = Arc::new(std::sync::atomic::AtomicUsize::new(0));
         let workers = rayon::current_num_threads();
@@ -734,10 +743,19 @@ impl HeldPool {
                 held.fetch_sub(1, Ordering::SeqCst);
             });
         }
+        let began = Instant::now();
         while held.load(Ordering::SeqCst) < workers {
+            assert!(
+                began.elapsed() < Duration::from_secs(10),
+                "the pool was never free"
+            );
             std::thread::yield_now();
         }
-        Self { release, held }
+        Self {
+            release,
+            held,
+            _one: one,
+        }
     }
 
     /// Whether every worker is still held.
